@@ -1,0 +1,119 @@
+"""Argument checks shared by the environments and wrappers: each error names the parameter and
+the values it allows."""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+COLORS = ("rgb", "gray")
+NORMALIZE_MODES = ("fixed", "running", "none")
+
+
+def frame_skip_bounds(frame_skip: Any) -> tuple[int, int]:
+    """``int k`` -> ``(k, k)``; ``(low, high)`` inclusive, ``1 <= low <= high``."""
+    allowed = "an int >= 1 or a (low, high) pair of ints with 1 <= low <= high"
+    if isinstance(frame_skip, numbers.Integral) and not isinstance(frame_skip, bool):
+        low = high = int(frame_skip)
+    elif isinstance(frame_skip, (tuple, list)) and len(frame_skip) == 2 and all(
+        isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in frame_skip
+    ):
+        low, high = int(frame_skip[0]), int(frame_skip[1])
+    else:
+        raise ValueError(f"frame_skip must be {allowed}, got {frame_skip!r}")
+    if low < 1 or low > high:
+        raise ValueError(f"frame_skip must be {allowed}, got {frame_skip!r}")
+    return low, high
+
+
+def size_pair(size: Any) -> tuple[int, int]:
+    """``int s`` -> ``(s, s)``; or a ``(height, width)`` pair of positive ints."""
+    if isinstance(size, numbers.Integral) and not isinstance(size, bool):
+        size = (int(size), int(size))
+    if (
+        not isinstance(size, (tuple, list))
+        or len(size) != 2
+        or not all(isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= 1 for v in size)
+    ):
+        raise ValueError(f"size must be a positive int or a (height, width) pair of positive ints, got {size!r}")
+    return int(size[0]), int(size[1])
+
+
+def crop_window(crop: Any, shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    """``(top, bottom)`` rows or ``(top, bottom, left, right)``, half-open, inside ``shape``."""
+    h, w = shape
+    allowed = f"(top, bottom) or (top, bottom, left, right) with 0 <= top < bottom <= {h} and 0 <= left < right <= {w}"
+    if not isinstance(crop, (tuple, list)) or len(crop) not in (2, 4) or not all(
+        isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in crop
+    ):
+        raise ValueError(f"crop must be {allowed}, got {crop!r}")
+    top, bottom = int(crop[0]), int(crop[1])
+    left, right = (int(crop[2]), int(crop[3])) if len(crop) == 4 else (0, w)
+    if not (0 <= top < bottom <= h and 0 <= left < right <= w):
+        raise ValueError(f"crop must be {allowed}, got {tuple(crop)!r}")
+    return top, bottom, left, right
+
+
+def check_size_fits(size: tuple[int, int], window: tuple[int, int, int, int]) -> None:
+    top, bottom, left, right = window
+    if size[0] > bottom - top or size[1] > right - left:
+        raise ValueError(
+            f"size must be at most the crop's {bottom - top}x{right - left} (area resize only shrinks), got {size!r}"
+        )
+
+
+def color_mode(color: Any) -> str:
+    if color not in COLORS:
+        raise ValueError(f"color must be one of {COLORS}, got {color!r}")
+    return str(color)
+
+
+def normalize_mode(normalize: Any) -> str:
+    if normalize not in NORMALIZE_MODES:
+        raise ValueError(f"normalize must be one of {NORMALIZE_MODES}, got {normalize!r}")
+    return str(normalize)
+
+
+def probability(name: str, p: Any) -> float:
+    if isinstance(p, bool) or not isinstance(p, numbers.Real) or not 0.0 <= float(p) <= 1.0:
+        raise ValueError(f"{name} must be a probability in [0, 1], got {p!r}")
+    return float(p)
+
+
+def discrete_action(action: Any, space: gym.spaces.Discrete) -> int:
+    """An integer action inside ``space``; ``TypeError`` for non-integers, ``ValueError`` outside."""
+    if isinstance(action, np.ndarray) and action.shape in ((), (1,)) and np.issubdtype(action.dtype, np.integer):
+        action = action.reshape(()).item()
+    if isinstance(action, (bool, np.bool_)) or not isinstance(action, (numbers.Integral, np.integer)):
+        raise TypeError(f"action must be an integer in the action space {space}, got {action!r} of type {type(action).__name__}")
+    a = int(action)
+    if not space.contains(a):
+        raise ValueError(f"action {a} is outside the action space {space} (allowed: 0..{int(space.n) - 1})")
+    return a
+
+
+def unit_bounds(normalize: str, mean: Any, std: Any, channels: int, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Observation bounds for frames scaled to [0, 1] then normalised, slightly widened for float error."""
+    full = (channels, *shape)
+    if normalize == "none":
+        low, high = np.zeros(full, np.float32), np.ones(full, np.float32)
+    elif normalize == "fixed":
+        m = np.asarray(mean, np.float64).reshape(channels, 1, 1)
+        s = np.asarray(std, np.float64).reshape(channels, 1, 1)
+        low = np.broadcast_to((0.0 - m) / s, full).astype(np.float32)
+        high = np.broadcast_to((1.0 - m) / s, full).astype(np.float32)
+    else:
+        return np.full(full, -np.inf, np.float32), np.full(full, np.inf, np.float32)
+    pad = 1e-4 * (1.0 + np.maximum(np.abs(low), np.abs(high)))
+    return (low - pad).astype(np.float32), (high + pad).astype(np.float32)
+
+
+def gray_stats(mean: Any, std: Any) -> tuple[list[float], list[float]]:
+    """RGB channel statistics -> one gray channel, through OpenCV's luma weights (an approximation
+    for the std)."""
+    from saac.envs.games import LUMA
+
+    return [float(np.dot(LUMA, mean))], [float(np.dot(LUMA, std))]
