@@ -9,6 +9,7 @@ from __future__ import annotations
 import gymnasium as gym
 
 from saac.envs.atari import SaacAtariEnv, rom_ids, seed_split
+from saac.envs.bipedal_walker import make_bipedal_walker
 from saac.envs.car_racing import make_car_racing
 from saac.envs.games import GAMES, PAPER_GAMES, GameFacts, facts
 from saac.envs.wrappers import CropResize, DiscretizeActions, ObservationNormalizer, StochasticFrameSkip
@@ -24,6 +25,7 @@ __all__ = [
     "StochasticFrameSkip",
     "atari_env_ids",
     "facts",
+    "make_bipedal_walker",
     "make_car_racing",
     "register_envs",
     "rom_ids",
@@ -51,7 +53,7 @@ def register_envs() -> None:
     if "saac/BipedalWalker-v0" not in gym.registry:
         gym.register(
             "saac/BipedalWalker-v0",
-            entry_point="gymnasium.envs.box2d.bipedal_walker:BipedalWalker",
+            entry_point="saac.envs.bipedal_walker:make_bipedal_walker",
             max_episode_steps=1600,
             reward_threshold=300,
         )
