@@ -14,7 +14,7 @@ export PATH := $(BIN):$(PATH)
 .PHONY: setup demo test test-rust test-python bench lint clean
 
 setup: $(DEPS_STAMP)
-	maturin develop --release --skip-install -q
+	maturin develop --release -q
 
 $(DEPS_STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)

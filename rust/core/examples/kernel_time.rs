@@ -4,7 +4,11 @@ use std::time::Instant;
 
 fn main() {
     let frame: Vec<u8> = (0..210 * 160 * 3).map(|i| (i * 7 % 251) as u8).collect();
+    let only = std::env::var("KERNEL_ONLY").ok();
     for (top, bottom) in [(30, 190), (12, 200)] {
+        if only.as_deref().is_some_and(|o| o != format!("{top}")) {
+            continue;
+        }
         let cfg = PreprocessConfig {
             in_height: 210,
             in_width: 160,
@@ -15,9 +19,9 @@ fn main() {
         };
         let mut p = Preprocessor::new(cfg, Normalizer::None).unwrap();
         let mut out = vec![0.0; p.out_len()];
-        let n = 2000;
+        let n = if only.is_some() { 20000 } else { 2000 };
         let t = Instant::now();
-        for _ in 0..n {
+        for _ in 0..(if only.is_some() { 0 } else { n }) {
             p.process(Frame::Rgb(&frame), None, &mut out).unwrap();
         }
         println!("rgb crop ({top}, {bottom}): {:.1} us/frame", t.elapsed().as_secs_f64() / n as f64 * 1e6);

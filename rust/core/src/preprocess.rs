@@ -197,6 +197,38 @@ fn max_lanes(a: u64, b: u64) -> u64 {
     out
 }
 
+/// `cells[i] = sum of acc[i * fx .. (i + 1) * fx]`; returns the OR of all cells.
+#[inline]
+fn sum_cells(cells: &mut [u64], acc: &[u64], fx: usize) -> u64 {
+    #[inline(always)]
+    fn fixed<const K: usize>(cells: &mut [u64], acc: &[u64]) -> u64 {
+        let mut any = 0;
+        for (d, c) in cells.iter_mut().zip(acc.chunks_exact(K)) {
+            let mut v = 0;
+            for &x in c {
+                v += x;
+            }
+            *d = v;
+            any |= v;
+        }
+        any
+    }
+    match fx {
+        1 => fixed::<1>(cells, acc),
+        2 => fixed::<2>(cells, acc),
+        3 => fixed::<3>(cells, acc),
+        4 => fixed::<4>(cells, acc),
+        _ => {
+            let mut any = 0;
+            for (d, c) in cells.iter_mut().zip(acc.chunks_exact(fx)) {
+                *d = c.iter().sum();
+                any |= *d;
+            }
+            any
+        }
+    }
+}
+
 /// Colour lookup for indexed (palette) frames, learned from the emulator's own RGB screens,
 /// so it is right for NTSC, PAL and SECAM ROMs alike.
 #[derive(Clone, Debug)]
@@ -550,10 +582,7 @@ impl Preprocessor {
                     }
                 }
             }
-            for (d, cell) in self.cells.iter_mut().zip(acc.chunks_exact(fx)) {
-                *d = cell.iter().sum();
-                unknown |= *d;
-            }
+            unknown |= sum_cells(&mut self.cells, acc, fx);
             for ch in 0..c {
                 let (sc, off) = (aff[ch].0 * inv, aff[ch].1);
                 let shift = 16 * ch;
