@@ -235,15 +235,13 @@ fn sum_cells(cells: &mut [u64], acc: &[u64], fx: usize) -> u64 {
 pub struct Palette {
     rgb: [[u8; 3]; 256],
     known: [bool; 256],
-    /// Per index: RGBX bytes packed little-endian, and the gray (luma) byte.
-    lut_rgbx: [u32; 256],
-    lut_gray: [u8; 256],
-    /// 1 for an index not learned yet.
-    unknown: [u8; 256],
     /// Per index, 16-bit lanes packed in a u64: [R, G, B, unknown] and [Y, 0, 0, unknown].
-    /// Sums of up to 257 pixels stay within their lanes (SWAR box filter).
+    /// Sums of up to 257 pixels stay within their lanes (the integer box path).
     packed_rgb: [u64; 256],
     packed_gray: [u64; 256],
+    /// Per index, float [R, G, B, unknown] and [Y, Y, Y, unknown] (the fractional path).
+    float_rgb: Box<[Px; 256]>,
+    float_gray: Box<[Px; 256]>,
 }
 
 impl Default for Palette {
@@ -251,11 +249,10 @@ impl Default for Palette {
         Palette {
             rgb: [[0; 3]; 256],
             known: [false; 256],
-            lut_rgbx: [0; 256],
-            lut_gray: [0; 256],
-            unknown: [1; 256],
             packed_rgb: [UNKNOWN_LANE; 256],
             packed_gray: [UNKNOWN_LANE; 256],
+            float_rgb: Box::new([[0.0, 0.0, 0.0, 1.0]; 256]),
+            float_gray: Box::new([[0.0, 0.0, 0.0, 1.0]; 256]),
         }
     }
 }
@@ -281,11 +278,10 @@ impl Palette {
             } else {
                 self.rgb[k] = c;
                 self.known[k] = true;
-                self.lut_rgbx[k] = u32::from_le_bytes([c[0], c[1], c[2], 0]);
-                self.lut_gray[k] = luma(c[0], c[1], c[2]);
-                self.unknown[k] = 0;
                 self.packed_rgb[k] = pack_rgb(c[0], c[1], c[2]);
                 self.packed_gray[k] = luma(c[0], c[1], c[2]) as u64;
+                self.float_rgb[k] = rgb_px(px, false);
+                self.float_gray[k] = rgb_px(px, true);
             }
         }
         Ok(())
@@ -357,58 +353,100 @@ impl Taps {
     }
 }
 
-/// Write row `y` of the crop as interleaved bytes into `dst` (RGBX words for indexed RGB,
-/// one luma byte per pixel for gray) and return the bytes to accumulate with their lane count.
-/// Sets `*bad` when an index has no known colour.
-#[inline]
-fn row_bytes<'a>(frame: &Frame<'a>, a: usize, b: usize, gray: bool, dst: &'a mut [u32], bad: &mut u8) -> (&'a [u8], usize) {
-    let n = b - a;
-    match *frame {
-        Frame::Rgb(f) if !gray => {
-            for (d, p) in dst[..n].iter_mut().zip(f[a * 3..b * 3].chunks_exact(3)) {
-                *d = u32::from_le_bytes([p[0], p[1], p[2], 0]);
+fn packed_table(pal: &Palette, gray: bool) -> &[u64; 256] {
+    if gray {
+        &pal.packed_gray
+    } else {
+        &pal.packed_rgb
+    }
+}
+
+fn float_table(pal: &Palette, gray: bool) -> &[Px; 256] {
+    if gray {
+        &pal.float_gray
+    } else {
+        &pal.float_rgb
+    }
+}
+
+/// Pixels `span` of a frame (max-pooled with `prev`) as packed lanes into `row` (`+=` if `add`).
+#[inline(always)]
+fn load_packed_row(row: &mut [u64], frame: &Frame, prev: Option<&Frame>, span: (usize, usize), add: bool, gray: bool, pack: impl Fn(&[u8]) -> u64) {
+    let (a, b) = span;
+    match (frame, prev) {
+        (Frame::Indexed(f, pal), None) => {
+            let t = packed_table(pal, gray);
+            if add {
+                for (d, &i) in row.iter_mut().zip(&f[a..b]) {
+                    *d += t[i as usize];
+                }
+            } else {
+                for (d, &i) in row.iter_mut().zip(&f[a..b]) {
+                    *d = t[i as usize];
+                }
             }
-            (&bytes_mut(&mut dst[..n])[..n * 4], 4)
         }
-        Frame::Rgb(f) => {
-            let out = bytes_mut(&mut dst[..n.div_ceil(4)]);
-            for (d, p) in out.iter_mut().zip(f[a * 3..b * 3].chunks_exact(3)) {
-                *d = luma(p[0], p[1], p[2]);
+        (Frame::Rgb(f), None) => {
+            let src = f[a * 3..b * 3].chunks_exact(3);
+            if add {
+                for (d, p) in row.iter_mut().zip(src) {
+                    *d += pack(p);
+                }
+            } else {
+                for (d, p) in row.iter_mut().zip(src) {
+                    *d = pack(p);
+                }
             }
-            (&out[..n], 1)
         }
-        Frame::Indexed(f, pal) if !gray => {
-            let mut u = 0u8;
-            for (d, &i) in dst[..n].iter_mut().zip(&f[a..b]) {
-                *d = pal.lut_rgbx[i as usize];
-                u |= pal.unknown[i as usize];
+        (f, Some(g)) => {
+            let px = |fr: &Frame, x: usize| -> u64 {
+                match fr {
+                    Frame::Indexed(buf, pal) => packed_table(pal, gray)[buf[a + x] as usize],
+                    Frame::Rgb(buf) => pack(&buf[(a + x) * 3..(a + x) * 3 + 3]),
+                }
+            };
+            for (x, d) in row.iter_mut().enumerate() {
+                let v = max_lanes(px(f, x), px(g, x));
+                *d = if add { *d + v } else { v };
             }
-            *bad |= u;
-            (&bytes_mut(&mut dst[..n])[..n * 4], 4)
-        }
-        Frame::Indexed(f, pal) => {
-            let mut u = 0u8;
-            let out = bytes_mut(&mut dst[..n.div_ceil(4)]);
-            for (d, &i) in out.iter_mut().zip(&f[a..b]) {
-                *d = pal.lut_gray[i as usize];
-                u |= pal.unknown[i as usize];
-            }
-            *bad |= u;
-            (&out[..n], 1)
         }
     }
 }
 
-fn bytes_mut(words: &mut [u32]) -> &mut [u8] {
-    // SAFETY: u8 has alignment 1 and every bit pattern is a valid u8; the length covers the words.
-    unsafe { std::slice::from_raw_parts_mut(words.as_mut_ptr() as *mut u8, words.len() * 4) }
+/// A pixel as four float lanes: [R, G, B, unknown] (or [Y, Y, Y, unknown]).
+type Px = [f32; 4];
+
+#[inline(always)]
+fn fma4(acc: &mut Px, w: f32, p: &Px) {
+    for l in 0..4 {
+        acc[l] += w * p[l];
+    }
+}
+
+#[inline(always)]
+fn max4(a: &Px, b: &Px) -> Px {
+    [a[0].max(b[0]), a[1].max(b[1]), a[2].max(b[2]), a[3].max(b[3])]
+}
+
+#[inline(always)]
+fn rgb_px(p: &[u8], gray: bool) -> Px {
+    if gray {
+        let y = luma(p[0], p[1], p[2]) as f32;
+        [y, y, y, 0.0]
+    } else {
+        [p[0] as f32, p[1] as f32, p[2] as f32, 0.0]
+    }
 }
 
 /// Crop + INTER_AREA resize + normalisation into float32 CHW.
 ///
-/// Separable and vertical-first: for each output row, the weighted sum of its source rows is
-/// accumulated as 4-lane pixels (palette lookup or RGB bytes, max-pooled on the fly), then
-/// resampled horizontally, with the normaliser's affine map fused into the write.
+/// When the crop width is a multiple of the output width (every Atari crop of the paper),
+/// columns are summed in integers: one packed u64 per source pixel (four 16-bit lanes), and the
+/// rows too when they divide (160x160 -> 80x80); fractional rows are weighted in floats.
+/// Otherwise each cropped source row is converted once (palette lookup or RGB bytes, max-pooled
+/// on the fly) and resampled horizontally with OpenCV's area weights; output rows are weighted
+/// sums of those rows. Either way the normaliser's affine map is fused into the final write,
+/// and unknown palette colours are caught through a dedicated lane.
 #[derive(Clone, Debug)]
 pub struct Preprocessor {
     cfg: PreprocessConfig,
@@ -416,17 +454,17 @@ pub struct Preprocessor {
     ys: Taps,
     normalizer: Normalizer,
     affine: Option<Vec<(f32, f32)>>,
-    /// Vertical accumulator of one output row, interleaved like the row bytes.
-    acc: Vec<f32>,
-    /// Row byte buffers for the frame and the pooled frame.
-    row: Vec<u32>,
-    row2: Vec<u32>,
-    pooled: Vec<u8>,
-    /// Integer scale factors (rows, columns) when the crop is an exact multiple of the output:
-    /// then cells are plain box sums, done in integers.
-    boxed: Option<(usize, usize)>,
+    /// Integer column factor (crop width a multiple of the output's, cells of <= 257 pixels
+    /// in all), and the row factor when the rows divide as well.
+    packed_cols: Option<usize>,
+    packed_rows: Option<usize>,
+    /// Packed paths: one packed source row, its cell sums, float rows for fractional heights.
     packed: Vec<u64>,
     cells: Vec<u64>,
+    hplanar: Vec<f32>,
+    /// Fractional path: one converted source row, and every source row resampled horizontally.
+    row: Vec<Px>,
+    hrows: Vec<Px>,
 }
 
 impl Preprocessor {
@@ -450,10 +488,11 @@ impl Preprocessor {
             ));
         }
         let (ch, cw) = (bottom - top, right - left);
-        if cfg.out_height == 0 || cfg.out_width == 0 || cfg.out_height > ch || cfg.out_width > cw {
+        let (oh, ow) = (cfg.out_height, cfg.out_width);
+        if oh == 0 || ow == 0 || oh > ch || ow > cw {
             return Err(CoreError::invalid(
                 "size",
-                format!("{}x{}", cfg.out_height, cfg.out_width),
+                format!("{oh}x{ow}"),
                 format!("1..={ch} rows and 1..={cw} columns (area resize only shrinks the {ch}x{cw} crop)"),
             ));
         }
@@ -463,19 +502,21 @@ impl Preprocessor {
                 return Err(CoreError::invalid("normalize stats", format!("{} channels", mean.len()), format!("{c}")));
             }
         }
+        let packed_rows = (ch % oh == 0).then(|| ch / oh);
+        let packed_cols = (cw % ow == 0 && (cw / ow) * packed_rows.unwrap_or(1) <= 257).then(|| cw / ow);
+        let fractional = packed_cols.is_none();
         Ok(Preprocessor {
-            xs: Taps::new(cw, cfg.out_width),
-            ys: Taps::new(ch, cfg.out_height),
+            xs: Taps::new(cw, ow),
+            ys: Taps::new(ch, oh),
             affine: normalizer.affine(c),
             normalizer,
-            acc: vec![0.0; cw * 4],
-            row: vec![0; cw],
-            row2: vec![0; cw],
-            pooled: vec![0; cw * 4],
-            boxed: (ch % cfg.out_height == 0 && cw % cfg.out_width == 0 && (ch / cfg.out_height) * (cw / cfg.out_width) <= 257)
-                .then(|| (ch / cfg.out_height, cw / cfg.out_width)),
-            packed: vec![0; cw],
-            cells: vec![0; cfg.out_width],
+            packed_cols,
+            packed_rows,
+            packed: vec![0; if fractional { 0 } else { cw }],
+            cells: vec![0; if fractional { 0 } else { ow }],
+            hplanar: Vec::new(),
+            row: vec![[0.0; 4]; if fractional { cw } else { 0 }],
+            hrows: vec![[0.0; 4]; if fractional { ch * ow } else { 0 }],
             cfg,
         })
     }
@@ -509,100 +550,156 @@ impl Preprocessor {
         Ok(())
     }
 
-    /// Row `y` of the crop as interleaved bytes (max-pooled with `prev`), with its lane count.
-    #[inline]
-    fn fetch_row<'s>(
-        row: &'s mut [u32],
-        row2: &'s mut [u32],
-        pooled: &'s mut [u8],
-        cfg: &PreprocessConfig,
-        frame: &Frame<'s>,
-        prev: Option<&Frame<'s>>,
-        y: usize,
-        bad: &mut u8,
-    ) -> (&'s [u8], usize) {
-        let Crop { left, right, .. } = cfg.crop;
-        let gray = cfg.color == Color::Gray;
-        let (a, b) = (y * cfg.in_width + left, y * cfg.in_width + right);
-        let (bytes, lanes) = row_bytes(frame, a, b, gray, row, bad);
-        match prev {
-            None => (bytes, lanes),
-            Some(p) => {
-                let (other, _) = row_bytes(p, a, b, gray, row2, bad);
-                let pooled = &mut pooled[..bytes.len()];
-                for ((d, &x), &z) in pooled.iter_mut().zip(bytes).zip(other) {
-                    *d = x.max(z);
-                }
-                (pooled, lanes)
-            }
+    /// Absolute source row `y` (max-pooled with `prev`) as packed 16-bit lanes, stored into
+    /// `self.packed`, or added to it when `add` (summing the rows of a box in integers).
+    fn load_packed(&mut self, frame: &Frame, prev: Option<&Frame>, y: usize, add: bool) {
+        let Crop { left, right, .. } = self.cfg.crop;
+        let span = (y * self.cfg.in_width + left, y * self.cfg.in_width + right);
+        // one instantiation per colour mode keeps the branch out of the pixel loops
+        if self.cfg.color == Color::Gray {
+            load_packed_row(&mut self.packed, frame, prev, span, add, true, |p| luma(p[0], p[1], p[2]) as u64);
+        } else {
+            load_packed_row(&mut self.packed, frame, prev, span, add, false, |p| pack_rgb(p[0], p[1], p[2]));
         }
     }
 
-    /// Integer path: every output pixel is the mean of an `fy x fx` block, summed as packed
-    /// 16-bit lanes (one u64 add per source pixel), then split into planar floats.
-    fn process_boxed(&mut self, frame: &Frame, prev: Option<&Frame>, out: &mut [f32], fy: usize, fx: usize, aff: [(f32, f32); 3]) -> bool {
+    /// Integer-column paths: cells of `fx` columns summed as packed lanes. With an integer row
+    /// factor `fy` the rows are summed in integers too (the paper's 160x160 -> 80x80); otherwise
+    /// each source row's cells become floats and output rows are OpenCV-weighted sums of them.
+    /// Returns true when an unknown palette colour was met.
+    fn process_packed(&mut self, frame: &Frame, prev: Option<&Frame>, out: &mut [f32], fy: Option<usize>, fx: usize, aff: [(f32, f32); 3]) -> bool {
         let c = self.cfg.color.channels();
-        let gray = self.cfg.color == Color::Gray;
-        let Crop { top, left, right, .. } = self.cfg.crop;
-        let iw = self.cfg.in_width;
+        let Crop { top, bottom, .. } = self.cfg.crop;
         let (oh, ow) = (self.cfg.out_height, self.cfg.out_width);
         let plane = oh * ow;
-        let inv = 1.0 / (fy * fx) as f32;
-        let pack = |p: &[u8]| if gray { luma(p[0], p[1], p[2]) as u64 } else { pack_rgb(p[0], p[1], p[2]) };
-        let lut = |pal: &'_ Palette| if gray { pal.packed_gray } else { pal.packed_rgb };
         let mut unknown = 0u64;
-        for oy in 0..oh {
-            let acc = &mut self.packed;
-            acc.iter_mut().for_each(|v| *v = 0);
-            for dy in 0..fy {
-                let y = top + oy * fy + dy;
-                let (a, b) = (y * iw + left, y * iw + right);
-                match (frame, prev) {
-                    (Frame::Indexed(f, pal), None) => {
-                        let t = if gray { &pal.packed_gray } else { &pal.packed_rgb };
-                        for (d, &i) in acc.iter_mut().zip(&f[a..b]) {
-                            *d += t[i as usize];
-                        }
+        match fy {
+            Some(fy) => {
+                let inv = 1.0 / (fy * fx) as f32;
+                for oy in 0..oh {
+                    for dy in 0..fy {
+                        self.load_packed(frame, prev, top + oy * fy + dy, dy > 0);
                     }
-                    (Frame::Rgb(f), None) => {
-                        for (d, p) in acc.iter_mut().zip(f[a * 3..b * 3].chunks_exact(3)) {
-                            *d += pack(p);
-                        }
-                    }
-                    (f, Some(g)) => {
-                        let px = |fr: &Frame, x: usize| -> u64 {
-                            match fr {
-                                Frame::Indexed(buf, pal) => lut(pal)[buf[a + x] as usize],
-                                Frame::Rgb(buf) => pack(&buf[(a + x) * 3..(a + x) * 3 + 3]),
-                            }
-                        };
-                        for (x, d) in acc.iter_mut().enumerate() {
-                            *d += max_lanes(px(f, x), px(g, x));
+                    unknown |= sum_cells(&mut self.cells, &self.packed, fx);
+                    let total = &self.cells;
+                    for ch in 0..c {
+                        let (sc, off) = (aff[ch].0 * inv, aff[ch].1);
+                        let shift = 16 * ch;
+                        let dst = &mut out[ch * plane + oy * ow..ch * plane + (oy + 1) * ow];
+                        for (d, &v) in dst.iter_mut().zip(total) {
+                            *d = (((v >> shift) & 0xffff) as i32) as f32 * sc + off;
                         }
                     }
                 }
             }
-            unknown |= sum_cells(&mut self.cells, acc, fx);
-            for ch in 0..c {
-                let (sc, off) = (aff[ch].0 * inv, aff[ch].1);
-                let shift = 16 * ch;
-                let dst = &mut out[ch * plane + oy * ow..ch * plane + (oy + 1) * ow];
-                for (d, &v) in dst.iter_mut().zip(&self.cells) {
-                    *d = (((v >> shift) & 0xffff) as i32) as f32 * sc + off;
+            None => {
+                let ch_rows = bottom - top;
+                let inv = 1.0 / fx as f32;
+                // planar [channel][source row][column] of horizontally averaged rows
+                let mut hrows = std::mem::take(&mut self.hplanar);
+                hrows.resize(c * ch_rows * ow, 0.0);
+                for sy in 0..ch_rows {
+                    self.load_packed(frame, prev, top + sy, false);
+                    unknown |= sum_cells(&mut self.cells, &self.packed, fx);
+                    for ch in 0..c {
+                        let shift = 16 * ch;
+                        let dst = &mut hrows[(ch * ch_rows + sy) * ow..(ch * ch_rows + sy + 1) * ow];
+                        for (d, &v) in dst.iter_mut().zip(&self.cells) {
+                            *d = (((v >> shift) & 0xffff) as i32) as f32 * inv;
+                        }
+                    }
                 }
+                let yk = self.ys.width;
+                for ch in 0..c {
+                    let (sc, off) = aff[ch];
+                    let src = &hrows[ch * ch_rows * ow..(ch + 1) * ch_rows * ow];
+                    for oy in 0..oh {
+                        let (s0, ws) = (self.ys.starts[oy], &self.ys.weights[oy * yk..(oy + 1) * yk]);
+                        let dst = &mut out[ch * plane + oy * ow..ch * plane + (oy + 1) * ow];
+                        dst.iter_mut().for_each(|d| *d = 0.0);
+                        for (k, &w) in ws.iter().enumerate() {
+                            if w != 0.0 {
+                                for (d, &v) in dst.iter_mut().zip(&src[(s0 + k) * ow..(s0 + k + 1) * ow]) {
+                                    *d += w * v;
+                                }
+                            }
+                        }
+                        dst.iter_mut().for_each(|d| *d = *d * sc + off);
+                    }
+                }
+                self.hplanar = hrows;
             }
         }
         unknown >> 48 != 0
     }
 
-    /// `acc += w * row y` of the crop (max-pooled with `prev`); returns the lane count.
-    #[inline]
-    fn accumulate(&mut self, frame: &Frame, prev: Option<&Frame>, y: usize, w: f32, bad: &mut u8) -> usize {
-        let (bytes, lanes) = Self::fetch_row(&mut self.row, &mut self.row2, &mut self.pooled, &self.cfg, frame, prev, y, bad);
-        for (acc, &v) in self.acc.iter_mut().zip(bytes) {
-            *acc += w * v as f32;
+    /// Fractional path: horizontal pass over each cropped source row once, then vertical sums.
+    fn process_fractional(&mut self, frame: &Frame, prev: Option<&Frame>, out: &mut [f32], aff: [(f32, f32); 3]) -> bool {
+        let c = self.cfg.color.channels();
+        let gray = self.cfg.color == Color::Gray;
+        let Crop { top, bottom, left, right } = self.cfg.crop;
+        let iw = self.cfg.in_width;
+        let (oh, ow) = (self.cfg.out_height, self.cfg.out_width);
+        let plane = oh * ow;
+        let xk = self.xs.width;
+        for sy in 0..bottom - top {
+            let y = top + sy;
+            let (a, b) = (y * iw + left, y * iw + right);
+            let row = &mut self.row;
+            match (frame, prev) {
+                (Frame::Indexed(f, pal), None) => {
+                    let t = float_table(pal, gray);
+                    for (d, &i) in row.iter_mut().zip(&f[a..b]) {
+                        *d = t[i as usize];
+                    }
+                }
+                (Frame::Rgb(f), None) => {
+                    for (d, p) in row.iter_mut().zip(f[a * 3..b * 3].chunks_exact(3)) {
+                        *d = rgb_px(p, gray);
+                    }
+                }
+                (f, Some(g)) => {
+                    let px = |fr: &Frame, x: usize| -> Px {
+                        match fr {
+                            Frame::Indexed(buf, pal) => float_table(pal, gray)[buf[a + x] as usize],
+                            Frame::Rgb(buf) => rgb_px(&buf[(a + x) * 3..(a + x) * 3 + 3], gray),
+                        }
+                    };
+                    for (x, d) in row.iter_mut().enumerate() {
+                        *d = max4(&px(f, x), &px(g, x));
+                    }
+                }
+            }
+            let hrow = &mut self.hrows[sy * ow..(sy + 1) * ow];
+            for (ox, h) in hrow.iter_mut().enumerate() {
+                let (sx, ws) = (self.xs.starts[ox], &self.xs.weights[ox * xk..(ox + 1) * xk]);
+                let mut v = [0.0f32; 4];
+                for (k, &w) in ws.iter().enumerate() {
+                    fma4(&mut v, w, &row[sx + k]);
+                }
+                *h = v;
+            }
         }
-        lanes
+        let mut unknown = 0.0f32;
+        let mut acc = vec![[0.0f32; 4]; ow];
+        for oy in 0..oh {
+            acc.iter_mut().for_each(|v| *v = [0.0; 4]);
+            let (s0, ws) = self.ys.of(oy);
+            for (k, &w) in ws.iter().enumerate() {
+                if w != 0.0 {
+                    for (d, h) in acc.iter_mut().zip(&self.hrows[(s0 + k) * ow..(s0 + k + 1) * ow]) {
+                        fma4(d, w, h);
+                    }
+                }
+            }
+            for (ox, v) in acc.iter().enumerate() {
+                unknown += v[3];
+                for ch in 0..c {
+                    out[ch * plane + oy * ow + ox] = v[ch] * aff[ch].0 + aff[ch].1;
+                }
+            }
+        }
+        unknown != 0.0
     }
 
     /// Run the pipeline on `frame` (max-pooled with `prev` when given) into `out` (CHW float32).
@@ -614,65 +711,19 @@ impl Preprocessor {
         if out.len() != self.out_len() {
             return Err(CoreError::Shape { what: "output", got: out.len(), expected: self.out_len() });
         }
-        let c = self.cfg.color.channels();
-        let top = self.cfg.crop.top;
-        let (oh, ow) = (self.cfg.out_height, self.cfg.out_width);
-        let plane = oh * ow;
         let aff: [(f32, f32); 3] = match &self.affine {
             Some(v) => std::array::from_fn(|i| v[i.min(v.len() - 1)]),
             None => [(1.0 / 255.0, 0.0); 3],
         };
-        if let Some((fy, fx)) = self.boxed {
-            if self.process_boxed(&frame, prev.as_ref(), out, fy, fx, aff) {
-                return Err(CoreError::UnknownColour);
-            }
-            if self.affine.is_none() {
-                self.normalizer.apply_unit(out, c);
-            }
-            return Ok(());
-        }
-        let mut bad = 0u8;
-        let mut lanes = c;
-        for oy in 0..oh {
-            self.acc.iter_mut().for_each(|v| *v = 0.0);
-            let (s0, _) = self.ys.of(oy);
-            for k in 0..self.ys.width {
-                let w = self.ys.weights[oy * self.ys.width + k];
-                if w != 0.0 {
-                    lanes = self.accumulate(&frame, prev.as_ref(), top + s0 + k, w, &mut bad);
-                }
-            }
-            let xw = self.xs.width;
-            if lanes == 4 {
-                for ox in 0..ow {
-                    let sx = self.xs.starts[ox];
-                    let mut v = [0.0f32; 4];
-                    for (k, &w) in self.xs.weights[ox * xw..(ox + 1) * xw].iter().enumerate() {
-                        let p = &self.acc[(sx + k) * 4..(sx + k) * 4 + 4];
-                        for l in 0..4 {
-                            v[l] += w * p[l];
-                        }
-                    }
-                    for ch in 0..c {
-                        out[ch * plane + oy * ow + ox] = v[ch] * aff[ch].0 + aff[ch].1;
-                    }
-                }
-            } else {
-                let (sc, off) = aff[0];
-                let dst = &mut out[oy * ow..(oy + 1) * ow];
-                for (ox, d) in dst.iter_mut().enumerate() {
-                    let sx = self.xs.starts[ox];
-                    let ws = &self.xs.weights[ox * xw..(ox + 1) * xw];
-                    let v: f32 = ws.iter().zip(&self.acc[sx..sx + xw]).map(|(w, a)| w * a).sum();
-                    *d = v * sc + off;
-                }
-            }
-        }
-        if bad != 0 {
+        let unknown = match self.packed_cols {
+            Some(fx) => self.process_packed(&frame, prev.as_ref(), out, self.packed_rows, fx, aff),
+            None => self.process_fractional(&frame, prev.as_ref(), out, aff),
+        };
+        if unknown {
             return Err(CoreError::UnknownColour);
         }
         if self.affine.is_none() {
-            self.normalizer.apply_unit(out, c);
+            self.normalizer.apply_unit(out, self.cfg.color.channels());
         }
         Ok(())
     }
@@ -822,5 +873,62 @@ mod tests {
         assert!(Normalizer::running(1.0).is_err());
         n.reset();
         assert!(matches!(n, Normalizer::Running { count: 0, .. }));
+    }
+
+    /// Straightforward 2-D area resize with the same taps, as the test's reference.
+    fn naive(img: &[u8], h: usize, w: usize, crop: Crop, oh: usize, ow: usize, gray: bool, prev: Option<&[u8]>) -> Vec<f32> {
+        let _ = h;
+        let ys = AreaAxis::new(crop.bottom - crop.top, oh);
+        let xs = AreaAxis::new(crop.right - crop.left, ow);
+        let c = if gray { 1 } else { 3 };
+        let mut out = vec![0.0f32; c * oh * ow];
+        let px = |y: usize, x: usize, ch: usize| -> f64 {
+            let at = |buf: &[u8]| -> f64 {
+                let p = &buf[(y * w + x) * 3..(y * w + x) * 3 + 3];
+                if gray { luma(p[0], p[1], p[2]) as f64 } else { p[ch] as f64 }
+            };
+            prev.map_or(at(img), |q| at(img).max(at(q)))
+        };
+        for oy in 0..oh {
+            for ox in 0..ow {
+                for ch in 0..c {
+                    let mut v = 0.0;
+                    for &(sy, wy) in ys.taps_of(oy) {
+                        for &(sx, wx) in xs.taps_of(ox) {
+                            v += wy as f64 * wx as f64 * px(crop.top + sy, crop.left + sx, ch);
+                        }
+                    }
+                    out[ch * oh * ow + oy * ow + ox] = (v / 255.0) as f32;
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn every_path_matches_the_naive_area_resize() {
+        let (h, w) = (210, 160);
+        let img: Vec<u8> = (0..h * w * 3).map(|i| ((i * 2654435761usize) >> 13) as u8).collect();
+        let img2: Vec<u8> = (0..h * w * 3).map(|i| ((i * 40503usize) >> 7) as u8).collect();
+        let cases = [
+            (Crop { top: 30, bottom: 190, left: 0, right: 160 }, 80, 80), // integer rows and columns
+            (Crop { top: 12, bottom: 200, left: 0, right: 160 }, 80, 80), // fractional rows
+            (Crop { top: 0, bottom: 84, left: 0, right: 96 }, 80, 80),    // fractional both (CarRacing)
+            (Crop { top: 5, bottom: 205, left: 3, right: 158 }, 50, 31),  // odd window
+        ];
+        for (crop, oh, ow) in cases {
+            for color in [Color::Rgb, Color::Gray] {
+                for pool in [false, true] {
+                    let cfg = PreprocessConfig { in_height: h, in_width: w, crop, out_height: oh, out_width: ow, color };
+                    let mut p = Preprocessor::new(cfg, Normalizer::None).unwrap();
+                    let mut out = vec![0.0; p.out_len()];
+                    let prev = pool.then_some(Frame::Rgb(&img2));
+                    p.process(Frame::Rgb(&img), prev, &mut out).unwrap();
+                    let want = naive(&img, h, w, crop, oh, ow, color == Color::Gray, pool.then_some(&img2[..]));
+                    let worst = out.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+                    assert!(worst < 1e-4, "{crop:?} {color:?} pool={pool}: {worst}");
+                }
+            }
+        }
     }
 }
