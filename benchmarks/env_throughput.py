@@ -65,9 +65,10 @@ def raw_ale(args: Args) -> Callable[[], float]:
     ale.loadROM(roms.get_rom_path(args.game))
     actions = ale.getMinimalActionSet()
     screen = np.zeros((210, 160, 3), np.uint8)
-    rng = np.random.default_rng(args.seed)
 
     def run() -> float:
+        ale.reset_game()
+        rng = np.random.default_rng(args.seed)
         frames = 0
         t = time.perf_counter()
         for _ in range(args.steps):
@@ -85,11 +86,11 @@ def raw_ale(args: Args) -> Callable[[], float]:
 
 def saac_env(args: Args) -> Callable[[], float]:
     env = gym.make(f"saac/{rom_id_to_name(args.game)}-v0")
-    env.reset(seed=args.seed)
-    rng = np.random.default_rng(args.seed)
     n = env.action_space.n
 
     def run() -> float:
+        env.reset(seed=args.seed)
+        rng = np.random.default_rng(args.seed)
         frames = 0
         t = time.perf_counter()
         for _ in range(args.steps):
@@ -124,10 +125,11 @@ class PythonPipeline:
 
 def python_pipeline(args: Args) -> Callable[[], float]:
     p = PythonPipeline(args.game, args.seed)
-    rng = np.random.default_rng(args.seed)
     n = p.env.action_space.n
 
     def run() -> float:
+        p.obs(p.env.reset(seed=args.seed)[0])
+        rng = np.random.default_rng(args.seed)
         frames = 0
         t = time.perf_counter()
         for _ in range(args.steps):
@@ -146,11 +148,11 @@ def vector_env(args: Args) -> Callable[[], float]:
     from ale_py.vector_env import AtariVectorEnv
 
     env = AtariVectorEnv(args.game, num_envs=1, frameskip=3, num_threads=1, noop_max=0, stack_num=1)
-    env.reset(seed=args.seed)
-    rng = np.random.default_rng(args.seed)
     n = env.single_action_space.n
 
     def run() -> float:
+        env.reset(seed=args.seed)
+        rng = np.random.default_rng(args.seed)
         t = time.perf_counter()
         for _ in range(args.steps):
             env.step(rng.integers(n, size=1))
@@ -159,12 +161,24 @@ def vector_env(args: Args) -> Callable[[], float]:
     return run
 
 
-def kernel_rows(args: Args) -> tuple[float, float]:
-    """Microseconds per frame: saac's kernel vs cv2 + numpy, same crop and fixed normalisation."""
-    ale = AtariEnv(args.game, frameskip=4, repeat_action_probability=0.0, obs_type="rgb")
-    frames = [ale.reset(seed=args.seed)[0]]
-    for _ in range(63):
-        frames.append(ale.step(int(ale.action_space.sample()))[0])
+def kernel_rows(args: Args) -> tuple[float, float, float]:
+    """Microseconds per frame, same screens, crop and fixed normalisation: saac's kernel on the
+    emulator's palette indices (what the env does), on RGB frames (what CropResize does), and
+    cv2 + numpy on the RGB frames."""
+    ale = ALEInterface()
+    ale.setLoggerMode(LoggerMode.Error)
+    ale.setInt("random_seed", args.seed)
+    ale.loadROM(roms.get_rom_path(args.game))
+    actions = ale.getMinimalActionSet()
+    rng = np.random.default_rng(args.seed)
+    palette = _core.Palette()
+    indexed, rgbs = [], []
+    for _ in range(64):
+        for _ in range(4):
+            ale.act(actions[rng.integers(len(actions))])
+        indexed.append(ale.getScreen())
+        rgbs.append(ale.getScreenRGB())
+        palette.learn(indexed[-1], rgbs[-1])
     top, bottom = facts(args.game).rows
     mean = np.array(facts("seaquest").mean, np.float32)
     std = np.array(facts("seaquest").std, np.float32)
@@ -174,17 +188,23 @@ def kernel_rows(args: Args) -> tuple[float, float]:
         x = cv2.resize(f[top:bottom], (80, 80), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
         return np.ascontiguousarray(((x - mean) / std).transpose(2, 0, 1))
 
-    def per_frame(fn: Callable[[np.ndarray], np.ndarray]) -> float:
+    def per_frame(fn: Callable[[int], np.ndarray]) -> float:
         best = np.inf
         for _ in range(args.rounds):
             t = time.perf_counter()
             for i in range(args.kernel_frames):
-                fn(frames[i % len(frames)])
+                fn(i % len(rgbs))
             best = min(best, (time.perf_counter() - t) / args.kernel_frames * 1e6)
         return best
 
-    np.testing.assert_allclose(pre(frames[5]), cv2_numpy(frames[5]), atol=1.0 / 255 / std.min())
-    return per_frame(pre), per_frame(cv2_numpy)
+    tol = 1.0 / 255 / std.min()  # one grey level
+    np.testing.assert_allclose(pre(rgbs[5]), cv2_numpy(rgbs[5]), atol=tol)
+    np.testing.assert_allclose(pre.process_indexed(indexed[5], palette), cv2_numpy(rgbs[5]), atol=tol)
+    return (
+        per_frame(lambda i: pre.process_indexed(indexed[i], palette)),
+        per_frame(lambda i: pre(rgbs[i])),
+        per_frame(lambda i: cv2_numpy(rgbs[i])),
+    )
 
 
 def subproc_rows(args: Args) -> tuple[float, float]:
@@ -227,13 +247,14 @@ def main() -> None:
     print(f"{'row':<44} {'frames/s':>10} {'vs (a)':>8}")
     for k, v in best.items():
         print(f"{k:<44} {v:>10.0f} {v / a:>8.2f}")
-    k_us, cv_us = kernel_rows(args)
+    k_us, k_rgb_us, cv_us = kernel_rows(args)
     one, two = subproc_rows(args)
     print(f"\n{'ratio':<44} {'measured':>10} {'goal':>8}")
     for name, value, goal in [
         ("(b) / (a)  saac vs the emulator's limit", b / a, 0.95),
         ("(b) / (c)  saac vs the Python pipeline", b / c, 1.3),
-        (f"kernel {k_us:.1f} us vs cv2+numpy {cv_us:.1f} us per frame", cv_us / k_us, 3.0),
+        (f"kernel on ALE indices {k_us:.1f} us vs cv2+numpy {cv_us:.1f} us", cv_us / k_us, 3.0),
+        (f"kernel on RGB frames {k_rgb_us:.1f} us vs cv2+numpy {cv_us:.1f} us", cv_us / k_rgb_us, 3.0),
         (f"SubprocVecEnv 2 workers {two:.0f} vs 1 worker {one:.0f} f/s", two / one, 1.8),
     ]:
         mark = "ok" if value >= goal else "MISSED"

@@ -122,6 +122,38 @@ impl FramePreprocessor {
         Ok(out)
     }
 
+    /// Process one indexed frame (H, W) uint8 of palette indices, coloured through `palette`
+    /// (ALE's `getScreen` output and a palette learned from `getScreenRGB`).
+    fn process_indexed<'py>(
+        &mut self,
+        py: Python<'py>,
+        indices: PyReadonlyArray2<'py, u8>,
+        palette: &ScreenPalette,
+    ) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        let cfg = self.pre.config();
+        if indices.shape() != [cfg.in_height, cfg.in_width] {
+            return Err(PyValueError::new_err(format!(
+                "invalid indices: shape {:?}; allowed: ({}, {}) uint8",
+                indices.shape(),
+                cfg.in_height,
+                cfg.in_width
+            )));
+        }
+        let src = indices.as_slice()?;
+        let (c, h, w) = (cfg.color.channels(), cfg.out_height, cfg.out_width);
+        let out = PyArray3::<f32>::zeros(py, [c, h, w], false);
+        {
+            let mut rw = out.readwrite();
+            let dst = rw.as_slice_mut()?;
+            let (pre, pal) = (&mut self.pre, &palette.0);
+            py.detach(|| pre.process(Frame::Indexed(src, pal), None, dst)).map_err(|e| match e {
+                CoreError::UnknownColour => PyValueError::new_err("invalid indices: a colour index the palette has not learned"),
+                e => to_py(e),
+            })?;
+        }
+        Ok(out)
+    }
+
     /// Running normaliser state (mean, std, count) before bias correction, or None.
     #[getter]
     fn running_stats(&self) -> Option<(f64, f64, u64)> {
@@ -130,6 +162,33 @@ impl FramePreprocessor {
 
     fn reset_stats(&mut self) {
         self.pre.normalizer_mut().reset()
+    }
+}
+
+/// Palette-index -> RGB table learned from pairs of screens (`getScreen`, `getScreenRGB`).
+#[pyclass(module = "saac._core", name = "Palette")]
+struct ScreenPalette(Palette);
+
+#[pymethods]
+impl ScreenPalette {
+    #[new]
+    fn new() -> Self {
+        ScreenPalette(Palette::default())
+    }
+
+    /// Learn from an indexed screen (H, W) and the RGB screen (H, W, 3) of the same frame.
+    fn learn(&mut self, indices: PyReadonlyArray2<'_, u8>, rgb: PyReadonlyArray3<'_, u8>) -> PyResult<()> {
+        let (h, w) = (indices.shape()[0], indices.shape()[1]);
+        if rgb.shape() != [h, w, 3] {
+            return Err(PyValueError::new_err(format!("invalid rgb: shape {:?}; allowed: ({h}, {w}, 3)", rgb.shape())));
+        }
+        let idx: Vec<u8> = indices.as_array().iter().copied().collect();
+        let px: Vec<u8> = rgb.as_array().iter().copied().collect();
+        self.0.learn(&idx, &px).map_err(to_py)
+    }
+
+    fn __contains__(&self, index: u8) -> bool {
+        self.0.is_known(index)
     }
 }
 
@@ -440,6 +499,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<FramePreprocessor>()?;
     m.add_class::<PyNormalizer>()?;
     m.add_class::<ActionTable>()?;
+    m.add_class::<ScreenPalette>()?;
     m.add_class::<AtariCore>()?;
     m.add_function(wrap_pyfunction!(gaussian_activation, m)?)?;
     Ok(())

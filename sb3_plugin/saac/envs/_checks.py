@@ -90,8 +90,9 @@ def discrete_action(action: Any, space: gym.spaces.Discrete) -> int:
     if isinstance(action, (bool, np.bool_)) or not isinstance(action, (numbers.Integral, np.integer)):
         raise TypeError(f"action must be an integer in the action space {space}, got {action!r} of type {type(action).__name__}")
     a = int(action)
-    if not space.contains(a):
-        raise ValueError(f"action {a} is outside the action space {space} (allowed: 0..{int(space.n) - 1})")
+    start = int(space.start)
+    if not start <= a < start + int(space.n):
+        raise ValueError(f"action {a} is outside the action space {space} (allowed: {start}..{start + int(space.n) - 1})")
     return a
 
 
