@@ -1,43 +1,329 @@
-//! Stochastic activation units on `tch` (paper section 4.1). They operate on tensors shared
-//! with PyTorch, so autograd runs through them and noise comes from torch's own generator.
+//! Stochastic activation units on `tch` (paper section 4.1), plus the NoisyNet rival.
+//!
+//! They operate on tensors shared with PyTorch (no copies): autograd runs through them in
+//! torch's own engine and noise comes from torch's default generator, so `torch.manual_seed`
+//! controls it. Every unit also accepts its noise explicitly, to replay a rollout's samples.
 
-use tch::Tensor;
+use tch::{Kind, Tensor};
 
 use crate::error::{CoreError, Result};
 
-/// The stochastic channel of an SA unit: `z = mu + sigma * eps`, `eps ~ N(0, I)`
-/// drawn from torch's default generator unless `eps` is given (to replay a rollout's noise).
+/// The non-linearity the heads read (`act(cat[x, z])`); the paper's code uses leaky ReLU.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Activation {
+    LeakyRelu,
+    Relu,
+    Tanh,
+    Identity,
+    /// Concatenated ReLU, `cat[relu(v), relu(-v)]` (doubles the width).
+    CRelu,
+}
+
+impl Activation {
+    pub fn parse(s: &str) -> Result<Self> {
+        Ok(match s {
+            "leaky_relu" => Activation::LeakyRelu,
+            "relu" => Activation::Relu,
+            "tanh" => Activation::Tanh,
+            "identity" => Activation::Identity,
+            "crelu" => Activation::CRelu,
+            _ => return Err(CoreError::invalid("activation", format!("{s:?}"), "'leaky_relu', 'relu', 'tanh', 'identity', 'crelu'")),
+        })
+    }
+
+    pub fn apply(self, v: &Tensor) -> Result<Tensor> {
+        Ok(match self {
+            Activation::LeakyRelu => v.f_leaky_relu()?,
+            Activation::Relu => v.f_relu()?,
+            Activation::Tanh => v.f_tanh()?,
+            Activation::Identity => v.shallow_clone(),
+            Activation::CRelu => crelu(v)?,
+        })
+    }
+}
+
+/// Which channels of the shared layer carry noise.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NoiseMode {
+    /// The deterministic twin: `z = mu` (A3C-LSTM).
+    None,
+    /// SA3C: `x` deterministic, `z = mu + sigma * eps`.
+    Half,
+    /// FSA3C: both channels noisy.
+    Full,
+}
+
+impl NoiseMode {
+    pub fn parse(s: &str) -> Result<Self> {
+        Ok(match s {
+            "none" => NoiseMode::None,
+            "half" => NoiseMode::Half,
+            "full" => NoiseMode::Full,
+            _ => return Err(CoreError::invalid("stochastic", format!("{s:?}"), "'half', 'full' or 'none'")),
+        })
+    }
+}
+
+/// CReLU: `cat[relu(v), relu(-v)]` along the last dimension.
+pub fn crelu(v: &Tensor) -> Result<Tensor> {
+    Ok(Tensor::f_cat(&[v.f_relu()?, v.f_neg()?.f_relu()?], -1)?)
+}
+
+fn check_sigma(sigma: f64) -> Result<()> {
+    if !(sigma > 0.0 && sigma.is_finite()) {
+        return Err(CoreError::invalid("sigma", sigma, "a finite number > 0"));
+    }
+    Ok(())
+}
+
+fn check_shape(name: &'static str, t: &Tensor, want: &[i64]) -> Result<()> {
+    if t.size() != want {
+        return Err(CoreError::invalid(name, format!("shape {:?}", t.size()), format!("shape {want:?}")));
+    }
+    Ok(())
+}
+
+/// Noise of `shape`: the given tensor (checked) or a fresh N(0, I) draw like `like`.
+fn noise(eps: Option<&Tensor>, shape: &[i64], like: &Tensor) -> Result<Tensor> {
+    match eps {
+        Some(e) => {
+            check_shape("eps", e, shape)?;
+            Ok(e.shallow_clone())
+        }
+        None => Ok(Tensor::f_randn(shape, (like.kind(), like.device()))?),
+    }
+}
+
+/// The stochastic channel alone, `z = mu + sigma * eps`.
 pub fn gaussian_activation(mu: &Tensor, sigma: f64, eps: Option<&Tensor>) -> Result<Tensor> {
     if !(sigma >= 0.0 && sigma.is_finite()) {
         return Err(CoreError::invalid("sigma", sigma, "a finite number >= 0"));
     }
-    let noise = match eps {
-        Some(e) => {
-            if e.size() != mu.size() {
-                return Err(CoreError::invalid("eps", format!("shape {:?}", e.size()), format!("shape {:?}", mu.size())));
-            }
-            e.shallow_clone()
+    let e = noise(eps, &mu.size(), mu)?;
+    Ok(mu.f_add(&e.f_mul_scalar(sigma)?)?)
+}
+
+/// Output of the SA layer.
+pub struct SaOutput {
+    /// `act(cat[x, z])`, shape `(B, dx + dz)` (or `(N, B, ...)` with `n_samples`).
+    pub out: Tensor,
+    /// The pre-noise means, `cat[x, mu]`.
+    pub mean: Tensor,
+    /// The noise used (empty for `NoiseMode::None`), to replay.
+    pub eps: Tensor,
+}
+
+/// The SA layer (Algorithm 1): `x = W_x h + b_x`, `mu = W_mu h + b_mu`,
+/// `z = mu + sigma * eps` (and `x + sigma * eps_x` in `Full` mode), output `act(cat[x, z])`.
+/// With `n_samples = Some(n)` the noise has a leading sample axis and `h` is used once.
+#[allow(clippy::too_many_arguments)]
+pub fn stochastic_activation(
+    h: &Tensor,
+    w_x: &Tensor,
+    b_x: &Tensor,
+    w_mu: &Tensor,
+    b_mu: &Tensor,
+    sigma: f64,
+    mode: NoiseMode,
+    act: Activation,
+    eps: Option<&Tensor>,
+    n_samples: Option<i64>,
+) -> Result<SaOutput> {
+    check_sigma(sigma)?;
+    if let Some(n) = n_samples {
+        if n < 1 {
+            return Err(CoreError::invalid("n_samples", n, "an integer >= 1"));
         }
-        None => mu.f_randn_like()?,
+    }
+    let x = h.f_linear(w_x, Some(b_x))?;
+    let mu = h.f_linear(w_mu, Some(b_mu))?;
+    let mean = Tensor::f_cat(&[&x, &mu], -1)?;
+    let lead = |t: &Tensor| -> Result<Tensor> {
+        Ok(match n_samples {
+            Some(n) => {
+                let mut s = vec![n];
+                s.extend(t.size());
+                t.f_unsqueeze(0)?.f_expand(s, false)?
+            }
+            None => t.shallow_clone(),
+        })
     };
-    Ok(mu.f_add(&noise.f_mul_scalar(sigma)?)?)
+    let shape_of = |t: &Tensor| -> Vec<i64> {
+        let mut s: Vec<i64> = n_samples.into_iter().collect();
+        s.extend(t.size());
+        s
+    };
+    let (pre, eps) = match mode {
+        NoiseMode::None => {
+            if eps.is_some() {
+                return Err(CoreError::invalid("eps", "noise given", "no noise for stochastic='none'"));
+            }
+            (lead(&mean)?, Tensor::f_empty([0], (h.kind(), h.device()))?)
+        }
+        NoiseMode::Half => {
+            let e = noise(eps, &shape_of(&mu), &mu)?;
+            let z = lead(&mu)?.f_add(&e.f_mul_scalar(sigma)?)?;
+            (Tensor::f_cat(&[lead(&x)?, z], -1)?, e)
+        }
+        NoiseMode::Full => {
+            let e = noise(eps, &shape_of(&mean), &mean)?;
+            (lead(&mean)?.f_add(&e.f_mul_scalar(sigma)?)?, e)
+        }
+    };
+    Ok(SaOutput { out: act.apply(&pre)?, mean, eps })
+}
+
+/// Output of the hierarchical-prior layer.
+pub struct HpOutput {
+    pub out: Tensor,
+    /// The sample `z_t`, to be the next step's `z_{t-1}`.
+    pub z: Tensor,
+    /// KL(q(z_t | h_t) || N(f_p(z_{t-1}), sigma_p^2)) per sample, summed over units.
+    pub kl: Tensor,
+    pub eps: Tensor,
+}
+
+/// HPA3C's layer (section 4.1): learned `log var_t = clamp(W_v h + b_v)`, `z = mu + exp(log var / 2) * eps`,
+/// prior `N(W_p g(z_{t-1}) + b_p, exp(prior_logvar))` with `g` identity or CReLU, and the analytic
+/// Gaussian KL `0.5 * sum(prior_logvar - logvar + (var + (mu - mu_p)^2) / var_p - 1)`.
+#[allow(clippy::too_many_arguments)]
+pub fn hierarchical_prior(
+    h: &Tensor,
+    w_x: &Tensor,
+    b_x: &Tensor,
+    w_mu: &Tensor,
+    b_mu: &Tensor,
+    w_lv: &Tensor,
+    b_lv: &Tensor,
+    z_prev: &Tensor,
+    w_p: &Tensor,
+    b_p: &Tensor,
+    prior_logvar: f64,
+    logvar_range: (f64, f64),
+    crelu_prior: bool,
+    act: Activation,
+    eps: Option<&Tensor>,
+) -> Result<HpOutput> {
+    let (lo, hi) = logvar_range;
+    if !(lo < hi && lo.is_finite() && hi.is_finite()) {
+        return Err(CoreError::invalid("logvar_range", format!("({lo}, {hi})"), "finite (low, high) with low < high"));
+    }
+    if !prior_logvar.is_finite() {
+        return Err(CoreError::invalid("prior_logvar", prior_logvar, "a finite number"));
+    }
+    let x = h.f_linear(w_x, Some(b_x))?;
+    let mu = h.f_linear(w_mu, Some(b_mu))?;
+    let logvar = h.f_linear(w_lv, Some(b_lv))?.f_clamp(lo, hi)?;
+    let e = noise(eps, &mu.size(), &mu)?;
+    let z = mu.f_add(&logvar.f_mul_scalar(0.5)?.f_exp()?.f_mul(&e)?)?;
+    check_shape("z_prev", z_prev, &mu.size())?;
+    let prior_in = if crelu_prior { crelu(z_prev)? } else { z_prev.shallow_clone() };
+    let mu_p = prior_in.f_linear(w_p, Some(b_p))?;
+    let inv_var_p = (-prior_logvar).exp();
+    let kl = logvar
+        .f_neg()?
+        .f_add_scalar(prior_logvar - 1.0)?
+        .f_add(&logvar.f_exp()?.f_add(&mu.f_sub(&mu_p)?.f_square()?)?.f_mul_scalar(inv_var_p)?)?
+        .f_sum_dim_intlist(-1, false, None::<Kind>)?
+        .f_mul_scalar(0.5)?;
+    let out = act.apply(&Tensor::f_cat(&[&x, &z], -1)?)?;
+    Ok(HpOutput { out, z, kl, eps: e })
+}
+
+/// NoisyNet's linear layer: `y = (mu_w + sigma_w * eps_w) x + mu_b + sigma_b * eps_b`.
+pub fn noisy_linear(x: &Tensor, mu_w: &Tensor, sigma_w: &Tensor, mu_b: &Tensor, sigma_b: &Tensor, eps_w: &Tensor, eps_b: &Tensor) -> Result<Tensor> {
+    check_shape("eps_w", eps_w, &mu_w.size())?;
+    check_shape("eps_b", eps_b, &mu_b.size())?;
+    let w = mu_w.f_add(&sigma_w.f_mul(eps_w)?)?;
+    let b = mu_b.f_add(&sigma_b.f_mul(eps_b)?)?;
+    Ok(x.f_linear(&w, Some(&b))?)
+}
+
+/// Fresh NoisyNet noise for an `(out, in)` layer: independent N(0, 1) per weight, or
+/// factorised `eps_w = f(e_out) f(e_in)^T`, `eps_b = f(e_out)` with `f(e) = sgn(e) sqrt(|e|)`.
+pub fn noisy_noise(out_features: i64, in_features: i64, factorised: bool, like: &Tensor) -> Result<(Tensor, Tensor)> {
+    let opts = (like.kind(), like.device());
+    if factorised {
+        let f = |t: Tensor| -> Result<Tensor> { Ok(t.f_sign()?.f_mul(&t.f_abs()?.f_sqrt()?)?) };
+        let e_in = f(Tensor::f_randn([in_features], opts)?)?;
+        let e_out = f(Tensor::f_randn([out_features], opts)?)?;
+        Ok((e_out.f_outer(&e_in)?, e_out))
+    } else {
+        Ok((Tensor::f_randn([out_features, in_features], opts)?, Tensor::f_randn([out_features], opts)?))
+    }
+}
+
+/// Bernoulli dropout as a stochastic unit (the appendix's variant): `x * m / (1 - p)`,
+/// `m ~ Bernoulli(1 - p)` unless given.
+pub fn bernoulli_dropout(x: &Tensor, p: f64, mask: Option<&Tensor>) -> Result<(Tensor, Tensor)> {
+    if !(0.0..1.0).contains(&p) {
+        return Err(CoreError::invalid("p", p, "a probability in [0, 1)"));
+    }
+    let m = match mask {
+        Some(m) => {
+            check_shape("mask", m, &x.size())?;
+            m.shallow_clone()
+        }
+        None => x.f_empty_like()?.f_bernoulli_float_(1.0 - p)?,
+    };
+    Ok((x.f_mul(&m)?.f_mul_scalar(1.0 / (1.0 - p))?, m))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tch::{Device, Kind};
+    use tch::Device;
+
+    fn t(v: &[f64], shape: &[i64]) -> Tensor {
+        Tensor::from_slice(v).reshape(shape)
+    }
 
     #[test]
     fn replayed_noise_is_exact_and_gradient_is_identity() {
         let mu = Tensor::from_slice(&[0.5f64, -1.0, 2.0]).set_requires_grad(true);
         let eps = Tensor::from_slice(&[1.0f64, 0.0, -2.0]);
         let z = gaussian_activation(&mu, 0.1, Some(&eps)).unwrap();
-        let want = Tensor::from_slice(&[0.6f64, -1.0, 1.8]);
-        assert!(z.allclose(&want, 1e-12, 1e-12, false));
+        assert!(z.allclose(&Tensor::from_slice(&[0.6f64, -1.0, 1.8]), 1e-12, 1e-12, false));
         z.sum(Kind::Double).backward();
         assert!(mu.grad().allclose(&Tensor::ones([3], (Kind::Double, Device::Cpu)), 0.0, 0.0, false));
         assert!(gaussian_activation(&mu, -1.0, None).is_err());
         assert!(gaussian_activation(&mu, 0.1, Some(&Tensor::zeros([2], (Kind::Double, Device::Cpu)))).is_err());
+    }
+
+    #[test]
+    fn sa_layer_half_full_none() {
+        let h = t(&[1.0, 2.0], &[1, 2]);
+        let w = t(&[1.0, 0.0, 0.0, 1.0], &[2, 2]);
+        let b = t(&[0.0, 0.0], &[2]);
+        let eps = t(&[1.0, -1.0], &[1, 2]);
+        let half = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::Half, Activation::Identity, Some(&eps), None).unwrap();
+        assert!(half.out.allclose(&t(&[1.0, 2.0, 1.5, 1.5], &[1, 4]), 1e-12, 1e-12, false));
+        let eps4 = t(&[1.0, 1.0, 1.0, 1.0], &[1, 4]);
+        let full = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::Full, Activation::Identity, Some(&eps4), None).unwrap();
+        assert!(full.out.allclose(&t(&[1.5, 2.5, 1.5, 2.5], &[1, 4]), 1e-12, 1e-12, false));
+        let none = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::None, Activation::Identity, None, None).unwrap();
+        assert!(none.out.allclose(&none.mean, 0.0, 0.0, false));
+        let multi = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::Half, Activation::Relu, None, Some(7)).unwrap();
+        assert_eq!(multi.out.size(), vec![7, 1, 4]);
+        assert!(stochastic_activation(&h, &w, &b, &w, &b, 0.0, NoiseMode::Half, Activation::Relu, None, None).is_err());
+        assert!(stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::Half, Activation::Relu, Some(&eps4), None).is_err());
+    }
+
+    #[test]
+    fn parse_rejects_unknown_names() {
+        assert!(NoiseMode::parse("quarter").is_err());
+        assert!(Activation::parse("gelu").is_err());
+        assert_eq!(NoiseMode::parse("full").unwrap(), NoiseMode::Full);
+    }
+
+    #[test]
+    fn dropout_keeps_expectation() {
+        let x = Tensor::ones([20000], (Kind::Double, Device::Cpu));
+        let (y, m) = bernoulli_dropout(&x, 0.25, None).unwrap();
+        let mean = y.mean(Kind::Double).double_value(&[]);
+        assert!((mean - 1.0).abs() < 0.03, "{mean}");
+        let (y2, _) = bernoulli_dropout(&x, 0.25, Some(&m)).unwrap();
+        assert!(y.allclose(&y2, 0.0, 0.0, false));
+        assert!(bernoulli_dropout(&x, 1.0, None).is_err());
     }
 }

@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 use saac_core::actions::{ActionTable as CoreTable, CAR_RACING_HIGH, CAR_RACING_LOW, CAR_RACING_NAMES};
 use saac_core::frameskip::{skip_step, Emulator, SkipSampler as CoreSampler};
 use saac_core::preprocess::{Color, Crop, Frame, Normalizer, Palette, PreprocessConfig, Preprocessor};
+use saac_core::units::{Activation, NoiseMode};
 use saac_core::CoreError;
 
 fn to_py(e: CoreError) -> PyErr {
@@ -474,23 +475,164 @@ impl AtariCore {
     }
 }
 
+fn unpack(o: &Bound<'_, PyAny>, name: &str) -> PyResult<tch::Tensor> {
+    // SAFETY: a live PyObject pointer; pyobject_unpack checks that it is a torch.Tensor.
+    unsafe { tch::Tensor::pyobject_unpack(o.as_ptr() as *mut tch::python::CPyObject) }
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+        .ok_or_else(|| PyTypeError::new_err(format!("invalid {name}: expected a torch.Tensor, got {}", o.get_type())))
+}
+
+fn unpack_opt(o: &Option<Bound<'_, PyAny>>, name: &str) -> PyResult<Option<tch::Tensor>> {
+    match o {
+        Some(t) if !t.is_none() => Ok(Some(unpack(t, name)?)),
+        _ => Ok(None),
+    }
+}
+
+fn wrap<'py>(py: Python<'py>, t: &tch::Tensor) -> PyResult<Bound<'py, PyAny>> {
+    let ptr = t.pyobject_wrap().map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    // SAFETY: pyobject_wrap returns a new reference.
+    Ok(unsafe { Bound::from_owned_ptr(py, ptr as *mut pyo3::ffi::PyObject) })
+}
+
 /// The stochastic channel of an SA unit, z = mu + sigma * eps, computed by libtorch through `tch`
 /// on the caller's tensor (no copy; autograd flows back into `mu`). `eps` replays given noise.
 #[pyfunction]
 #[pyo3(signature = (mu, sigma, eps=None))]
 fn gaussian_activation<'py>(py: Python<'py>, mu: Bound<'py, PyAny>, sigma: f64, eps: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
-    let unpack = |o: &Bound<'py, PyAny>, name: &str| -> PyResult<tch::Tensor> {
-        // SAFETY: a live PyObject pointer; pyobject_unpack checks that it is a torch.Tensor.
-        unsafe { tch::Tensor::pyobject_unpack(o.as_ptr() as *mut tch::python::CPyObject) }
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
-            .ok_or_else(|| PyTypeError::new_err(format!("invalid {name}: expected a torch.Tensor")))
-    };
-    let mu_t = unpack(&mu, "mu")?;
-    let eps_t = eps.as_ref().map(|e| unpack(e, "eps")).transpose()?;
-    let z = saac_core::units::gaussian_activation(&mu_t, sigma, eps_t.as_ref()).map_err(to_py)?;
-    let ptr = z.pyobject_wrap().map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-    // SAFETY: pyobject_wrap returns a new reference.
-    Ok(unsafe { Bound::from_owned_ptr(py, ptr as *mut pyo3::ffi::PyObject) })
+    let z = saac_core::units::gaussian_activation(&unpack(&mu, "mu")?, sigma, unpack_opt(&eps, "eps")?.as_ref()).map_err(to_py)?;
+    wrap(py, &z)
+}
+
+/// SA layer: returns (act(cat[x, z]), cat[x, mu], eps).
+#[pyfunction]
+#[pyo3(signature = (h, w_x, b_x, w_mu, b_mu, sigma, mode, activation="leaky_relu", eps=None, n_samples=None))]
+#[allow(clippy::too_many_arguments)]
+fn stochastic_activation<'py>(
+    py: Python<'py>,
+    h: Bound<'py, PyAny>,
+    w_x: Bound<'py, PyAny>,
+    b_x: Bound<'py, PyAny>,
+    w_mu: Bound<'py, PyAny>,
+    b_mu: Bound<'py, PyAny>,
+    sigma: f64,
+    mode: &str,
+    activation: &str,
+    eps: Option<Bound<'py, PyAny>>,
+    n_samples: Option<i64>,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let mode = NoiseMode::parse(mode).map_err(to_py)?;
+    let act = Activation::parse(activation).map_err(to_py)?;
+    let o = saac_core::units::stochastic_activation(
+        &unpack(&h, "h")?,
+        &unpack(&w_x, "w_x")?,
+        &unpack(&b_x, "b_x")?,
+        &unpack(&w_mu, "w_mu")?,
+        &unpack(&b_mu, "b_mu")?,
+        sigma,
+        mode,
+        act,
+        unpack_opt(&eps, "eps")?.as_ref(),
+        n_samples,
+    )
+    .map_err(to_py)?;
+    Ok((wrap(py, &o.out)?, wrap(py, &o.mean)?, wrap(py, &o.eps)?))
+}
+
+/// HPA3C layer: returns (act(cat[x, z]), z, kl per sample, eps).
+#[pyfunction]
+#[pyo3(signature = (h, w_x, b_x, w_mu, b_mu, w_lv, b_lv, z_prev, w_p, b_p, prior_logvar, logvar_range, crelu_prior=false, activation="leaky_relu", eps=None))]
+#[allow(clippy::too_many_arguments)]
+fn hierarchical_prior<'py>(
+    py: Python<'py>,
+    h: Bound<'py, PyAny>,
+    w_x: Bound<'py, PyAny>,
+    b_x: Bound<'py, PyAny>,
+    w_mu: Bound<'py, PyAny>,
+    b_mu: Bound<'py, PyAny>,
+    w_lv: Bound<'py, PyAny>,
+    b_lv: Bound<'py, PyAny>,
+    z_prev: Bound<'py, PyAny>,
+    w_p: Bound<'py, PyAny>,
+    b_p: Bound<'py, PyAny>,
+    prior_logvar: f64,
+    logvar_range: (f64, f64),
+    crelu_prior: bool,
+    activation: &str,
+    eps: Option<Bound<'py, PyAny>>,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let act = Activation::parse(activation).map_err(to_py)?;
+    let o = saac_core::units::hierarchical_prior(
+        &unpack(&h, "h")?,
+        &unpack(&w_x, "w_x")?,
+        &unpack(&b_x, "b_x")?,
+        &unpack(&w_mu, "w_mu")?,
+        &unpack(&b_mu, "b_mu")?,
+        &unpack(&w_lv, "w_lv")?,
+        &unpack(&b_lv, "b_lv")?,
+        &unpack(&z_prev, "z_prev")?,
+        &unpack(&w_p, "w_p")?,
+        &unpack(&b_p, "b_p")?,
+        prior_logvar,
+        logvar_range,
+        crelu_prior,
+        act,
+        unpack_opt(&eps, "eps")?.as_ref(),
+    )
+    .map_err(to_py)?;
+    Ok((wrap(py, &o.out)?, wrap(py, &o.z)?, wrap(py, &o.kl)?, wrap(py, &o.eps)?))
+}
+
+/// NoisyNet linear layer with the given noise.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn noisy_linear<'py>(
+    py: Python<'py>,
+    x: Bound<'py, PyAny>,
+    mu_w: Bound<'py, PyAny>,
+    sigma_w: Bound<'py, PyAny>,
+    mu_b: Bound<'py, PyAny>,
+    sigma_b: Bound<'py, PyAny>,
+    eps_w: Bound<'py, PyAny>,
+    eps_b: Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let y = saac_core::units::noisy_linear(
+        &unpack(&x, "x")?,
+        &unpack(&mu_w, "mu_w")?,
+        &unpack(&sigma_w, "sigma_w")?,
+        &unpack(&mu_b, "mu_b")?,
+        &unpack(&sigma_b, "sigma_b")?,
+        &unpack(&eps_w, "eps_w")?,
+        &unpack(&eps_b, "eps_b")?,
+    )
+    .map_err(to_py)?;
+    wrap(py, &y)
+}
+
+/// Fresh NoisyNet noise (eps_w, eps_b) for an (out, in) layer, dtype/device of `like`.
+#[pyfunction]
+fn noisy_noise<'py>(py: Python<'py>, out_features: i64, in_features: i64, factorised: bool, like: Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    if out_features < 1 || in_features < 1 {
+        return Err(PyValueError::new_err(format!(
+            "invalid features: ({out_features}, {in_features}); allowed: positive sizes"
+        )));
+    }
+    let (w, b) = saac_core::units::noisy_noise(out_features, in_features, factorised, &unpack(&like, "like")?).map_err(to_py)?;
+    Ok((wrap(py, &w)?, wrap(py, &b)?))
+}
+
+/// Bernoulli dropout unit: returns (x * m / (1 - p), m).
+#[pyfunction]
+#[pyo3(signature = (x, p, mask=None))]
+fn bernoulli_dropout<'py>(py: Python<'py>, x: Bound<'py, PyAny>, p: f64, mask: Option<Bound<'py, PyAny>>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let (y, m) = saac_core::units::bernoulli_dropout(&unpack(&x, "x")?, p, unpack_opt(&mask, "mask")?.as_ref()).map_err(to_py)?;
+    Ok((wrap(py, &y)?, wrap(py, &m)?))
+}
+
+/// CReLU, cat[relu(x), relu(-x)] on the last dimension.
+#[pyfunction]
+fn crelu<'py>(py: Python<'py>, x: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    wrap(py, &saac_core::units::crelu(&unpack(&x, "x")?).map_err(to_py)?)
 }
 
 #[pymodule]
@@ -502,5 +644,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ScreenPalette>()?;
     m.add_class::<AtariCore>()?;
     m.add_function(wrap_pyfunction!(gaussian_activation, m)?)?;
+    m.add_function(wrap_pyfunction!(stochastic_activation, m)?)?;
+    m.add_function(wrap_pyfunction!(hierarchical_prior, m)?)?;
+    m.add_function(wrap_pyfunction!(noisy_linear, m)?)?;
+    m.add_function(wrap_pyfunction!(noisy_noise, m)?)?;
+    m.add_function(wrap_pyfunction!(bernoulli_dropout, m)?)?;
+    m.add_function(wrap_pyfunction!(crelu, m)?)?;
     Ok(())
 }

@@ -1,0 +1,164 @@
+"""The Rust units against plain PyTorch references (written here), gradcheck in float64, and
+the HP KL against torch.distributions."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+import torch.nn.functional as F
+from torch.distributions import Normal, kl_divergence
+
+from saac import _core
+from saac.nn import BernoulliDropout, CReLU, HierarchicalPriorActivation, NoisyLinear, StochasticActivation, sigma_from
+
+D = torch.float64
+
+
+def ref_sa(h, layer, eps, mode):
+    x, mu = F.linear(h, layer.x.weight, layer.x.bias), F.linear(h, layer.mu.weight, layer.mu.bias)
+    if mode == "half":
+        pre = torch.cat([x, mu + layer.sigma * eps], -1)
+    elif mode == "full":
+        pre = torch.cat([x, mu], -1) + layer.sigma * eps
+    else:
+        pre = torch.cat([x, mu], -1)
+    return F.leaky_relu(pre)
+
+
+@pytest.mark.parametrize("mode", ["half", "full", "none"])
+def test_sa_matches_reference_and_gradchecks(mode):
+    torch.manual_seed(0)
+    layer = StochasticActivation(6, 8, stochastic=mode, sigma=0.3).to(D)
+    h = torch.randn(5, 6, dtype=D, requires_grad=True)
+    out = layer(h)
+    eps = layer.last_eps
+    assert (eps is None) == (mode == "none")
+    torch.testing.assert_close(out, ref_sa(h, layer, eps, mode), rtol=1e-6, atol=1e-6)
+    replay = layer(h, eps=eps) if eps is not None else layer(h)
+    torch.testing.assert_close(replay, out, rtol=0, atol=0)
+    params = (h, layer.x.weight, layer.x.bias, layer.mu.weight, layer.mu.bias)
+    fn = lambda h, wx, bx, wm, bm: _core.stochastic_activation(h, wx, bx, wm, bm, 0.3, mode, "tanh", eps)[0]
+    assert torch.autograd.gradcheck(fn, params)
+
+
+def test_sa_noise_comes_from_torch_generator_and_has_its_own_switch():
+    layer = StochasticActivation(4, 6, sigma=1.0)
+    h = torch.randn(3, 4)
+    torch.manual_seed(7)
+    a = layer(h)
+    torch.manual_seed(7)
+    b = layer(h)
+    torch.testing.assert_close(a, b)
+    c = layer(h)
+    assert not torch.equal(a, c)
+    layer.eval()
+    assert not torch.equal(layer(h), layer(h)), "eval() must not silence the noise"
+    layer.noise_enabled = False
+    torch.testing.assert_close(layer(h), layer(h, deterministic=True))
+    torch.testing.assert_close(layer(h, deterministic=True), F.leaky_relu(layer.mean(h)))
+
+
+def test_sa_multi_sample_path_shares_the_trunk():
+    layer = StochasticActivation(4, 6, sigma=0.5)
+    h = torch.randn(3, 4)
+    many = layer(h, n_samples=50)
+    assert many.shape == (50, 3, 6)
+    eps = layer.last_eps
+    assert eps.shape == (50, 3, 3)
+    torch.testing.assert_close(many[7], layer(h, eps=eps[7]))
+    # the deterministic half is the same in every sample
+    torch.testing.assert_close(many[:, :, :3], many[:1, :, :3].expand(50, 3, 3))
+
+
+def test_sa_bad_settings_name_the_parameter():
+    with pytest.raises(ValueError, match="sigma"):
+        StochasticActivation(4, 6, sigma=0.0)
+    with pytest.raises(ValueError, match="sigma"):
+        StochasticActivation(4, 6, sigma=-1.0)
+    with pytest.raises(ValueError, match="stochastic"):
+        StochasticActivation(4, 6, stochastic="quarter")
+    with pytest.raises(ValueError, match="n_samples"):
+        StochasticActivation(4, 6)(torch.zeros(1, 4), n_samples=0)
+    with pytest.raises(ValueError, match="eps"):
+        StochasticActivation(4, 6)(torch.zeros(2, 4), eps=torch.zeros(5, 5))
+    with pytest.raises(TypeError, match="h"):
+        _core.stochastic_activation([0.0], torch.zeros(1), torch.zeros(1), torch.zeros(1), torch.zeros(1), 0.1, "half")
+    assert math.isclose(sigma_from(neg_log_var=6.0), math.exp(-3.0))
+    assert math.isclose(sigma_from(), math.exp(-3.0))
+
+
+def test_hp_matches_reference_kl_and_gradchecks():
+    torch.manual_seed(1)
+    for crelu in (False, True):
+        layer = HierarchicalPriorActivation(6, 8, neg_log_var=4.0, crelu_prior=crelu).to(D)
+        h = torch.randn(5, 6, dtype=D, requires_grad=True)
+        z_prev = torch.randn(5, 4, dtype=D, requires_grad=True)
+        out, z, kl = layer(h, z_prev)
+        eps = layer.last_eps
+        x = F.linear(h, layer.x.weight, layer.x.bias)
+        mu = F.linear(h, layer.mu.weight, layer.mu.bias)
+        logvar = F.linear(h, layer.logvar.weight, layer.logvar.bias).clamp(*layer.logvar_range)
+        want_z = mu + torch.exp(0.5 * logvar) * eps
+        prior_in = torch.cat([F.relu(z_prev), F.relu(-z_prev)], -1) if crelu else z_prev
+        mu_p = F.linear(prior_in, layer.prior.weight, layer.prior.bias)
+        torch.testing.assert_close(z, want_z, rtol=1e-6, atol=1e-6)
+        torch.testing.assert_close(out, F.leaky_relu(torch.cat([x, want_z], -1)), rtol=1e-6, atol=1e-6)
+        q = Normal(mu, torch.exp(0.5 * logvar))
+        p = Normal(mu_p, torch.full_like(mu_p, math.exp(0.5 * layer.prior_logvar)))
+        torch.testing.assert_close(kl, kl_divergence(q, p).sum(-1), rtol=1e-6, atol=1e-6)
+
+        def fn(h, zp, wl, wp):
+            return _core.hierarchical_prior(
+                h, layer.x.weight, layer.x.bias, layer.mu.weight, layer.mu.bias, wl, layer.logvar.bias,
+                zp, wp, layer.prior.bias, layer.prior_logvar, (-50.0, 50.0), crelu, "tanh", eps,
+            )[2]  # fmt: skip
+
+        assert torch.autograd.gradcheck(fn, (h, z_prev, layer.logvar.weight, layer.prior.weight))
+
+
+def test_hp_prior_reads_the_previous_sample():
+    layer = HierarchicalPriorActivation(3, 4)
+    h = torch.randn(2, 3)
+    _, _, kl_a = layer(h, torch.zeros(2, 2), eps=torch.zeros(2, 2))
+    _, _, kl_b = layer(h, torch.ones(2, 2), eps=torch.zeros(2, 2))
+    assert not torch.allclose(kl_a, kl_b)
+
+
+@pytest.mark.parametrize("factorised", [False, True])
+def test_noisy_linear_matches_reference_gradchecks_and_uses_mean_at_test(factorised):
+    torch.manual_seed(2)
+    layer = NoisyLinear(5, 3, factorised=factorised).to(D)
+    x = torch.randn(4, 5, dtype=D, requires_grad=True)
+    want = F.linear(x, layer.mu_w + layer.sigma_w * layer.eps_w, layer.mu_b + layer.sigma_b * layer.eps_b)
+    torch.testing.assert_close(layer(x), want, rtol=1e-6, atol=1e-6)
+    if factorised:
+        assert torch.linalg.matrix_rank(layer.eps_w, atol=1e-5) == 1  # outer product
+        assert layer.sigma_w[0, 0].item() == pytest.approx(0.5 / math.sqrt(5))
+    else:
+        assert layer.sigma_w[0, 0].item() == pytest.approx(0.017)
+    before = layer(x)
+    torch.testing.assert_close(layer(x), before)  # noise fixed until reset
+    layer.reset_noise()
+    assert not torch.allclose(layer(x), before)
+    layer.noise_enabled = False
+    torch.testing.assert_close(layer(x), F.linear(x, layer.mu_w, layer.mu_b))
+    fn = lambda x, mw, sw, mb, sb: _core.noisy_linear(x, mw, sw, mb, sb, layer.eps_w, layer.eps_b)
+    assert torch.autograd.gradcheck(fn, (x, layer.mu_w, layer.sigma_w, layer.mu_b, layer.sigma_b))
+
+
+def test_crelu_and_dropout_units():
+    x = torch.randn(4, 3, dtype=D, requires_grad=True)
+    torch.testing.assert_close(CReLU()(x), torch.cat([F.relu(x), F.relu(-x)], -1))
+    assert torch.autograd.gradcheck(_core.crelu, (x + 0.01,))
+    drop = BernoulliDropout(0.3)
+    y = drop(x)
+    m = drop.last_mask
+    torch.testing.assert_close(y, x * m / 0.7)
+    torch.testing.assert_close(drop(x, mask=m), y)
+    assert torch.autograd.gradcheck(lambda x: _core.bernoulli_dropout(x, 0.3, m)[0], (x,))
+    drop.noise_enabled = False
+    assert drop(x) is x
+    with pytest.raises(ValueError, match="p"):
+        BernoulliDropout(1.0)
