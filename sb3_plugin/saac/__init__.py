@@ -9,6 +9,7 @@ from __future__ import annotations
 import torch  # noqa: F401  (libtorch must be loaded before the extension links against it)
 
 from saac import _core
+from saac.algos import A2C, PPO, NoiseRolloutBuffer
 from saac.envs import (
     CropResize,
     DiscretizeActions,
@@ -19,6 +20,8 @@ from saac.envs import (
     register_envs,
 )
 
+from saac.policies import FullyStochasticActPolicy, NoisyNetPolicy, PaperConvTrunk, StochasticActPolicy, value_variance
+
 CAR_RACING_ACTIONS = _core.ActionTable.car_racing().values
 """The default CarRacing table, rows [steer, gas, brake]; names in ``CAR_RACING_ACTION_NAMES``."""
 CAR_RACING_ACTION_NAMES: list[str] = _core.ActionTable.car_racing_names()
@@ -26,6 +29,14 @@ CAR_RACING_ACTION_NAMES: list[str] = _core.ActionTable.car_racing_names()
 __version__ = "0.1.0"
 
 __all__ = [
+    "A2C",
+    "PPO",
+    "FullyStochasticActPolicy",
+    "NoiseRolloutBuffer",
+    "NoisyNetPolicy",
+    "PaperConvTrunk",
+    "StochasticActPolicy",
+    "value_variance",
     "CAR_RACING_ACTIONS",
     "CAR_RACING_ACTION_NAMES",
     "CropResize",

@@ -1,0 +1,7 @@
+"""Algorithm extensions SB3 lacks for stochastic activations."""
+
+from saac.algos.a2c import A2C
+from saac.algos.buffers import NoiseRolloutBuffer
+from saac.algos.ppo import PPO
+
+__all__ = ["A2C", "PPO", "NoiseRolloutBuffer"]

@@ -1,0 +1,327 @@
+"""SB3 actor-critic policies whose shared layer is a stochastic activation layer (section 4.1).
+
+The policy and value heads read the same ``act(cat[x, z])``, computed once per forward, so pi
+and V see the same sample ``z``. Noise stays on while acting although SB3 puts the policy in
+eval mode for rollouts; ``predict(deterministic=True)`` is MAP (``z = mu``) unless
+``inference`` says otherwise (section 5.2, Table 3).
+"""
+
+from __future__ import annotations
+
+import weakref
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.distributions import CategoricalDistribution, DiagGaussianDistribution, Distribution
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.preprocessing import is_image_space
+from stable_baselines3.common.torch_layers import FlattenExtractor, NatureCNN
+from torch import nn
+
+from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, NoisyLinear, StochasticActivation
+from saac.policies.trunks import PAPER_FRAME_SHAPE, PaperConvTrunk
+
+INFERENCE_MODES = ("map", "sample", "vote")
+
+
+class StochasticLatent(nn.Module):
+    """The shared part after the features extractor: an optional MLP trunk, then the SA layer.
+    Plays SB3's ``mlp_extractor`` role; ``latent_dim_pi == latent_dim_vf`` and both heads read
+    the same tensor."""
+
+    def __init__(
+        self,
+        features_dim: int,
+        net_arch: list[int],
+        activation_fn: type[nn.Module],
+        latent_dim: int,
+        stochastic: str,
+        sigma: float | None,
+        neg_log_var: float | None,
+        activation: str,
+    ) -> None:
+        super().__init__()
+        layers: list[nn.Module] = []
+        width = features_dim
+        for units in net_arch:
+            layers += [nn.Linear(width, units), activation_fn()]
+            width = units
+        self.trunk = nn.Sequential(*layers)
+        self.sa = StochasticActivation(width, latent_dim, stochastic, sigma, neg_log_var, activation)
+        self.latent_dim_pi = self.latent_dim_vf = self.sa.out_features
+
+    def latent(self, features: torch.Tensor, eps: torch.Tensor | None = None, n_samples: int | None = None, deterministic: bool = False) -> torch.Tensor:
+        return self.sa(self.trunk(features), eps=eps, n_samples=n_samples, deterministic=deterministic)
+
+    def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        z = self.latent(features)
+        return z, z
+
+    def forward_actor(self, features: torch.Tensor) -> torch.Tensor:
+        return self.latent(features)
+
+    def forward_critic(self, features: torch.Tensor) -> torch.Tensor:
+        return self.latent(features)
+
+
+def default_extractor(observation_space: gym.Space) -> type:
+    """The paper's trunk for 3x80x80 frames, NatureCNN for other images, flattening otherwise."""
+    if isinstance(observation_space, spaces.Box) and tuple(observation_space.shape) == PAPER_FRAME_SHAPE:
+        return PaperConvTrunk
+    if is_image_space(observation_space, check_channels=False):
+        return NatureCNN
+    return FlattenExtractor
+
+
+class StochasticActPolicy(ActorCriticPolicy):
+    """Actor-critic policy with the paper's shared stochastic activation layer (SA3C's layer,
+    section 4.1): ``x = W_x h + b_x``, ``z = W_mu h + b_mu + sigma * eps``, heads on
+    ``act(cat[x, z])``.
+
+    :param stochastic: ``"half"`` (SA: x deterministic, z noisy), ``"full"`` (FSA: both noisy)
+        or ``"none"`` (the deterministic twin, same shapes, for fair baselines).
+    :param sigma: noise std; or ``neg_log_var`` = -log(variance) as in the paper's code (default 6).
+    :param latent_dim: width of ``cat[x, z]`` (default 512).
+    :param activation: non-linearity on ``cat[x, z]`` (the paper: leaky ReLU).
+    :param inference: what ``predict(deterministic=True)`` does: ``"map"`` (z = mu), ``"sample"``
+        (one sampled z, greedy action) or ``"vote"`` (majority over ``n_votes`` sampled z; mean
+        action for Box spaces; ties broken by the mean probability).
+    :param n_votes: samples for ``inference="vote"``.
+    :param net_arch: hidden widths of an MLP trunk between the features extractor and the SA
+        layer (default ``[64, 64]`` for vector observations, none for images).
+    Other arguments are SB3's ``ActorCriticPolicy``'s; the features extractor defaults to the
+    paper's conv trunk for 3x80x80 observations, ``NatureCNN`` for other images.
+    """
+
+    def __init__(
+        self,
+        observation_space: gym.Space,
+        action_space: gym.Space,
+        lr_schedule: Any,
+        net_arch: list[int] | None = None,
+        activation_fn: type[nn.Module] = nn.Tanh,
+        *args: Any,
+        stochastic: str = "half",
+        sigma: float | None = None,
+        neg_log_var: float | None = None,
+        latent_dim: int = 512,
+        activation: str = "leaky_relu",
+        inference: str = "map",
+        n_votes: int = 5,
+        features_extractor_class: type | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if stochastic not in STOCHASTIC_MODES:
+            raise ValueError(f"stochastic must be one of {STOCHASTIC_MODES}, got {stochastic!r}")
+        if inference not in INFERENCE_MODES:
+            raise ValueError(f"inference must be one of {INFERENCE_MODES}, got {inference!r}")
+        if isinstance(n_votes, bool) or not isinstance(n_votes, int) or n_votes < 1:
+            raise ValueError(f"n_votes must be an int >= 1, got {n_votes!r}")
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"activation must be one of {ACTIVATIONS}, got {activation!r}")
+        if isinstance(latent_dim, bool) or not isinstance(latent_dim, int) or latent_dim < 2:
+            raise ValueError(f"latent_dim must be an int >= 2, got {latent_dim!r}")
+        if net_arch is not None and (not isinstance(net_arch, (list, tuple)) or not all(isinstance(u, int) for u in net_arch)):
+            raise ValueError(f"net_arch must be a list of layer widths shared by both heads, got {net_arch!r}")
+        from saac.nn import sigma_from
+
+        sigma_from(sigma, neg_log_var)  # validate early, naming the parameter
+        if kwargs.get("share_features_extractor") is False:
+            raise ValueError("share_features_extractor must be True: both heads read one stochastic layer")
+        extractor = features_extractor_class or default_extractor(observation_space)
+        if net_arch is None:
+            net_arch = [64, 64] if extractor is FlattenExtractor else []
+        self.stochastic, self.sigma, self.neg_log_var = stochastic, sigma, neg_log_var
+        self.latent_dim, self.activation = latent_dim, activation
+        self.inference, self.n_votes = inference, n_votes
+        self._pinned: torch.Tensor | None = None
+        self._shared: tuple[Any, int, torch.Tensor | None] | None = None
+        self.last_forward_noise: torch.Tensor | None = None
+        super().__init__(
+            observation_space, action_space, lr_schedule, list(net_arch), activation_fn, *args,
+            features_extractor_class=extractor, **kwargs,
+        )  # fmt: skip
+
+    # --- construction -------------------------------------------------------------------
+    def _build_mlp_extractor(self) -> None:
+        self.mlp_extractor = StochasticLatent(
+            self.features_dim, list(self.net_arch), self.activation_fn, self.latent_dim,
+            self.stochastic, self.sigma, self.neg_log_var, self.activation,
+        )  # fmt: skip
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            stochastic=self.stochastic, sigma=self.sigma, neg_log_var=self.neg_log_var, latent_dim=self.latent_dim,
+            activation=self.activation, inference=self.inference, n_votes=self.n_votes,
+        )  # fmt: skip
+        return data
+
+    # --- noise protocol -----------------------------------------------------------------
+    @property
+    def sa(self) -> StochasticActivation:
+        return self.mlp_extractor.sa
+
+    @property
+    def noise_enabled(self) -> bool:
+        """The stochastic units' own switch (independent of ``train()`` / ``eval()``)."""
+        return self.sa.noise_enabled
+
+    @noise_enabled.setter
+    def noise_enabled(self, on: bool) -> None:
+        self.sa.noise_enabled = bool(on)
+
+    def pin_noise(self, eps: torch.Tensor | None) -> None:
+        """Use ``eps`` (one row per observation) in the next forwards, to replay a rollout."""
+        self._pinned = eps
+
+    def unpin_noise(self) -> None:
+        self._pinned = None
+
+    def _noise_for(self, batch: int) -> torch.Tensor | None:
+        if self._pinned is None:
+            return None
+        if self._pinned.shape[0] != batch:
+            raise ValueError(f"pinned noise has {self._pinned.shape[0]} rows for a batch of {batch}")
+        return self._pinned
+
+    def _latent(self, obs: torch.Tensor, **kw: Any) -> torch.Tensor:
+        features = self.extract_features(obs)
+        return self.mlp_extractor.latent(features, **kw)
+
+    def _shared_latent(self, obs: torch.Tensor) -> torch.Tensor:
+        """One z per observation tensor: ``get_distribution`` and ``predict_values`` called on the
+        same ``obs`` see the same sample."""
+        cached = self._shared
+        eps = self._noise_for(obs.shape[0])
+        if eps is None and cached is not None and cached[0]() is obs and cached[1] == obs._version:
+            eps = cached[2]
+        z = self._latent(obs, eps=eps)
+        try:
+            self._shared = (weakref.ref(obs), obs._version, self.sa.last_eps)
+        except TypeError:
+            self._shared = None
+        return z
+
+    # --- SB3 entry points ---------------------------------------------------------------
+    def forward(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        latent = self._latent(obs, eps=self._noise_for(obs.shape[0]))
+        self.last_forward_noise = self.sa.last_eps
+        values = self.value_net(latent)
+        distribution = self._get_action_dist_from_latent(latent)
+        actions = distribution.get_actions(deterministic=deterministic)
+        log_prob = distribution.log_prob(actions)
+        return actions.reshape((-1, *self.action_space.shape)), values, log_prob
+
+    def evaluate_actions(self, obs: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        latent = self._latent(obs, eps=self._noise_for(obs.shape[0]))
+        distribution = self._get_action_dist_from_latent(latent)
+        return self.value_net(latent), distribution.log_prob(actions), distribution.entropy()
+
+    def get_distribution(self, obs: torch.Tensor) -> Distribution:
+        return self._get_action_dist_from_latent(self._shared_latent(obs))
+
+    def predict_values(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.value_net(self._shared_latent(obs))
+
+    def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
+        if not deterministic:
+            return self._get_action_dist_from_latent(self._latent(observation)).get_actions(deterministic=False)
+        if self.inference == "map":
+            return self._get_action_dist_from_latent(self._latent(observation, deterministic=True)).get_actions(True)
+        if self.inference == "sample":
+            return self._get_action_dist_from_latent(self._latent(observation)).get_actions(True)
+        return self.vote(observation, self.n_votes)
+
+    def vote(self, observation: torch.Tensor, n_votes: int) -> torch.Tensor:
+        """Majority action over ``n_votes`` sampled activations (trunk computed once); ties go
+        to the highest mean probability. Box spaces: the mean of the sampled mean actions."""
+        latents = self._latent(observation, n_samples=n_votes)  # (n, B, D)
+        out = self.action_net(latents)
+        if isinstance(self.action_dist, CategoricalDistribution):
+            n_actions = out.shape[-1]
+            votes = torch.nn.functional.one_hot(out.argmax(-1), n_actions).sum(0).to(out.dtype)
+            mean_prob = torch.softmax(out, -1).mean(0)
+            return (votes + 0.5 * mean_prob).argmax(-1)
+        if isinstance(self.action_dist, DiagGaussianDistribution):
+            return out.mean(0)
+        raise ValueError(f"inference='vote' supports Discrete and Box action spaces, not {self.action_space}")
+
+
+class FullyStochasticActPolicy(StochasticActPolicy):
+    """FSA3C's layer as a policy: ``StochasticActPolicy`` with ``stochastic="full"`` (both the
+    ``x`` and ``z`` channels carry noise)."""
+
+    def __init__(self, *args: Any, stochastic: str = "full", **kwargs: Any) -> None:
+        super().__init__(*args, stochastic=stochastic, **kwargs)
+
+
+class NoisyNetPolicy(StochasticActPolicy):
+    """The NoisyNet rival (Fortunato et al.): the deterministic shared layer (``stochastic="none"``)
+    and NoisyLinear policy and value heads. Noise is resampled once per update (when the policy
+    leaves training mode for a new rollout) and fixed in between; ``predict(deterministic=True)``
+    uses the mean weights (the NoisyNet test protocol).
+
+    :param factorised: factorised Gaussian noise (sigma0 0.5) instead of independent (0.017).
+    :param sigma0: the initial noise scale.
+    """
+
+    def __init__(self, *args: Any, factorised: bool = False, sigma0: float | None = None, **kwargs: Any) -> None:
+        kwargs["stochastic"] = "none"
+        self.factorised, self.sigma0 = bool(factorised), sigma0
+        super().__init__(*args, **kwargs)
+
+    def _build(self, lr_schedule: Any) -> None:
+        super()._build(lr_schedule)
+        old = self.action_net
+        self.action_net = NoisyLinear(old.in_features, old.out_features, self.factorised, self.sigma0)
+        self.value_net = NoisyLinear(self.value_net.in_features, 1, self.factorised, self.sigma0)
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.pop("stochastic", None)
+        data.update(factorised=self.factorised, sigma0=self.sigma0)
+        return data
+
+    def noisy_layers(self) -> list[NoisyLinear]:
+        return [m for m in self.modules() if isinstance(m, NoisyLinear)]
+
+    def reset_noise(self) -> None:
+        for m in self.noisy_layers():
+            m.reset_noise()
+
+    def set_training_mode(self, mode: bool) -> None:
+        if self.training and not mode:
+            self.reset_noise()  # a new rollout: the update's noise sample
+        super().set_training_mode(mode)
+
+    def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
+        if not deterministic:
+            return super()._predict(observation, False)
+        layers = self.noisy_layers()
+        for m in layers:
+            m.noise_enabled = False
+        try:
+            return self._get_action_dist_from_latent(self._latent(observation, deterministic=True)).get_actions(True)
+        finally:
+            for m in layers:
+                m.noise_enabled = True
+
+
+def value_variance(model: Any, obs: np.ndarray, n: int = 5) -> np.ndarray:
+    """Sample variance of V(s) over ``n`` activation samples per observation (section 5.4's
+    uncertainty signal); the trunk is computed once. Returns one value per observation."""
+    policy = model.policy if hasattr(model, "policy") else model
+    if not isinstance(policy, StochasticActPolicy):
+        raise TypeError(f"value_variance needs a StochasticActPolicy, got {type(policy).__name__}")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
+        raise ValueError(f"n must be an int >= 2 (a variance needs two samples), got {n!r}")
+    obs_t, vectorized = policy.obs_to_tensor(obs)
+    with torch.no_grad():
+        values = policy.value_net(policy._latent(obs_t, n_samples=n)).squeeze(-1)  # (n, B)
+        var = values.var(dim=0, unbiased=True).cpu().numpy()
+    return var if vectorized else var[0]
