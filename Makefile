@@ -24,7 +24,7 @@ $(DEPS_STAMP): requirements.txt pyproject.toml
 	touch $@
 
 demo: setup
-	python benchmarks/env_throughput.py
+	python -m saac.demo
 
 test: setup test-rust test-python
 
@@ -36,6 +36,7 @@ test-python: setup
 
 bench: setup
 	python benchmarks/env_throughput.py
+	python benchmarks/overhead.py
 
 clean:
 	rm -rf target $(VENV)

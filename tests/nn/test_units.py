@@ -39,7 +39,7 @@ def test_sa_matches_reference_and_gradchecks(mode):
     replay = layer(h, eps=eps) if eps is not None else layer(h)
     torch.testing.assert_close(replay, out, rtol=0, atol=0)
     params = (h, layer.x.weight, layer.x.bias, layer.mu.weight, layer.mu.bias)
-    fn = lambda h, wx, bx, wm, bm: _core.stochastic_activation(h, wx, bx, wm, bm, 0.3, mode, "tanh", eps)[0]
+    fn = lambda h, wx, bx, wm, bm: _core.stochastic_activation(h, wx, bx, wm, bm, 0.3, mode, "leaky_relu", eps)[0]
     assert torch.autograd.gradcheck(fn, params)
 
 

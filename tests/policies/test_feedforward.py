@@ -193,3 +193,32 @@ def test_gradients_of_the_update_reach_the_trunk():
     first = model.policy.mlp_extractor.trunk[0].weight.detach().clone()
     model.learn(64)
     assert not torch.equal(first, model.policy.mlp_extractor.trunk[0].weight)
+
+
+def test_hp_policy_adds_its_weighted_kl_to_the_gradient_and_logs_it():
+    model = saac.A2C("StochasticActPolicy", cartpole(), seed=0, n_steps=8, policy_kwargs={"stochastic": "hp", "kl_coef": 0.5})
+    p = model.policy
+    obs = torch.randn(6, 4)
+    actions = torch.randint(0, 2, (6,))
+    torch.manual_seed(1)
+    values, _, _ = p.evaluate_actions(obs, actions)
+    p.zero_grad()
+    values.sum().backward()
+    got = p.mlp_extractor.sa.logvar.weight.grad.clone()
+    torch.manual_seed(1)
+    latent = p._latent(obs)
+    want_loss = p.value_net(latent).sum() + 0.5 * p.mlp_extractor.last_kl.mean()
+    p.zero_grad()
+    want_loss.backward()
+    torch.testing.assert_close(got, p.mlp_extractor.sa.logvar.weight.grad)
+    assert got.abs().sum() > 0
+    model.learn(64)
+    assert "train/aux_loss" in model.logger.name_to_value
+    ratio = capture_first_ratio(model)
+    torch.testing.assert_close(ratio, torch.ones_like(ratio), rtol=0, atol=1e-5)
+
+
+def test_saac_algorithms_accept_every_sb3_policy():
+    model = saac.PPO("MlpPolicy", cartpole(), seed=0, n_steps=16, batch_size=32)
+    model.learn(64)
+    assert model.rollout_buffer.noise is None

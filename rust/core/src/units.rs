@@ -107,10 +107,15 @@ pub fn gaussian_activation(mu: &Tensor, sigma: f64, eps: Option<&Tensor>) -> Res
 pub struct SaOutput {
     /// `act(cat[x, z])`, shape `(B, dx + dz)` (or `(N, B, ...)` with `n_samples`).
     pub out: Tensor,
-    /// The pre-noise means, `cat[x, mu]`.
-    pub mean: Tensor,
     /// The noise used (empty for `NoiseMode::None`), to replay.
     pub eps: Tensor,
+}
+
+/// `base + sigma * eps`, written into the fresh `sigma * eps` buffer (autograd-safe: neither
+/// op needs that buffer for its backward).
+fn shifted(base: &Tensor, eps: &Tensor, sigma: f64) -> Result<Tensor> {
+    let mut z = eps.f_mul_scalar(sigma)?;
+    Ok(z.f_add_(base)?)
 }
 
 /// The SA layer (Algorithm 1): `x = W_x h + b_x`, `mu = W_mu h + b_mu`,
@@ -137,7 +142,6 @@ pub fn stochastic_activation(
     }
     let x = h.f_linear(w_x, Some(b_x))?;
     let mu = h.f_linear(w_mu, Some(b_mu))?;
-    let mean = Tensor::f_cat(&[&x, &mu], -1)?;
     let lead = |t: &Tensor| -> Result<Tensor> {
         Ok(match n_samples {
             Some(n) => {
@@ -148,29 +152,38 @@ pub fn stochastic_activation(
             None => t.shallow_clone(),
         })
     };
-    let shape_of = |t: &Tensor| -> Vec<i64> {
-        let mut s: Vec<i64> = n_samples.into_iter().collect();
-        s.extend(t.size());
+    let with_samples = |mut s: Vec<i64>| -> Vec<i64> {
+        if let Some(n) = n_samples {
+            s.insert(0, n);
+        }
         s
     };
-    let (pre, eps) = match mode {
+    let (mut pre, eps) = match mode {
         NoiseMode::None => {
             if eps.is_some() {
                 return Err(CoreError::invalid("eps", "noise given", "no noise for stochastic='none'"));
             }
-            (lead(&mean)?, Tensor::f_empty([0], (h.kind(), h.device()))?)
+            (lead(&Tensor::f_cat(&[&x, &mu], -1)?)?, Tensor::f_empty([0], (h.kind(), h.device()))?)
         }
         NoiseMode::Half => {
-            let e = noise(eps, &shape_of(&mu), &mu)?;
-            let z = lead(&mu)?.f_add(&e.f_mul_scalar(sigma)?)?;
+            let e = noise(eps, &with_samples(mu.size()), &mu)?;
+            let z = shifted(&lead(&mu)?, &e, sigma)?;
             (Tensor::f_cat(&[lead(&x)?, z], -1)?, e)
         }
         NoiseMode::Full => {
-            let e = noise(eps, &shape_of(&mean), &mean)?;
-            (lead(&mean)?.f_add(&e.f_mul_scalar(sigma)?)?, e)
+            let mean = Tensor::f_cat(&[&x, &mu], -1)?;
+            let e = noise(eps, &with_samples(mean.size()), &mean)?;
+            (shifted(&lead(&mean)?, &e, sigma)?, e)
         }
     };
-    Ok(SaOutput { out: act.apply(&pre)?, mean, eps })
+    // `pre` is a fresh tensor (but for the expanded twin): activations can run in place.
+    let fresh = !(mode == NoiseMode::None && n_samples.is_some());
+    let out = match act {
+        Activation::LeakyRelu if fresh => pre.f_leaky_relu_()?,
+        Activation::Relu if fresh => pre.f_relu_()?,
+        other => other.apply(&pre)?,
+    };
+    Ok(SaOutput { out, eps })
 }
 
 /// Output of the hierarchical-prior layer.
@@ -302,9 +315,11 @@ mod tests {
         let full = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::Full, Activation::Identity, Some(&eps4), None).unwrap();
         assert!(full.out.allclose(&t(&[1.5, 2.5, 1.5, 2.5], &[1, 4]), 1e-12, 1e-12, false));
         let none = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::None, Activation::Identity, None, None).unwrap();
-        assert!(none.out.allclose(&none.mean, 0.0, 0.0, false));
+        assert!(none.out.allclose(&t(&[1.0, 2.0, 1.0, 2.0], &[1, 4]), 0.0, 0.0, false));
         let multi = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::Half, Activation::Relu, None, Some(7)).unwrap();
         assert_eq!(multi.out.size(), vec![7, 1, 4]);
+        let twins = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::None, Activation::LeakyRelu, None, Some(3)).unwrap();
+        assert_eq!(twins.out.size(), vec![3, 1, 4]);
         assert!(stochastic_activation(&h, &w, &b, &w, &b, 0.0, NoiseMode::Half, Activation::Relu, None, None).is_err());
         assert!(stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::Half, Activation::Relu, Some(&eps4), None).is_err());
     }

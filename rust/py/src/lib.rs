@@ -504,7 +504,7 @@ fn gaussian_activation<'py>(py: Python<'py>, mu: Bound<'py, PyAny>, sigma: f64, 
     wrap(py, &z)
 }
 
-/// SA layer: returns (act(cat[x, z]), cat[x, mu], eps).
+/// SA layer: returns (act(cat[x, z]), eps).
 #[pyfunction]
 #[pyo3(signature = (h, w_x, b_x, w_mu, b_mu, sigma, mode, activation="leaky_relu", eps=None, n_samples=None))]
 #[allow(clippy::too_many_arguments)]
@@ -520,7 +520,7 @@ fn stochastic_activation<'py>(
     activation: &str,
     eps: Option<Bound<'py, PyAny>>,
     n_samples: Option<i64>,
-) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     let mode = NoiseMode::parse(mode).map_err(to_py)?;
     let act = Activation::parse(activation).map_err(to_py)?;
     let o = saac_core::units::stochastic_activation(
@@ -536,7 +536,7 @@ fn stochastic_activation<'py>(
         n_samples,
     )
     .map_err(to_py)?;
-    Ok((wrap(py, &o.out)?, wrap(py, &o.mean)?, wrap(py, &o.eps)?))
+    Ok((wrap(py, &o.out)?, wrap(py, &o.eps)?))
 }
 
 /// HPA3C layer: returns (act(cat[x, z]), z, kl per sample, eps).

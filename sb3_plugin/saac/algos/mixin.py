@@ -16,7 +16,9 @@ POLICY_ALIASES: dict[str, type] = {
 
 class NoiseReplayMixin:
     """Stores each transition's activation noise in the rollout buffer and pins it while
-    ``train()`` recomputes log-probabilities and values, so they are those of the rollout."""
+    ``train()`` recomputes log-probabilities and values, so they are those of the rollout.
+    The policy's auxiliary loss (the HP layer's weighted KL) enters the gradient through
+    ``evaluate_actions`` and is logged as ``train/aux_loss``."""
 
     rollout_buffer: Any
     policy: Any
@@ -36,3 +38,6 @@ class NoiseReplayMixin:
         finally:
             if hasattr(self.policy, "unpin_noise"):
                 self.policy.unpin_noise()
+        aux = getattr(self.policy, "last_aux_loss", None)
+        if aux is not None:
+            self.logger.record("train/aux_loss", float(aux))  # type: ignore[attr-defined]

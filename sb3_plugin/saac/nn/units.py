@@ -98,7 +98,7 @@ class StochasticActivation(nn.Module):
         mode = self.stochastic
         if deterministic or not self.noise_enabled:
             mode, eps = "none", None
-        out, _, used = _core.stochastic_activation(
+        out, used = _core.stochastic_activation(
             h, self.x.weight, self.x.bias, self.mu.weight, self.mu.bias, self.sigma, mode, self.activation, eps, n_samples
         )
         self.last_eps = used if mode != "none" else None

@@ -21,10 +21,25 @@ from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.torch_layers import FlattenExtractor, NatureCNN
 from torch import nn
 
-from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, NoisyLinear, StochasticActivation
+from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, HierarchicalPriorActivation, NoisyLinear, StochasticActivation
 from saac.policies.trunks import PAPER_FRAME_SHAPE, PaperConvTrunk
 
 INFERENCE_MODES = ("map", "sample", "vote")
+POLICY_STOCHASTIC = (*STOCHASTIC_MODES, "hp")
+
+
+class _WithAuxGrad(torch.autograd.Function):
+    """Identity on ``values`` whose backward also sends gradient 1 into the scalar ``aux``: the
+    value loss reads ``values`` once, so ``loss.backward()`` adds ``d aux`` exactly once, before
+    SB3 clips the gradient, without a copy of SB3's ``train()``."""
+
+    @staticmethod
+    def forward(ctx: Any, values: torch.Tensor, aux: torch.Tensor) -> torch.Tensor:
+        return values.clone()
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return grad, torch.ones((), dtype=grad.dtype, device=grad.device)
 
 
 class StochasticLatent(nn.Module):
@@ -50,11 +65,24 @@ class StochasticLatent(nn.Module):
             layers += [nn.Linear(width, units), activation_fn()]
             width = units
         self.trunk = nn.Sequential(*layers)
-        self.sa = StochasticActivation(width, latent_dim, stochastic, sigma, neg_log_var, activation)
+        self.sa: StochasticActivation | HierarchicalPriorActivation
+        if stochastic == "hp":
+            self.sa = HierarchicalPriorActivation(width, latent_dim, sigma, neg_log_var, activation=activation)
+        else:
+            self.sa = StochasticActivation(width, latent_dim, stochastic, sigma, neg_log_var, activation)
         self.latent_dim_pi = self.latent_dim_vf = self.sa.out_features
+        self.last_kl: torch.Tensor | None = None
 
     def latent(self, features: torch.Tensor, eps: torch.Tensor | None = None, n_samples: int | None = None, deterministic: bool = False) -> torch.Tensor:
-        return self.sa(self.trunk(features), eps=eps, n_samples=n_samples, deterministic=deterministic)
+        h = self.trunk(features)
+        if isinstance(self.sa, HierarchicalPriorActivation):
+            # feed-forward HP: learned variance, KL to the prior N(f_p(0), sigma^2) (no z_{t-1} here)
+            if n_samples is not None:
+                h = h.unsqueeze(0).expand(n_samples, *h.shape)
+            z_prev = torch.zeros(h.shape[:-1] + (self.sa.z_features,), dtype=h.dtype, device=h.device)
+            out, _, self.last_kl = self.sa(h, z_prev, eps=eps, deterministic=deterministic)
+            return out
+        return self.sa(h, eps=eps, n_samples=n_samples, deterministic=deterministic)
 
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         z = self.latent(features)
@@ -81,8 +109,10 @@ class StochasticActPolicy(ActorCriticPolicy):
     section 4.1): ``x = W_x h + b_x``, ``z = W_mu h + b_mu + sigma * eps``, heads on
     ``act(cat[x, z])``.
 
-    :param stochastic: ``"half"`` (SA: x deterministic, z noisy), ``"full"`` (FSA: both noisy)
-        or ``"none"`` (the deterministic twin, same shapes, for fair baselines).
+    :param stochastic: ``"half"`` (SA: x deterministic, z noisy), ``"full"`` (FSA: both noisy),
+        ``"none"`` (the deterministic twin, same shapes, for fair baselines) or ``"hp"`` (HPA3C's
+        learned variance; without recurrence the prior is ``N(f_p(0), sigma^2)``).
+    :param kl_coef: weight psi of the HP layer's KL, added to the loss (paper: 1e-5).
     :param sigma: noise std; or ``neg_log_var`` = -log(variance) as in the paper's code (default 6).
     :param latent_dim: width of ``cat[x, z]`` (default 512).
     :param activation: non-linearity on ``cat[x, z]`` (the paper: leaky ReLU).
@@ -111,11 +141,14 @@ class StochasticActPolicy(ActorCriticPolicy):
         activation: str = "leaky_relu",
         inference: str = "map",
         n_votes: int = 5,
+        kl_coef: float = 1e-5,
         features_extractor_class: type | None = None,
         **kwargs: Any,
     ) -> None:
-        if stochastic not in STOCHASTIC_MODES:
-            raise ValueError(f"stochastic must be one of {STOCHASTIC_MODES}, got {stochastic!r}")
+        if stochastic not in POLICY_STOCHASTIC:
+            raise ValueError(f"stochastic must be one of {POLICY_STOCHASTIC}, got {stochastic!r}")
+        if isinstance(kl_coef, bool) or not isinstance(kl_coef, (int, float)) or not kl_coef >= 0:
+            raise ValueError(f"kl_coef must be a number >= 0, got {kl_coef!r}")
         if inference not in INFERENCE_MODES:
             raise ValueError(f"inference must be one of {INFERENCE_MODES}, got {inference!r}")
         if isinstance(n_votes, bool) or not isinstance(n_votes, int) or n_votes < 1:
@@ -137,6 +170,8 @@ class StochasticActPolicy(ActorCriticPolicy):
         self.stochastic, self.sigma, self.neg_log_var = stochastic, sigma, neg_log_var
         self.latent_dim, self.activation = latent_dim, activation
         self.inference, self.n_votes = inference, n_votes
+        self.kl_coef = float(kl_coef)
+        self.last_aux_loss: torch.Tensor | None = None
         self._pinned: torch.Tensor | None = None
         self._shared: tuple[Any, int, torch.Tensor | None] | None = None
         self.last_forward_noise: torch.Tensor | None = None
@@ -156,13 +191,13 @@ class StochasticActPolicy(ActorCriticPolicy):
         data = super()._get_constructor_parameters()
         data.update(
             stochastic=self.stochastic, sigma=self.sigma, neg_log_var=self.neg_log_var, latent_dim=self.latent_dim,
-            activation=self.activation, inference=self.inference, n_votes=self.n_votes,
+            activation=self.activation, inference=self.inference, n_votes=self.n_votes, kl_coef=self.kl_coef,
         )  # fmt: skip
         return data
 
     # --- noise protocol -----------------------------------------------------------------
     @property
-    def sa(self) -> StochasticActivation:
+    def sa(self) -> StochasticActivation | HierarchicalPriorActivation:
         return self.mlp_extractor.sa
 
     @property
@@ -219,7 +254,13 @@ class StochasticActPolicy(ActorCriticPolicy):
     def evaluate_actions(self, obs: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
         latent = self._latent(obs, eps=self._noise_for(obs.shape[0]))
         distribution = self._get_action_dist_from_latent(latent)
-        return self.value_net(latent), distribution.log_prob(actions), distribution.entropy()
+        values = self.value_net(latent)
+        kl = self.mlp_extractor.last_kl
+        if kl is not None and self.kl_coef > 0:
+            aux = self.kl_coef * kl.mean()
+            self.last_aux_loss = aux.detach()
+            values = _WithAuxGrad.apply(values, aux)
+        return values, distribution.log_prob(actions), distribution.entropy()
 
     def get_distribution(self, obs: torch.Tensor) -> Distribution:
         return self._get_action_dist_from_latent(self._shared_latent(obs))
