@@ -10,6 +10,8 @@ import torch
 from stable_baselines3.common.env_util import make_vec_env
 
 import saac
+from stable_baselines3.common.torch_layers import NatureCNN
+
 from saac.policies import PaperConvTrunk
 
 
@@ -183,9 +185,10 @@ def test_named_policies_and_image_trunks():
     model = saac.A2C("StochasticActPolicy", env, n_steps=5, seed=0)
     assert isinstance(model.policy.features_extractor, PaperConvTrunk)
     model.learn(10)
-    vec = gym.make("saac/Seaquest-v0", size=(84, 84), normalize="none")
+    vec = gym.make("saac/Seaquest-v0", size=(84, 84), color="gray", normalize="none")
     other = saac.A2C("StochasticActPolicy", vec, n_steps=5, seed=0)
-    assert not isinstance(other.policy.features_extractor, PaperConvTrunk)
+    assert isinstance(other.policy.features_extractor, NatureCNN)
+    other.learn(10)
 
 
 def test_gradients_of_the_update_reach_the_trunk():

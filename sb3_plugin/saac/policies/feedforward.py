@@ -95,13 +95,17 @@ class StochasticLatent(nn.Module):
         return self.latent(features)
 
 
-def default_extractor(observation_space: gym.Space) -> type:
-    """The paper's trunk for 3x80x80 frames, NatureCNN for other images, flattening otherwise."""
+def default_extractor(observation_space: gym.Space) -> tuple[type, dict[str, Any]]:
+    """The paper's trunk for 3x80x80 frames, NatureCNN for other images (uint8, or float
+    channel-first frames such as saac's preprocessed ones), flattening otherwise."""
     if isinstance(observation_space, spaces.Box) and tuple(observation_space.shape) == PAPER_FRAME_SHAPE:
-        return PaperConvTrunk
+        return PaperConvTrunk, {}
     if is_image_space(observation_space, check_channels=False):
-        return NatureCNN
-    return FlattenExtractor
+        return NatureCNN, {}
+    shape = getattr(observation_space, "shape", None) or ()
+    if isinstance(observation_space, spaces.Box) and len(shape) == 3 and shape[0] <= 4 and min(shape[1:]) >= 36:
+        return NatureCNN, {"normalized_image": True}
+    return FlattenExtractor, {}
 
 
 class StochasticActPolicy(ActorCriticPolicy):
@@ -164,7 +168,11 @@ class StochasticActPolicy(ActorCriticPolicy):
         sigma_from(sigma, neg_log_var)  # validate early, naming the parameter
         if kwargs.get("share_features_extractor") is False:
             raise ValueError("share_features_extractor must be True: both heads read one stochastic layer")
-        extractor = features_extractor_class or default_extractor(observation_space)
+        if features_extractor_class is None:
+            features_extractor_class, extractor_kwargs = default_extractor(observation_space)
+            if extractor_kwargs and kwargs.get("features_extractor_kwargs") is None:
+                kwargs["features_extractor_kwargs"] = extractor_kwargs
+        extractor = features_extractor_class
         if net_arch is None:
             net_arch = [64, 64] if extractor is FlattenExtractor else []
         self.stochastic, self.sigma, self.neg_log_var = stochastic, sigma, neg_log_var
