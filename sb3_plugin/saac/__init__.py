@@ -9,9 +9,10 @@ from __future__ import annotations
 import torch  # noqa: F401  (libtorch must be loaded before the extension links against it)
 
 from saac import _core
-from saac.algos import A2C, PPO, NoiseRolloutBuffer
+from saac.algos import A2C, PPO, NoiseRolloutBuffer, RecurrentA2C
 from saac.envs import (
     CropResize,
+    CueRecall,
     DiscretizeActions,
     ObservationNormalizer,
     SaacAtariEnv,
@@ -20,7 +21,19 @@ from saac.envs import (
     register_envs,
 )
 
-from saac.policies import FullyStochasticActPolicy, NoisyNetPolicy, PaperConvTrunk, StochasticActPolicy, value_variance
+from saac.policies import (
+    A3CLSTMPolicy,
+    FSA3CPolicy,
+    FullyStochasticActPolicy,
+    HPA3CPolicy,
+    NNA3CPolicy,
+    NoisyNetPolicy,
+    PaperConvTrunk,
+    RecurrentStochasticPolicy,
+    SA3CPolicy,
+    StochasticActPolicy,
+    value_variance,
+)
 
 CAR_RACING_ACTIONS = _core.ActionTable.car_racing().values
 """The default CarRacing table, rows [steer, gas, brake]; names in ``CAR_RACING_ACTION_NAMES``."""
@@ -30,6 +43,13 @@ __version__ = "0.1.0"
 
 __all__ = [
     "A2C",
+    "RecurrentA2C",
+    "A3CLSTMPolicy",
+    "FSA3CPolicy",
+    "HPA3CPolicy",
+    "NNA3CPolicy",
+    "RecurrentStochasticPolicy",
+    "SA3CPolicy",
     "PPO",
     "FullyStochasticActPolicy",
     "NoiseRolloutBuffer",
@@ -40,6 +60,7 @@ __all__ = [
     "CAR_RACING_ACTIONS",
     "CAR_RACING_ACTION_NAMES",
     "CropResize",
+    "CueRecall",
     "DiscretizeActions",
     "ObservationNormalizer",
     "SaacAtariEnv",

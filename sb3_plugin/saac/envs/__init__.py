@@ -11,6 +11,7 @@ import gymnasium as gym
 from saac.envs.atari import SaacAtariEnv, rom_ids, seed_split
 from saac.envs.bipedal_walker import make_bipedal_walker
 from saac.envs.car_racing import make_car_racing
+from saac.envs.memory import CueRecall
 from saac.envs.games import GAMES, PAPER_GAMES, GameFacts, facts
 from saac.envs.wrappers import CropResize, DiscretizeActions, ObservationNormalizer, StochasticFrameSkip
 
@@ -18,6 +19,7 @@ __all__ = [
     "GAMES",
     "PAPER_GAMES",
     "CropResize",
+    "CueRecall",
     "DiscretizeActions",
     "GameFacts",
     "ObservationNormalizer",
@@ -50,6 +52,8 @@ def register_envs() -> None:
             gym.register(env_id, entry_point="saac.envs.atari:SaacAtariEnv", kwargs={"game": rom})
     if "saac/CarRacing-v0" not in gym.registry:
         gym.register("saac/CarRacing-v0", entry_point="saac.envs.car_racing:make_car_racing", max_episode_steps=1000)
+    if "saac/CueRecall-v0" not in gym.registry:
+        gym.register("saac/CueRecall-v0", entry_point="saac.envs.memory:CueRecall")
     if "saac/BipedalWalker-v0" not in gym.registry:
         gym.register(
             "saac/BipedalWalker-v0",

@@ -1,0 +1,339 @@
+"""The A3C-LSTM family (paper sections 3, 4.1, 5.2): conv (or MLP) trunk -> LSTMCell -> a
+stochastic head layer -> policy and value heads on ``act(cat[x, z])``.
+
+Variants: ``A3C-LSTM`` (z = mu), ``SA3C`` (half stochastic, fixed sigma), ``FSA3C`` (both
+channels), ``HPA3C`` (learned variance, KL to ``N(f_p(z_{t-1}), sigma^2)``; ``z_{t-1}`` is part of
+the recurrent state), ``NN-A3C`` (NoisyNet policy and value heads).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.distributions import CategoricalDistribution, DiagGaussianDistribution, make_proba_distribution
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.torch_layers import FlattenExtractor
+from torch import nn
+
+from saac.nn import HierarchicalPriorActivation, NoisyLinear, StochasticActivation
+from saac.policies.feedforward import INFERENCE_MODES, default_extractor
+
+VARIANTS = ("A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C")
+
+
+class RecurrentState(NamedTuple):
+    """Per-env recurrent state: the LSTM's (h, c) and HPA3C's previous sample ``z_{t-1}``
+    (zero-width for the other variants)."""
+
+    h: torch.Tensor
+    c: torch.Tensor
+    z: torch.Tensor
+
+    def detach(self) -> RecurrentState:
+        return RecurrentState(self.h.detach(), self.c.detach(), self.z.detach())
+
+    def masked(self, keep: torch.Tensor) -> RecurrentState:
+        """Zero the state of envs whose episode starts (``keep`` is 0 there)."""
+        k = keep.reshape(-1, 1).to(self.h.dtype)
+        return RecurrentState(self.h * k, self.c * k, self.z * k)
+
+    def numpy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return tuple(t.detach().cpu().numpy() for t in self)  # type: ignore[return-value]
+
+
+class StepOutput(NamedTuple):
+    latent: torch.Tensor
+    state: RecurrentState
+    kl: torch.Tensor | None
+    eps: torch.Tensor | None
+
+
+def _normalized_columns(layer: nn.Linear, std: float) -> nn.Linear:
+    """The paper code's head init: Gaussian rows scaled to norm ``std``, zero bias."""
+    with torch.no_grad():
+        w = torch.randn_like(layer.weight)
+        layer.weight.copy_(w * std / w.pow(2).sum(1, keepdim=True).sqrt())
+        layer.bias.zero_()
+    return layer
+
+
+class RecurrentStochasticPolicy(BasePolicy):
+    """The paper's A3C-LSTM architecture with a stochastic activation layer after the LSTM.
+
+    :param variant: one of ``A3C-LSTM``, ``SA3C``, ``FSA3C``, ``HPA3C``, ``NN-A3C``.
+    :param lstm_hidden_size: LSTMCell width (paper: 512).
+    :param head_dim: width of ``cat[x, z]`` read by the heads (paper: 1024, half of it z).
+    :param sigma: noise std, or ``neg_log_var`` = -log variance (paper code default 6; runs used 4);
+        for HPA3C it is the prior's std.
+    :param crelu: HPA3C's CReLU option on the prior's input and the heads' input.
+    :param kl_coef: HPA3C's KL weight psi (paper: 1e-5).
+    :param inference: ``predict(deterministic=True)``: ``"map"``, ``"sample"`` or ``"vote"``.
+    :param n_votes: samples for ``"vote"``; trunk and LSTM run once.
+    :param net_arch: MLP trunk widths for vector observations (default ``[128]``).
+    :param factorised, sigma0: NN-A3C's NoisyNet noise (independent, 0.017 by default).
+    """
+
+    def __init__(
+        self,
+        observation_space: gym.Space,
+        action_space: gym.Space,
+        lr_schedule: Any,
+        variant: str = "SA3C",
+        lstm_hidden_size: int = 512,
+        head_dim: int = 1024,
+        sigma: float | None = None,
+        neg_log_var: float | None = None,
+        crelu: bool = False,
+        kl_coef: float = 1e-5,
+        inference: str = "map",
+        n_votes: int = 5,
+        net_arch: list[int] | None = None,
+        activation_fn: type[nn.Module] = nn.LeakyReLU,
+        factorised: bool = False,
+        sigma0: float | None = None,
+        features_extractor_class: type | None = None,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        normalize_images: bool = True,
+        optimizer_class: type[torch.optim.Optimizer] = torch.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+        use_sde: bool = False,
+    ) -> None:
+        if variant not in VARIANTS:
+            raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
+        if inference not in INFERENCE_MODES:
+            raise ValueError(f"inference must be one of {INFERENCE_MODES}, got {inference!r}")
+        if isinstance(n_votes, bool) or not isinstance(n_votes, int) or n_votes < 1:
+            raise ValueError(f"n_votes must be an int >= 1, got {n_votes!r}")
+        for name, v in (("lstm_hidden_size", lstm_hidden_size), ("head_dim", head_dim)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < 2:
+                raise ValueError(f"{name} must be an int >= 2, got {v!r}")
+        if not isinstance(kl_coef, (int, float)) or kl_coef < 0:
+            raise ValueError(f"kl_coef must be a number >= 0, got {kl_coef!r}")
+        if use_sde:
+            raise ValueError("use_sde must be False: the recurrent family explores through its activations")
+        if features_extractor_class is None:
+            features_extractor_class, defaults = default_extractor(observation_space)
+            features_extractor_kwargs = features_extractor_kwargs or defaults
+        super().__init__(
+            observation_space, action_space, features_extractor_class, features_extractor_kwargs,
+            optimizer_class=optimizer_class, optimizer_kwargs=optimizer_kwargs or {"eps": 1e-3},
+            normalize_images=normalize_images,
+        )  # fmt: skip
+        self.variant, self.lstm_hidden_size, self.head_dim = variant, lstm_hidden_size, head_dim
+        self.sigma, self.neg_log_var, self.crelu, self.kl_coef = sigma, neg_log_var, bool(crelu), float(kl_coef)
+        self.inference, self.n_votes, self.factorised, self.sigma0 = inference, n_votes, bool(factorised), sigma0
+        if net_arch is None:
+            net_arch = [128] if features_extractor_class is FlattenExtractor else []
+        self.net_arch, self.activation_fn = list(net_arch), activation_fn
+
+        self.features_extractor = self.make_features_extractor()
+        layers: list[nn.Module] = []
+        width = self.features_extractor.features_dim
+        for units in self.net_arch:
+            layers += [nn.Linear(width, units), activation_fn()]
+            width = units
+        self.trunk = nn.Sequential(*layers)
+        self.lstm = nn.LSTMCell(width, lstm_hidden_size)
+        for name, p in self.lstm.named_parameters():
+            nn.init.zeros_(p) if "bias" in name else nn.init.xavier_uniform_(p)
+        if variant == "HPA3C":
+            self.head: StochasticActivation | HierarchicalPriorActivation = HierarchicalPriorActivation(
+                lstm_hidden_size, head_dim, sigma, neg_log_var, crelu_prior=self.crelu,
+                activation="crelu" if self.crelu else "leaky_relu",
+            )  # fmt: skip
+            self.z_dim = self.head.z_features
+        else:
+            mode = {"A3C-LSTM": "none", "SA3C": "half", "FSA3C": "full", "NN-A3C": "none"}[variant]
+            self.head = StochasticActivation(lstm_hidden_size, head_dim, mode, sigma, neg_log_var)
+            self.z_dim = 0
+        out = self.head.out_features
+        self.action_dist = make_proba_distribution(action_space)
+        if not isinstance(self.action_dist, (CategoricalDistribution, DiagGaussianDistribution)):
+            raise ValueError(f"action_space must be Discrete or Box, got {action_space}")
+        n_out = int(action_space.n) if isinstance(action_space, spaces.Discrete) else int(np.prod(action_space.shape))
+        if variant == "NN-A3C":
+            self.action_net: nn.Module = NoisyLinear(out, n_out, self.factorised, sigma0)
+            self.value_net: nn.Module = NoisyLinear(out, 1, self.factorised, sigma0)
+        else:
+            self.action_net = _normalized_columns(nn.Linear(out, n_out), 0.01)
+            self.value_net = _normalized_columns(nn.Linear(out, 1), 1.0)
+        if isinstance(self.action_dist, DiagGaussianDistribution):
+            self.log_std = nn.Parameter(torch.zeros(n_out))
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            variant=self.variant, lstm_hidden_size=self.lstm_hidden_size, head_dim=self.head_dim, sigma=self.sigma,
+            neg_log_var=self.neg_log_var, crelu=self.crelu, kl_coef=self.kl_coef, inference=self.inference,
+            n_votes=self.n_votes, net_arch=self.net_arch, activation_fn=self.activation_fn,
+            factorised=self.factorised, sigma0=self.sigma0,
+        )  # fmt: skip
+        return data
+
+    # --- recurrent state ------------------------------------------------------------------
+    def initial_state(self, n_envs: int) -> RecurrentState:
+        z = torch.zeros(n_envs, self.lstm_hidden_size, device=self.device)
+        return RecurrentState(z, z.clone(), torch.zeros(n_envs, self.z_dim, device=self.device))
+
+    def noisy_layers(self) -> list[NoisyLinear]:
+        return [m for m in self.modules() if isinstance(m, NoisyLinear)]
+
+    def reset_noise(self) -> None:
+        for m in self.noisy_layers():
+            m.reset_noise()
+
+    def set_training_mode(self, mode: bool) -> None:
+        if self.training and not mode:
+            self.reset_noise()  # NN-A3C: one noise sample per update, drawn as the rollout starts
+        super().set_training_mode(mode)
+
+    # --- one step ---------------------------------------------------------------------------
+    def features(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.trunk(self.extract_features(obs, self.features_extractor))
+
+    def recur(self, features: torch.Tensor, state: RecurrentState, episode_starts: torch.Tensor) -> RecurrentState:
+        """The LSTM step, after zeroing the state of envs whose episode starts here."""
+        s = state.masked(1.0 - episode_starts.float())
+        h, c = self.lstm(features, (s.h, s.c))
+        return RecurrentState(h, c, s.z)
+
+    def head_step(
+        self, state: RecurrentState, eps: torch.Tensor | None = None, deterministic: bool = False, n_samples: int | None = None
+    ) -> StepOutput:
+        """The stochastic head layer on the LSTM output; HPA3C's prior reads ``state.z``,
+        the previous step's sample, and the new sample becomes the next ``z``."""
+        if isinstance(self.head, HierarchicalPriorActivation):
+            h, z_prev = state.h, state.z
+            if n_samples is not None:
+                h = h.unsqueeze(0).expand(n_samples, *h.shape)
+                z_prev = z_prev.unsqueeze(0).expand(n_samples, *z_prev.shape)
+            out, z, kl = self.head(h, z_prev, eps=eps, deterministic=deterministic)
+            new = state if n_samples is not None else RecurrentState(state.h, state.c, z)
+            return StepOutput(out, new, kl, self.head.last_eps)
+        out = self.head(state.h, eps=eps, n_samples=n_samples, deterministic=deterministic)
+        return StepOutput(out, state, None, self.head.last_eps)
+
+    def distribution(self, latent: torch.Tensor):
+        mean = self.action_net(latent)
+        if isinstance(self.action_dist, DiagGaussianDistribution):
+            return self.action_dist.proba_distribution(mean, self.log_std)
+        return self.action_dist.proba_distribution(action_logits=mean)
+
+    def act(self, obs: torch.Tensor, state: RecurrentState, episode_starts: torch.Tensor, deterministic: bool = False):
+        """Rollout step: (actions, values, log_probs, new state, noise used)."""
+        rec = self.recur(self.features(obs), state, episode_starts)
+        out = self.head_step(rec)
+        dist = self.distribution(out.latent)
+        actions = dist.get_actions(deterministic=deterministic)
+        return actions, self.value_net(out.latent).flatten(), dist.log_prob(actions), out.state, out.eps
+
+    def value(self, obs: torch.Tensor, state: RecurrentState, episode_starts: torch.Tensor) -> torch.Tensor:
+        rec = self.recur(self.features(obs), state, episode_starts)
+        return self.value_net(self.head_step(rec).latent).flatten()
+
+    def evaluate_sequence(
+        self,
+        obs: torch.Tensor,
+        actions: torch.Tensor,
+        episode_starts: torch.Tensor,
+        state: RecurrentState,
+        eps: torch.Tensor | None,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        """Truncated BPTT over a rollout of ``T`` steps x ``N`` envs from its initial state,
+        replaying the rollout's noise: values, log-probs, entropies (T, N) and HPA3C's KL."""
+        t_len, n_envs = episode_starts.shape
+        feats = self.features(obs.reshape(t_len * n_envs, *obs.shape[2:])).reshape(t_len, n_envs, -1)
+        values, log_probs, entropies, kls = [], [], [], []
+        for t in range(t_len):
+            state = self.recur(feats[t], state, episode_starts[t])
+            out = self.head_step(state, eps=None if eps is None else eps[t])
+            state = out.state
+            dist = self.distribution(out.latent)
+            values.append(self.value_net(out.latent).flatten())
+            log_probs.append(dist.log_prob(actions[t]))
+            entropies.append(dist.entropy())
+            if out.kl is not None:
+                kls.append(out.kl)
+        kl = torch.stack(kls) if kls else None
+        return torch.stack(values), torch.stack(log_probs), torch.stack(entropies), kl
+
+    # --- acting for users ------------------------------------------------------------------
+    def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
+        raise NotImplementedError("use predict(obs, state, episode_start, deterministic)")
+
+    def _decide(self, rec: RecurrentState, deterministic: bool) -> tuple[torch.Tensor, RecurrentState]:
+        if not deterministic:
+            out = self.head_step(rec)
+            return self.distribution(out.latent).get_actions(False), out.state
+        if self.inference == "vote":
+            out = self.head_step(rec)  # the sample that continues the recurrence (HPA3C)
+            votes = self.action_net(self.head_step(rec, n_samples=self.n_votes).latent)
+            if isinstance(self.action_dist, CategoricalDistribution):
+                counts = nn.functional.one_hot(votes.argmax(-1), votes.shape[-1]).sum(0).to(votes.dtype)
+                return (counts + 0.5 * torch.softmax(votes, -1).mean(0)).argmax(-1), out.state
+            return votes.mean(0), out.state
+        out = self.head_step(rec, deterministic=self.inference == "map")
+        return self.distribution(out.latent).get_actions(True), out.state
+
+    def predict(  # type: ignore[override]
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+        """Like sb3-contrib's RecurrentPPO: returns (actions, state) and takes the state back;
+        ``episode_start`` zeroes the state of envs that begin an episode. Greedy actions follow
+        ``inference``; NN-A3C's greedy actions use the mean weights."""
+        self.set_training_mode(False)
+        obs_t, vectorized = self.obs_to_tensor(observation)
+        n = obs_t.shape[0]
+        rec_state = self.initial_state(n) if state is None else RecurrentState(*(torch.as_tensor(s, device=self.device) for s in state))
+        starts = torch.zeros(n, device=self.device) if episode_start is None else torch.as_tensor(np.asarray(episode_start, dtype=np.float32).reshape(n), device=self.device)
+        layers = self.noisy_layers() if deterministic else []
+        for m in layers:
+            m.noise_enabled = False
+        try:
+            with torch.no_grad():
+                rec = self.recur(self.features(obs_t), rec_state, starts)
+                actions, new_state = self._decide(rec, deterministic)
+        finally:
+            for m in layers:
+                m.noise_enabled = True
+        acts = actions.cpu().numpy()
+        if isinstance(self.action_space, spaces.Box):
+            acts = np.clip(acts.reshape((-1, *self.action_space.shape)), self.action_space.low, self.action_space.high)
+        else:
+            acts = acts.reshape((-1, *self.action_space.shape))
+        if not vectorized:
+            acts = acts.squeeze(axis=0)
+        return acts, new_state.numpy()
+
+
+def _variant(name: str, doc: str) -> type[RecurrentStochasticPolicy]:
+    def __init__(self: RecurrentStochasticPolicy, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("variant", name)
+        RecurrentStochasticPolicy.__init__(self, *args, **kwargs)
+
+    cls_name = name.replace("-", "") + "Policy"
+    return type(cls_name, (RecurrentStochasticPolicy,), {"__init__": __init__, "__doc__": doc, "__module__": __name__})
+
+
+A3CLSTMPolicy = _variant("A3C-LSTM", "A3C-LSTM, the deterministic baseline: the head layer with z = mu (same shapes).")
+SA3CPolicy = _variant("SA3C", "SA3C (Algorithm 1): half deterministic, half stochastic units, z = mu + sigma * eps.")
+FSA3CPolicy = _variant("FSA3C", "FSA3C: both channels of the head layer carry fixed Gaussian noise.")
+HPA3CPolicy = _variant("HPA3C", "HPA3C: learned variance, KL to the prior N(f_p(z_{t-1}), sigma^2), weight psi.")
+NNA3CPolicy = _variant("NN-A3C", "NoisyNet-A3C: NoisyLinear policy and value heads, noise resampled once per update.")
+
+POLICIES: dict[str, type[RecurrentStochasticPolicy]] = {
+    "A3C-LSTM": A3CLSTMPolicy,
+    "SA3C": SA3CPolicy,
+    "FSA3C": FSA3CPolicy,
+    "HPA3C": HPA3CPolicy,
+    "NN-A3C": NNA3CPolicy,
+}
