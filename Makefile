@@ -37,6 +37,7 @@ test-python: setup
 bench: setup
 	python benchmarks/env_throughput.py
 	python benchmarks/overhead.py
+	python benchmarks/atari_throughput.py
 
 clean:
 	rm -rf target $(VENV)

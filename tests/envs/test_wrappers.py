@@ -118,3 +118,25 @@ def test_skip_sampler_rejects_bad_bounds():
         saac.StochasticFrameSkip(gym.make("CartPole-v1"), (3, 2))
     with pytest.raises(OverflowError):
         _core.SkipSampler(-1, 2, 0)
+
+
+def test_grouped_subproc_vec_env_matches_dummy_vec_env():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    grouped = make_vec_env("saac:saac/Seaquest-v0", n_envs=4, seed=3, vec_env_cls=saac.GroupedSubprocVecEnv, vec_env_kwargs={"n_workers": 2})
+    dummy = make_vec_env("saac/Seaquest-v0", n_envs=4, seed=3, vec_env_cls=DummyVecEnv)
+    try:
+        np.testing.assert_array_equal(grouped.reset(), dummy.reset())
+        for t in range(30):
+            a = np.array([t % 5, 1, 2, 3])
+            g, d = grouped.step(a), dummy.step(a)
+            for x, y in zip(g[:3], d[:3]):
+                np.testing.assert_array_equal(x, y)
+            assert [i["skip"] for i in g[3]] == [i["skip"] for i in d[3]]
+        assert grouped.get_attr("frame_skip") == [(2, 4)] * 4
+        assert grouped.env_method("get_wrapper_attr", "game", indices=[3]) == ["seaquest"]
+    finally:
+        grouped.close()
+    with pytest.raises(ValueError, match="n_workers"):
+        saac.GroupedSubprocVecEnv([lambda: gym.make("CartPole-v1")], n_workers=2)

@@ -12,6 +12,7 @@ from saac.envs.atari import SaacAtariEnv, rom_ids, seed_split
 from saac.envs.bipedal_walker import make_bipedal_walker
 from saac.envs.car_racing import make_car_racing
 from saac.envs.memory import CueRecall
+from saac.envs.vec import GroupedSubprocVecEnv
 from saac.envs.games import GAMES, PAPER_GAMES, GameFacts, facts
 from saac.envs.wrappers import CropResize, DiscretizeActions, ObservationNormalizer, StochasticFrameSkip
 
@@ -22,6 +23,7 @@ __all__ = [
     "CueRecall",
     "DiscretizeActions",
     "GameFacts",
+    "GroupedSubprocVecEnv",
     "ObservationNormalizer",
     "SaacAtariEnv",
     "StochasticFrameSkip",
