@@ -184,3 +184,26 @@ def test_bad_settings_name_the_parameter():
         saac.RecurrentA2C("SA3C", env, policy_kwargs={"sigma": -1.0})
     with pytest.raises(ValueError, match="clip_reward"):
         saac.RecurrentA2C("SA3C", env, clip_reward=0.0)
+
+
+def test_works_with_subproc_vec_env_callbacks_and_progress_bar():
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    class Count(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.calls = 0
+
+        def _on_step(self) -> bool:
+            self.calls += 1
+            return True
+
+    env = make_vec_env("saac:saac/CueRecall-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
+    try:
+        count = Count()
+        model = saac.RecurrentA2C("HPA3C", env, n_steps=5, seed=0, policy_kwargs=SMALL)
+        model.learn(40, callback=count, progress_bar=True)
+        assert count.calls == 20 and model._n_updates == 4
+    finally:
+        env.close()

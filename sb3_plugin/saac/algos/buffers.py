@@ -50,7 +50,5 @@ class NoiseRolloutBuffer(RolloutBuffer):
 
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> RolloutBufferSamples:
         if self.noise is not None and hasattr(self.policy, "pin_noise"):
-            eps = torch.as_tensor(self.noise[batch_inds], device=self.device)
-            shape = getattr(self.policy.sa, "last_eps", None)
-            self.policy.pin_noise(eps.reshape(len(batch_inds), *(shape.shape[1:] if shape is not None else eps.shape[1:])))
+            self.policy.pin_noise(torch.as_tensor(self.noise[batch_inds], device=self.device))
         return super()._get_samples(batch_inds, env)

@@ -21,7 +21,7 @@ from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.torch_layers import FlattenExtractor, NatureCNN
 from torch import nn
 
-from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, HierarchicalPriorActivation, NoisyLinear, StochasticActivation
+from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, HierarchicalPriorActivation, NoisyLinear, StochasticActivation, sigma_from
 from saac.policies.trunks import PAPER_FRAME_SHAPE, PaperConvTrunk
 
 INFERENCE_MODES = ("map", "sample", "vote")
@@ -163,8 +163,6 @@ class StochasticActPolicy(ActorCriticPolicy):
             raise ValueError(f"latent_dim must be an int >= 2, got {latent_dim!r}")
         if net_arch is not None and (not isinstance(net_arch, (list, tuple)) or not all(isinstance(u, int) for u in net_arch)):
             raise ValueError(f"net_arch must be a list of layer widths shared by both heads, got {net_arch!r}")
-        from saac.nn import sigma_from
-
         sigma_from(sigma, neg_log_var)  # validate early, naming the parameter
         if kwargs.get("share_features_extractor") is False:
             raise ValueError("share_features_extractor must be True: both heads read one stochastic layer")

@@ -23,7 +23,10 @@ class PaperConvTrunk(BaseFeaturesExtractor):
         spec = [(3, 32, 5, 1, 2), (32, 32, 3, 2, 1), (32, 32, 5, 1, 2), (32, 32, 3, 2, 1),
                 (32, 64, 3, 1, 1), (64, 64, 3, 2, 1), (64, 64, 3, 1, 0), (64, 64, 3, 2, 1)]  # fmt: skip
         for c_in, c_out, k, s, p in spec:
-            layers += [nn.Conv2d(c_in, c_out, k, stride=s, padding=p), nn.LeakyReLU()]
+            conv = nn.Conv2d(c_in, c_out, k, stride=s, padding=p)
+            nn.init.xavier_uniform_(conv.weight)  # the paper code's Glorot init, zero bias
+            nn.init.zeros_(conv.bias)
+            layers += [conv, nn.LeakyReLU()]
         self.cnn = nn.Sequential(*layers, nn.Flatten())
         if features_dim != 1024:
             raise ValueError(f"features_dim of PaperConvTrunk is 1024 (64x4x4), got {features_dim}")
