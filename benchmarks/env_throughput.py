@@ -207,13 +207,17 @@ def kernel_rows(args: Args) -> tuple[float, float, float]:
     )
 
 
-def subproc_rows(args: Args) -> tuple[float, float]:
+def subproc_rows(args: Args, grouped: bool = False) -> tuple[float, float]:
+    """Frames/s with 1 and 2 worker processes: SB3's SubprocVecEnv (one env per worker), or
+    saac's GroupedSubprocVecEnv with 8 envs per worker."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     out = []
-    for n_envs in (1, 2):
-        venv = make_vec_env(f"saac:saac/{rom_id_to_name(args.game)}-v0", n_envs=n_envs, seed=args.seed, vec_env_cls=SubprocVecEnv)
+    for workers in (1, 2):
+        n_envs = 8 * workers if grouped else workers
+        kw = {"vec_env_cls": saac.GroupedSubprocVecEnv, "vec_env_kwargs": {"n_workers": workers}} if grouped else {"vec_env_cls": SubprocVecEnv}
+        venv = make_vec_env(f"saac:saac/{rom_id_to_name(args.game)}-v0", n_envs=n_envs, seed=args.seed, **kw)
         venv.reset()
         rng = np.random.default_rng(args.seed)
         n = venv.action_space.n
@@ -221,7 +225,7 @@ def subproc_rows(args: Args) -> tuple[float, float]:
         for _ in range(args.rounds):
             frames = 0
             t = time.perf_counter()
-            for _ in range(args.vec_steps):
+            for _ in range(args.vec_steps // (8 if grouped else 1)):
                 _, _, _, infos = venv.step(rng.integers(n, size=n_envs))
                 frames += sum(i["skip"] for i in infos)
             best = max(best, frames / (time.perf_counter() - t))
@@ -249,6 +253,7 @@ def main() -> None:
         print(f"{k:<44} {v:>10.0f} {v / a:>8.2f}")
     k_us, k_rgb_us, cv_us = kernel_rows(args)
     one, two = subproc_rows(args)
+    g_one, g_two = subproc_rows(args, grouped=True)
     print(f"\n{'ratio':<44} {'measured':>10} {'goal':>8}")
     for name, value, goal in [
         ("(b) / (a)  saac vs the emulator's limit", b / a, 0.95),
@@ -256,6 +261,7 @@ def main() -> None:
         (f"kernel on ALE indices {k_us:.1f} us vs cv2+numpy {cv_us:.1f} us", cv_us / k_us, 3.0),
         (f"kernel on RGB frames {k_rgb_us:.1f} us vs cv2+numpy {cv_us:.1f} us", cv_us / k_rgb_us, 3.0),
         (f"SubprocVecEnv 2 workers {two:.0f} vs 1 worker {one:.0f} f/s", two / one, 1.8),
+        (f"GroupedSubprocVecEnv 2x8 envs {g_two:.0f} vs 1x8 {g_one:.0f} f/s", g_two / g_one, 1.8),
     ]:
         mark = "ok" if value >= goal else "MISSED"
         print(f"{name:<60} {value:>6.2f} >= {goal:<4} {mark}")

@@ -39,7 +39,9 @@ class Args:
     rounds: int = 9
     """interleaved timing rounds; each row keeps its median."""
     reps: int = 1
-    """repetitions inside one timed round."""
+    """repetitions of an update inside one timed round."""
+    fast_reps: int = 20
+    """repetitions of the cheap rows (acting, the layer alone) inside one timed round."""
     seed: int = 0
     """torch seed."""
 
@@ -124,10 +126,11 @@ def main() -> None:
     times: dict[str, list[float]] = {k: [] for k in rows}
     for _ in range(args.rounds):
         for k, run in rows.items():
+            reps = args.reps if k.startswith("update") else args.fast_reps
             t = time.perf_counter()
-            for _ in range(args.reps):
+            for _ in range(reps):
                 run()
-            times[k].append((time.perf_counter() - t) / args.reps)
+            times[k].append((time.perf_counter() - t) / reps)
     med = {k: statistics.median(v) for k, v in times.items()}
 
     print(f"\nOverhead on the paper's Atari architecture, batch {args.n_envs} x {args.n_steps}, torch threads {torch.get_num_threads()}")

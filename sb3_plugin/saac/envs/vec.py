@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 from collections.abc import Callable, Sequence
+from multiprocessing import shared_memory
 from typing import Any
 
 import gymnasium as gym
@@ -17,12 +18,24 @@ from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper, Ve
 def _worker(remote: Any, parent: Any, fns: CloudpickleWrapper) -> None:
     parent.close()
     venv = DummyVecEnv(fns.var)
+    shm: shared_memory.SharedMemory | None = None
+    out: np.ndarray | None = None
     try:
         while True:
             cmd, data = remote.recv()
-            if cmd == "step":
+            if cmd == "attach":
+                # observations go through shared memory; the pipe carries rewards, dones, infos
+                name, offset, shape, dtype = data
+                shm = shared_memory.SharedMemory(name=name)
+                out = np.ndarray(shape, dtype=dtype, buffer=shm.buf, offset=offset)
+                remote.send(True)
+            elif cmd == "step":
                 venv.step_async(data)
-                remote.send(venv.step_wait())
+                obs, rews, dones, infos = venv.step_wait()
+                if out is not None:
+                    out[...] = obs
+                    obs = None
+                remote.send((obs, rews, dones, infos))
             elif cmd == "reset":
                 seeds, options = data
                 venv._seeds = list(seeds)
@@ -37,10 +50,15 @@ def _worker(remote: Any, parent: Any, fns: CloudpickleWrapper) -> None:
                 break
     except (KeyboardInterrupt, EOFError):
         pass
+    finally:
+        out = None
+        if shm is not None:
+            shm.close()
 
 
 class GroupedSubprocVecEnv(VecEnv):
-    """``n_workers`` processes, each stepping its share of the envs in a ``DummyVecEnv``.
+    """``n_workers`` processes, each stepping its share of the envs in a ``DummyVecEnv``; Box
+    observations come back through shared memory, so the pipes carry only rewards and infos.
 
     :param env_fns: one callable per env (as for SB3's vec envs).
     :param n_workers: worker processes; the envs are split into contiguous groups.
@@ -68,6 +86,17 @@ class GroupedSubprocVecEnv(VecEnv):
         act_space = self.remotes[0].recv()[0]
         super().__init__(n, obs_space, act_space)
         self.closed = False
+        self._shm: shared_memory.SharedMemory | None = None
+        self._obs: np.ndarray | None = None
+        if isinstance(obs_space, gym.spaces.Box):
+            shape, dtype = (n, *obs_space.shape), np.dtype(obs_space.dtype)
+            self._shm = shared_memory.SharedMemory(create=True, size=max(1, int(np.prod(shape)) * dtype.itemsize))
+            self._obs = np.ndarray(shape, dtype=dtype, buffer=self._shm.buf)
+            per_env = int(np.prod(obs_space.shape)) * dtype.itemsize
+            for remote, group in zip(self.remotes, self.groups):
+                remote.send(("attach", (self._shm.name, group[0] * per_env, (len(group), *obs_space.shape), dtype)))
+            for remote in self.remotes:
+                remote.recv()
 
     def step_async(self, actions: np.ndarray) -> None:
         for remote, group in zip(self.remotes, self.groups):
@@ -75,7 +104,7 @@ class GroupedSubprocVecEnv(VecEnv):
 
     def step_wait(self) -> Any:
         results = [remote.recv() for remote in self.remotes]
-        obs = np.concatenate([r[0] for r in results])
+        obs = self._obs.copy() if self._obs is not None else np.concatenate([r[0] for r in results])
         rews = np.concatenate([r[1] for r in results])
         dones = np.concatenate([r[2] for r in results])
         infos = [info for r in results for info in r[3]]
@@ -97,6 +126,10 @@ class GroupedSubprocVecEnv(VecEnv):
             remote.send(("close", None))
         for p in self.processes:
             p.join()
+        if self._shm is not None:
+            self._obs = None
+            self._shm.close()
+            self._shm.unlink()
         self.closed = True
 
     def _call(self, indices: VecEnvIndices, name: str, *args: Any, **kwargs: Any) -> list[Any]:
