@@ -306,7 +306,26 @@ class FullyStochasticActPolicy(StochasticActPolicy):
         super().__init__(*args, stochastic=stochastic, **kwargs)
 
 
-class NoisyNetPolicy(StochasticActPolicy):
+class NoisePerUpdate:
+    """NoisyNet's schedule for a policy: one noise sample per update, drawn when the policy
+    leaves training mode for a new rollout (SB3 calls ``set_training_mode(False)`` there)."""
+
+    training: bool
+
+    def noisy_layers(self) -> list[NoisyLinear]:
+        return [m for m in self.modules() if isinstance(m, NoisyLinear)]  # type: ignore[attr-defined]
+
+    def reset_noise(self) -> None:
+        for m in self.noisy_layers():
+            m.reset_noise()
+
+    def set_training_mode(self, mode: bool) -> None:
+        if self.training and not mode:
+            self.reset_noise()
+        super().set_training_mode(mode)  # type: ignore[misc]
+
+
+class NoisyNetPolicy(NoisePerUpdate, StochasticActPolicy):
     """The NoisyNet rival (Fortunato et al.): the deterministic shared layer (``stochastic="none"``)
     and NoisyLinear policy and value heads. Noise is resampled once per update (when the policy
     leaves training mode for a new rollout) and fixed in between; ``predict(deterministic=True)``
@@ -333,18 +352,6 @@ class NoisyNetPolicy(StochasticActPolicy):
         data.pop("stochastic", None)
         data.update(factorised=self.factorised, sigma0=self.sigma0)
         return data
-
-    def noisy_layers(self) -> list[NoisyLinear]:
-        return [m for m in self.modules() if isinstance(m, NoisyLinear)]
-
-    def reset_noise(self) -> None:
-        for m in self.noisy_layers():
-            m.reset_noise()
-
-    def set_training_mode(self, mode: bool) -> None:
-        if self.training and not mode:
-            self.reset_noise()  # a new rollout: the update's noise sample
-        super().set_training_mode(mode)
 
     def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
         if not deterministic:

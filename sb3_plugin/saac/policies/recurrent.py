@@ -20,7 +20,7 @@ from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
 from saac.nn import HierarchicalPriorActivation, NoisyLinear, StochasticActivation
-from saac.policies.feedforward import INFERENCE_MODES, default_extractor
+from saac.policies.feedforward import INFERENCE_MODES, NoisePerUpdate, default_extractor
 
 VARIANTS = ("A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C")
 
@@ -61,7 +61,7 @@ def _normalized_columns(layer: nn.Linear, std: float) -> nn.Linear:
     return layer
 
 
-class RecurrentStochasticPolicy(BasePolicy):
+class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
     """The paper's A3C-LSTM architecture with a stochastic activation layer after the LSTM.
 
     :param variant: one of ``A3C-LSTM``, ``SA3C``, ``FSA3C``, ``HPA3C``, ``NN-A3C``.
@@ -179,18 +179,6 @@ class RecurrentStochasticPolicy(BasePolicy):
     def initial_state(self, n_envs: int) -> RecurrentState:
         z = torch.zeros(n_envs, self.lstm_hidden_size, device=self.device)
         return RecurrentState(z, z.clone(), torch.zeros(n_envs, self.z_dim, device=self.device))
-
-    def noisy_layers(self) -> list[NoisyLinear]:
-        return [m for m in self.modules() if isinstance(m, NoisyLinear)]
-
-    def reset_noise(self) -> None:
-        for m in self.noisy_layers():
-            m.reset_noise()
-
-    def set_training_mode(self, mode: bool) -> None:
-        if self.training and not mode:
-            self.reset_noise()  # NN-A3C: one noise sample per update, drawn as the rollout starts
-        super().set_training_mode(mode)
 
     # --- one step ---------------------------------------------------------------------------
     def features(self, obs: torch.Tensor) -> torch.Tensor:
