@@ -462,6 +462,7 @@ pub struct Preprocessor {
     packed: Vec<u64>,
     cells: Vec<u64>,
     hplanar: Vec<f32>,
+    row_sums: Vec<u16>,
     /// Fractional path: one converted source row, and every source row resampled horizontally.
     row: Vec<Px>,
     hrows: Vec<Px>,
@@ -515,6 +516,7 @@ impl Preprocessor {
             packed: vec![0; if fractional { 0 } else { cw }],
             cells: vec![0; if fractional { 0 } else { ow }],
             hplanar: Vec::new(),
+            row_sums: vec![0; if fractional { 0 } else { cw * 3 }],
             row: vec![[0.0; 4]; if fractional { cw } else { 0 }],
             hrows: vec![[0.0; 4]; if fractional { ch * ow } else { 0 }],
             cfg,
@@ -563,6 +565,22 @@ impl Preprocessor {
         }
     }
 
+    /// `self.packed[x]` = the RGB sums over rows `y0 .. y0 + fy` of column `x`, packed.
+    fn pack_row_sums(&mut self, f: &[u8], y0: usize, fy: usize) {
+        let Crop { left, right, .. } = self.cfg.crop;
+        let iw = self.cfg.in_width;
+        let sums = &mut self.row_sums;
+        sums.iter_mut().for_each(|v| *v = 0);
+        for y in y0..y0 + fy {
+            for (s, &b) in sums.iter_mut().zip(&f[(y * iw + left) * 3..(y * iw + right) * 3]) {
+                *s += b as u16;
+            }
+        }
+        for (d, p) in self.packed.iter_mut().zip(sums.chunks_exact(3)) {
+            *d = p[0] as u64 | (p[1] as u64) << 16 | (p[2] as u64) << 32;
+        }
+    }
+
     /// Integer-column paths: cells of `fx` columns summed as packed lanes. With an integer row
     /// factor `fy` the rows are summed in integers too (the paper's 160x160 -> 80x80); otherwise
     /// each source row's cells become floats and output rows are OpenCV-weighted sums of them.
@@ -576,9 +594,20 @@ impl Preprocessor {
         match fy {
             Some(fy) => {
                 let inv = 1.0 / (fy * fx) as f32;
+                let rgb_rows = match (frame, prev) {
+                    (Frame::Rgb(f), None) if self.cfg.color == Color::Rgb => Some(*f),
+                    _ => None,
+                };
                 for oy in 0..oh {
-                    for dy in 0..fy {
-                        self.load_packed(frame, prev, top + oy * fy + dy, dy > 0);
+                    match rgb_rows {
+                        // RGB bytes: sum the block's rows as bytes first (contiguous, vectorised),
+                        // then pack once per column instead of once per pixel.
+                        Some(f) => self.pack_row_sums(f, top + oy * fy, fy),
+                        None => {
+                            for dy in 0..fy {
+                                self.load_packed(frame, prev, top + oy * fy + dy, dy > 0);
+                            }
+                        }
                     }
                     unknown |= sum_cells(&mut self.cells, &self.packed, fx);
                     let total = &self.cells;
