@@ -4,8 +4,8 @@ a 1024-wide shared layer, policy and value heads), one process, one table of rat
   update step      A2C loss forward + backward + Adam step on 16 envs x 20 steps of frames:
                    SA (stochastic="half") and NoisyNet heads against the deterministic twin
   acting           predict on 16 frames: vote over 5 and 50 sampled activations against MAP
-  units            the SA layer (forward + backward, batch 320) in the Rust core against the same
-                   layer written in plain PyTorch
+  units            the SA layer (forward + backward, and forward alone, batch 320) in the Rust
+                   core against the same layer written in plain PyTorch
 Rows are timed in interleaved rounds and each keeps its median, so machine noise hits all alike.
 Goals: SA update / twin <= 1.05; vote(5) / MAP <= 1.3; vote(50) / MAP <= 3; Rust / PyTorch <= 1.0.
 
@@ -71,9 +71,10 @@ def update_step(policy: saac.StochasticActPolicy, obs: torch.Tensor, actions: to
 
 
 def reference_sa(h: torch.Tensor, layer: saac.nn.StochasticActivation) -> torch.Tensor:
-    """The SA layer in plain PyTorch, as a user would write it."""
-    x = F.linear(h, layer.x.weight, layer.x.bias)
-    mu = F.linear(h, layer.mu.weight, layer.mu.bias)
+    """The SA layer in plain PyTorch, as a user would write it (an x layer and a mu layer)."""
+    wx, bx, wm, bm = layer.split_parameters()
+    x = F.linear(h, wx, bx)
+    mu = F.linear(h, wm, bm)
     z = mu + layer.sigma * torch.randn_like(mu)
     return F.leaky_relu(torch.cat([x, z], -1))
 
@@ -98,9 +99,13 @@ def main() -> None:
     layer = saac.nn.StochasticActivation(1024, 1024)
     h = torch.randn(batch, 1024, requires_grad=True)
 
-    def units(fn: Callable[[], torch.Tensor]) -> Callable[[], None]:
+    def units(fn: Callable[[], torch.Tensor], backward: bool = True) -> Callable[[], None]:
         def run() -> None:
-            fn().sum().backward()
+            if backward:
+                fn().sum().backward()
+            else:
+                with torch.no_grad():
+                    fn()
 
         return run
 
@@ -120,6 +125,8 @@ def main() -> None:
         "act: vote 50": acting(vote50),
         "SA layer: plain PyTorch": units(lambda: reference_sa(h, layer)),
         "SA layer: Rust core": units(lambda: layer(h)),
+        "SA forward: plain PyTorch": units(lambda: reference_sa(h, layer), backward=False),
+        "SA forward: Rust core": units(lambda: layer(h), backward=False),
     }
     for run in rows.values():  # warm-up
         run()
@@ -143,6 +150,7 @@ def main() -> None:
         ("vote(5) / MAP", med["act: vote 5"] / med["act: MAP"], 1.3),
         ("vote(50) / MAP", med["act: vote 50"] / med["act: MAP"], 3.0),
         ("Rust SA layer / PyTorch reference", med["SA layer: Rust core"] / med["SA layer: plain PyTorch"], 1.0),
+        ("Rust SA forward / PyTorch reference", med["SA forward: Rust core"] / med["SA forward: plain PyTorch"], 1.0),
         ("NoisyNet update / twin update", med["update: NoisyNet heads"] / med["update: deterministic twin"], None),
     ]
     for name, value, goal in checks:

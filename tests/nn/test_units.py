@@ -17,7 +17,8 @@ D = torch.float64
 
 
 def ref_sa(h, layer, eps, mode):
-    x, mu = F.linear(h, layer.x.weight, layer.x.bias), F.linear(h, layer.mu.weight, layer.mu.bias)
+    wx, bx, wm, bm = layer.split_parameters()
+    x, mu = F.linear(h, wx, bx), F.linear(h, wm, bm)
     if mode == "half":
         pre = torch.cat([x, mu + layer.sigma * eps], -1)
     elif mode == "full":
@@ -38,9 +39,11 @@ def test_sa_matches_reference_and_gradchecks(mode):
     torch.testing.assert_close(out, ref_sa(h, layer, eps, mode), rtol=1e-6, atol=1e-6)
     replay = layer(h, eps=eps) if eps is not None else layer(h)
     torch.testing.assert_close(replay, out, rtol=0, atol=0)
-    params = (h, layer.x.weight, layer.x.bias, layer.mu.weight, layer.mu.bias)
-    fn = lambda h, wx, bx, wm, bm: _core.stochastic_activation(h, wx, bx, wm, bm, 0.3, mode, "leaky_relu", eps)[0]
+    params = (h, layer.linear.weight, layer.linear.bias)
+    fn = lambda h, w, b: _core.stochastic_activation(h, w, b, 4, 0.3, mode, "leaky_relu", eps)[0]
     assert torch.autograd.gradcheck(fn, params)
+    fn_tanh = lambda h, w, b: _core.stochastic_activation(h, w, b, 4, 0.3, mode, "tanh", eps)[0]
+    assert torch.autograd.gradcheck(fn_tanh, params)
 
 
 def test_sa_noise_comes_from_torch_generator_and_has_its_own_switch():
@@ -58,6 +61,8 @@ def test_sa_noise_comes_from_torch_generator_and_has_its_own_switch():
     layer.noise_enabled = False
     torch.testing.assert_close(layer(h), layer(h, deterministic=True))
     torch.testing.assert_close(layer(h, deterministic=True), F.leaky_relu(layer.mean(h)))
+    wx, bx, wm, bm = layer.split_parameters()
+    torch.testing.assert_close(layer.mean(h), torch.cat([F.linear(h, wx, bx), F.linear(h, wm, bm)], -1))
 
 
 def test_sa_multi_sample_path_shares_the_trunk():
@@ -84,7 +89,9 @@ def test_sa_bad_settings_name_the_parameter():
     with pytest.raises(ValueError, match="eps"):
         StochasticActivation(4, 6)(torch.zeros(2, 4), eps=torch.zeros(5, 5))
     with pytest.raises(TypeError, match="h"):
-        _core.stochastic_activation([0.0], torch.zeros(1), torch.zeros(1), torch.zeros(1), torch.zeros(1), 0.1, "half")
+        _core.stochastic_activation([0.0], torch.zeros(2, 1), torch.zeros(2), 1, 0.1, "half")
+    with pytest.raises(ValueError, match="z_features"):
+        _core.stochastic_activation(torch.zeros(1, 1), torch.zeros(2, 1), torch.zeros(2), 2, 0.1, "half")
     assert math.isclose(sigma_from(neg_log_var=6.0), math.exp(-3.0))
     assert math.isclose(sigma_from(), math.exp(-3.0))
 

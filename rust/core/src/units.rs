@@ -111,23 +111,17 @@ pub struct SaOutput {
     pub eps: Tensor,
 }
 
-/// `base + sigma * eps`, written into the fresh `sigma * eps` buffer (autograd-safe: neither
-/// op needs that buffer for its backward).
-fn shifted(base: &Tensor, eps: &Tensor, sigma: f64) -> Result<Tensor> {
-    let mut z = eps.f_mul_scalar(sigma)?;
-    Ok(z.f_add_(base)?)
-}
-
-/// The SA layer (Algorithm 1): `x = W_x h + b_x`, `mu = W_mu h + b_mu`,
-/// `z = mu + sigma * eps` (and `x + sigma * eps_x` in `Full` mode), output `act(cat[x, z])`.
-/// With `n_samples = Some(n)` the noise has a leading sample axis and `h` is used once.
+/// The SA layer (Algorithm 1): `cat[x, mu] = W h + b` in one GEMM (`W` stacks `W_x` over
+/// `W_mu`; the last `z_features` outputs are `mu`), `z = mu + sigma * eps` (and
+/// `x + sigma * eps_x` in `Full` mode), output `act(cat[x, z])`. The noise is added in place on
+/// the GEMM's output, so there is no concatenation. With `n_samples = Some(n)` the noise has a
+/// leading sample axis and `h` goes through the GEMM once.
 #[allow(clippy::too_many_arguments)]
 pub fn stochastic_activation(
     h: &Tensor,
-    w_x: &Tensor,
-    b_x: &Tensor,
-    w_mu: &Tensor,
-    b_mu: &Tensor,
+    w: &Tensor,
+    b: &Tensor,
+    z_features: i64,
     sigma: f64,
     mode: NoiseMode,
     act: Activation,
@@ -140,47 +134,44 @@ pub fn stochastic_activation(
             return Err(CoreError::invalid("n_samples", n, "an integer >= 1"));
         }
     }
-    let x = h.f_linear(w_x, Some(b_x))?;
-    let mu = h.f_linear(w_mu, Some(b_mu))?;
-    let lead = |t: &Tensor| -> Result<Tensor> {
-        Ok(match n_samples {
-            Some(n) => {
-                let mut s = vec![n];
-                s.extend(t.size());
-                t.f_unsqueeze(0)?.f_expand(s, false)?
-            }
-            None => t.shallow_clone(),
-        })
-    };
-    let with_samples = |mut s: Vec<i64>| -> Vec<i64> {
-        if let Some(n) = n_samples {
-            s.insert(0, n);
+    let width = *w.size().first().unwrap_or(&0);
+    if !(0 < z_features && z_features < width) {
+        return Err(CoreError::invalid("z_features", z_features, format!("1..{width} (the stochastic part of the {width} outputs)")));
+    }
+    let mean = h.f_linear(w, Some(b))?;
+    // A fresh tensor that the noise and the activation may modify in place (the GEMM's
+    // backward needs its inputs, not its output).
+    let mut pre = match n_samples {
+        Some(n) => {
+            let mut reps = vec![n];
+            reps.extend(std::iter::repeat_n(1, mean.dim()));
+            mean.f_unsqueeze(0)?.f_repeat(reps)?
         }
-        s
+        None => mean,
     };
-    let (mut pre, eps) = match mode {
+    let eps = match mode {
         NoiseMode::None => {
             if eps.is_some() {
                 return Err(CoreError::invalid("eps", "noise given", "no noise for stochastic='none'"));
             }
-            (lead(&Tensor::f_cat(&[&x, &mu], -1)?)?, Tensor::f_empty([0], (h.kind(), h.device()))?)
+            Tensor::f_empty([0], (h.kind(), h.device()))?
         }
         NoiseMode::Half => {
-            let e = noise(eps, &with_samples(mu.size()), &mu)?;
-            let z = shifted(&lead(&mu)?, &e, sigma)?;
-            (Tensor::f_cat(&[lead(&x)?, z], -1)?, e)
+            let mut shape = pre.size();
+            *shape.last_mut().unwrap() = z_features;
+            let e = noise(eps, &shape, &pre)?;
+            let _ = pre.f_narrow(-1, width - z_features, z_features)?.f_add_(&e.f_mul_scalar(sigma)?)?;
+            e
         }
         NoiseMode::Full => {
-            let mean = Tensor::f_cat(&[&x, &mu], -1)?;
-            let e = noise(eps, &with_samples(mean.size()), &mean)?;
-            (shifted(&lead(&mean)?, &e, sigma)?, e)
+            let e = noise(eps, &pre.size(), &pre)?;
+            let _ = pre.f_add_(&e.f_mul_scalar(sigma)?)?;
+            e
         }
     };
-    // `pre` is a fresh tensor (but for the expanded twin): activations can run in place.
-    let fresh = !(mode == NoiseMode::None && n_samples.is_some());
     let out = match act {
-        Activation::LeakyRelu if fresh => pre.f_leaky_relu_()?,
-        Activation::Relu if fresh => pre.f_relu_()?,
+        Activation::LeakyRelu => pre.f_leaky_relu_()?,
+        Activation::Relu => pre.f_relu_()?,
         other => other.apply(&pre)?,
     };
     Ok(SaOutput { out, eps })
@@ -306,22 +297,23 @@ mod tests {
     #[test]
     fn sa_layer_half_full_none() {
         let h = t(&[1.0, 2.0], &[1, 2]);
-        let w = t(&[1.0, 0.0, 0.0, 1.0], &[2, 2]);
-        let b = t(&[0.0, 0.0], &[2]);
+        let w = t(&[1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0], &[4, 2]);
+        let b = t(&[0.0, 0.0, 0.0, 0.0], &[4]);
         let eps = t(&[1.0, -1.0], &[1, 2]);
-        let half = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::Half, Activation::Identity, Some(&eps), None).unwrap();
+        let half = stochastic_activation(&h, &w, &b, 2, 0.5, NoiseMode::Half, Activation::Identity, Some(&eps), None).unwrap();
         assert!(half.out.allclose(&t(&[1.0, 2.0, 1.5, 1.5], &[1, 4]), 1e-12, 1e-12, false));
         let eps4 = t(&[1.0, 1.0, 1.0, 1.0], &[1, 4]);
-        let full = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::Full, Activation::Identity, Some(&eps4), None).unwrap();
+        let full = stochastic_activation(&h, &w, &b, 2, 0.5, NoiseMode::Full, Activation::Identity, Some(&eps4), None).unwrap();
         assert!(full.out.allclose(&t(&[1.5, 2.5, 1.5, 2.5], &[1, 4]), 1e-12, 1e-12, false));
-        let none = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::None, Activation::Identity, None, None).unwrap();
+        let none = stochastic_activation(&h, &w, &b, 2, 0.5, NoiseMode::None, Activation::Identity, None, None).unwrap();
         assert!(none.out.allclose(&t(&[1.0, 2.0, 1.0, 2.0], &[1, 4]), 0.0, 0.0, false));
-        let multi = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::Half, Activation::Relu, None, Some(7)).unwrap();
+        let multi = stochastic_activation(&h, &w, &b, 2, 0.5, NoiseMode::Half, Activation::Relu, None, Some(7)).unwrap();
         assert_eq!(multi.out.size(), vec![7, 1, 4]);
-        let twins = stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::None, Activation::LeakyRelu, None, Some(3)).unwrap();
+        let twins = stochastic_activation(&h, &w, &b, 2, 0.5, NoiseMode::None, Activation::LeakyRelu, None, Some(3)).unwrap();
         assert_eq!(twins.out.size(), vec![3, 1, 4]);
-        assert!(stochastic_activation(&h, &w, &b, &w, &b, 0.0, NoiseMode::Half, Activation::Relu, None, None).is_err());
-        assert!(stochastic_activation(&h, &w, &b, &w, &b, 0.5, NoiseMode::Half, Activation::Relu, Some(&eps4), None).is_err());
+        assert!(stochastic_activation(&h, &w, &b, 2, 0.0, NoiseMode::Half, Activation::Relu, None, None).is_err());
+        assert!(stochastic_activation(&h, &w, &b, 2, 0.5, NoiseMode::Half, Activation::Relu, Some(&eps4), None).is_err());
+        assert!(stochastic_activation(&h, &w, &b, 4, 0.5, NoiseMode::Half, Activation::Relu, None, None).is_err());
     }
 
     #[test]

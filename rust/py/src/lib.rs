@@ -504,17 +504,17 @@ fn gaussian_activation<'py>(py: Python<'py>, mu: Bound<'py, PyAny>, sigma: f64, 
     wrap(py, &z)
 }
 
-/// SA layer: returns (act(cat[x, z]), eps).
+/// SA layer: returns (act(cat[x, z]), eps); `w`, `b` stack the x and mu layers, the last
+/// `z_features` outputs being mu.
 #[pyfunction]
-#[pyo3(signature = (h, w_x, b_x, w_mu, b_mu, sigma, mode, activation="leaky_relu", eps=None, n_samples=None))]
+#[pyo3(signature = (h, w, b, z_features, sigma, mode, activation="leaky_relu", eps=None, n_samples=None))]
 #[allow(clippy::too_many_arguments)]
 fn stochastic_activation<'py>(
     py: Python<'py>,
     h: Bound<'py, PyAny>,
-    w_x: Bound<'py, PyAny>,
-    b_x: Bound<'py, PyAny>,
-    w_mu: Bound<'py, PyAny>,
-    b_mu: Bound<'py, PyAny>,
+    w: Bound<'py, PyAny>,
+    b: Bound<'py, PyAny>,
+    z_features: i64,
     sigma: f64,
     mode: &str,
     activation: &str,
@@ -525,10 +525,9 @@ fn stochastic_activation<'py>(
     let act = Activation::parse(activation).map_err(to_py)?;
     let o = saac_core::units::stochastic_activation(
         &unpack(&h, "h")?,
-        &unpack(&w_x, "w_x")?,
-        &unpack(&b_x, "b_x")?,
-        &unpack(&w_mu, "w_mu")?,
-        &unpack(&b_mu, "b_mu")?,
+        &unpack(&w, "w")?,
+        &unpack(&b, "b")?,
+        z_features,
         sigma,
         mode,
         act,

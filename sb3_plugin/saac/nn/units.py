@@ -70,9 +70,14 @@ class StochasticActivation(nn.Module):
         self.stochastic = _check_choice("stochastic", stochastic, STOCHASTIC_MODES)
         self.activation = _check_choice("activation", activation, ACTIVATIONS)
         self.sigma = sigma_from(sigma, neg_log_var)
-        z = out_features // 2
-        self.x = _glorot(nn.Linear(in_features, out_features - z))
-        self.mu = _glorot(nn.Linear(in_features, z))
+        self.z_features = out_features // 2
+        self.x_features = out_features - self.z_features
+        # W_x stacked over W_mu: one GEMM gives cat[x, mu]; each block has its own Glorot init
+        self.linear = nn.Linear(in_features, out_features)
+        with torch.no_grad():
+            nn.init.xavier_uniform_(self.linear.weight[: self.x_features])
+            nn.init.xavier_uniform_(self.linear.weight[self.x_features :])
+            nn.init.zeros_(self.linear.bias)
         self.noise_enabled = True
         self.last_eps: torch.Tensor | None = None
         self.out_features = out_features * (2 if activation == "crelu" else 1)
@@ -80,11 +85,16 @@ class StochasticActivation(nn.Module):
     @property
     def noise_features(self) -> int:
         """Width of one noise sample (``z`` for SA, ``cat[x, z]`` for FSA, 0 for none)."""
-        return {"half": self.mu.out_features, "full": self.x.out_features + self.mu.out_features, "none": 0}[self.stochastic]
+        return {"half": self.z_features, "full": self.x_features + self.z_features, "none": 0}[self.stochastic]
+
+    def split_parameters(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Views ``(W_x, b_x, W_mu, b_mu)`` of the stacked layer."""
+        w, b, dx = self.linear.weight, self.linear.bias, self.x_features
+        return w[:dx], b[:dx], w[dx:], b[dx:]
 
     def mean(self, h: torch.Tensor) -> torch.Tensor:
-        """``cat[x, mu]`` before the non-linearity."""
-        return torch.cat([self.x(h), self.mu(h)], dim=-1)
+        """``cat[x, mu]`` before the noise and the non-linearity."""
+        return self.linear(h)
 
     def forward(
         self,
@@ -99,7 +109,7 @@ class StochasticActivation(nn.Module):
         if deterministic or not self.noise_enabled:
             mode, eps = "none", None
         out, used = _core.stochastic_activation(
-            h, self.x.weight, self.x.bias, self.mu.weight, self.mu.bias, self.sigma, mode, self.activation, eps, n_samples
+            h, self.linear.weight, self.linear.bias, self.z_features, self.sigma, mode, self.activation, eps, n_samples
         )
         self.last_eps = used if mode != "none" else None
         return out
