@@ -14,8 +14,6 @@ Goals: SA3C / A3C-LSTM >= 0.95; RecurrentA2C / RecurrentPPO-as-A2C >= 1.0.
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -25,6 +23,7 @@ import torch
 from stable_baselines3.common.env_util import make_atari_env, make_vec_env
 
 import saac
+from saac.cli import parse_dataclass_args
 from saac.policies import PaperConvTrunk
 
 
@@ -43,10 +42,7 @@ class Args:
 
 
 def parse_args() -> Args:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in dataclasses.fields(Args):
-        p.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default)
-    return Args(**vars(p.parse_args()))
+    return parse_dataclass_args(Args, __doc__.splitlines()[0])
 
 
 def saac_env(args: Args):

@@ -16,8 +16,6 @@ cv2+numpy, 2 workers >= 1.8x one.
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,6 +28,7 @@ from ale_py.env import AtariEnv
 from ale_py.registration import rom_id_to_name
 
 import saac
+from saac.cli import parse_dataclass_args
 from saac import _core
 from saac.envs import facts
 
@@ -51,10 +50,7 @@ class Args:
 
 
 def parse_args() -> Args:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in dataclasses.fields(Args):
-        p.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default)
-    return Args(**vars(p.parse_args()))
+    return parse_dataclass_args(Args, __doc__.splitlines()[0])
 
 
 def raw_ale(args: Args) -> Callable[[], float]:

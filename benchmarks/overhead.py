@@ -14,8 +14,6 @@ Goals: SA update / twin <= 1.05; vote(5) / MAP <= 1.3; vote(50) / MAP <= 3; Rust
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
 import statistics
 import time
 from collections.abc import Callable
@@ -27,6 +25,7 @@ import torch
 import torch.nn.functional as F
 
 import saac
+from saac.cli import parse_dataclass_args
 from saac import _core
 
 
@@ -47,10 +46,7 @@ class Args:
 
 
 def parse_args() -> Args:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in dataclasses.fields(Args):
-        p.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default)
-    return Args(**vars(p.parse_args()))
+    return parse_dataclass_args(Args, __doc__.splitlines()[0])
 
 
 def make_policy(policy: type, **kw) -> saac.StochasticActPolicy:

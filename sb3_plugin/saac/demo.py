@@ -10,7 +10,6 @@ weights for NoisyNet) over 20 evaluation episodes on seeds never used in trainin
 
 from __future__ import annotations
 
-import argparse
 import time
 from dataclasses import dataclass
 
@@ -21,6 +20,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 
 import saac
+from saac.cli import parse_dataclass_args
 
 MODELS: dict[str, tuple[str, dict]] = {
     "A2C (deterministic twin)": ("StochasticActPolicy", {"stochastic": "none"}),
@@ -61,10 +61,7 @@ def run(args: Args) -> dict[str, list[float]]:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in Args.__dataclass_fields__.values():
-        p.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default)
-    args = Args(**vars(p.parse_args()))
+    args = parse_dataclass_args(Args, __doc__.splitlines()[0])
     print(f"Training on {args.env}: {args.seeds} seed(s) x {args.timesteps:,} steps per model")
     scores = run(args)
     print(f"\n{'model':<28} {'mean return':>12} {'std':>8} {'best run':>9}   ({args.eval_episodes} greedy episodes per run)")
