@@ -1,0 +1,205 @@
+"""The protocol's configuration: one schema with defaults, presets, and the checks that run
+before any training starts."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+from gymnasium import spaces
+
+from saac.bench.models import MODELS, model_spec
+from saac.eval.episodes import parse_scheme
+
+
+@dataclass
+class ProtocolConfig:
+    """What ``saac.bench run`` trains and how it validates and tests (paper section 5.2).
+
+    The defaults are the demo: a short protocol on a memory task. ``PRESETS["paper"]`` holds
+    the paper's Atari settings (64 envs x 20 steps, 150k updates).
+    """
+
+    models: list[str] = field(default_factory=lambda: ["A3C-LSTM", "SA3C", "NN-A3C"])
+    """model names (see saac.bench.MODELS)."""
+    envs: list[str] = field(default_factory=lambda: ["saac/CueRecall-v0"])
+    """Gymnasium ids ('pkg:ns/Env-v0' imports pkg first)."""
+    env_kwargs: dict[str, Any] = field(default_factory=lambda: {"n_cues": 3, "delay": 2})
+    """keyword arguments for gymnasium.make of every env (JSON)."""
+    runs: int = 2
+    """independent training runs per model and env (protocol step 1; the paper: 3)."""
+    frames: int = 300_000
+    """training budget per run, in env steps (agent frames); rounded up to whole updates."""
+    updates: int | None = None
+    """training budget in updates of n_envs x n_steps; overrides frames when given."""
+    n_envs: int = 16
+    """parallel training environments (the paper: 64)."""
+    n_steps: int = 20
+    """rollout length t_max."""
+    learning_rate: float = 2e-3
+    """Adam learning rate (the paper: 5e-4)."""
+    gamma: float = 0.95
+    """discount."""
+    gae_lambda: float = 1.0
+    """GAE tau."""
+    ent_coef: float = 0.01
+    """entropy weight."""
+    vf_coef: float = 5.0
+    """value weight (recurrent models: the paper's (policy + 5 value) / T)."""
+    max_grad_norm: float = 40.0
+    """gradient-norm clip (recurrent models)."""
+    clip_reward: float | None = None
+    """clip training rewards to [-c, c] (the paper: 1 on Atari); none for off."""
+    lstm_hidden_size: int = 64
+    """LSTM width of the recurrent models (the paper: 512)."""
+    head_dim: int = 64
+    """width of cat[x, z] read by the heads (the paper: 1024)."""
+    net_arch: list[int] | None = field(default_factory=lambda: [64])
+    """MLP trunk widths for vector observations; none for the policy's default."""
+    neg_log_var: float | None = None
+    """-log variance of the activation noise; none for the policy's default (6)."""
+    val_every: int = 10
+    """validate every this many updates (protocol step 2; the paper: 100)."""
+    val_episodes: int = 32
+    """greedy (MAP) episodes per validation, all from the validation seed (the paper: 1)."""
+    test_seeds: int = 10
+    """test seeds, none of them used in training or validation (protocol step 3)."""
+    test_episodes: int = 1
+    """episodes per test seed."""
+    schemes: list[str] = field(default_factory=lambda: ["map", "sample", "vote5", "vote50"])
+    """inference schemes tested on stochastic-activation models (Table 3)."""
+    table_scheme: str = "vote5"
+    """the scheme of Table 2 for stochastic-activation models (the paper: vote over 5)."""
+    seed: int = 0
+    """base seed: validation uses it, tests the next test_seeds, runs the blocks above."""
+    variance_checkpoints: int = 4
+    """training checkpoints (evenly spaced, first and last included) probed for Fig. 4."""
+    variance_steps: int = 700
+    """steps of the probed episode (Fig. 4: the first 700)."""
+    variance_samples: int = 5
+    """activation samples per step for the value variance and the votes (Fig. 3, 4)."""
+    vote_states: int = 4
+    """states of the first test episode whose sampled actions Fig. 3 shows."""
+    max_eval_steps: int | None = None
+    """cut validation and test episodes after this many steps; none for no cut."""
+
+    @property
+    def total_updates(self) -> int:
+        if self.updates is not None:
+            return self.updates
+        return math.ceil(self.frames / (self.n_envs * self.n_steps))
+
+    @property
+    def total_frames(self) -> int:
+        return self.total_updates * self.n_envs * self.n_steps
+
+    def identity(self) -> dict[str, Any]:
+        """The settings two calls on one results folder must share (the set of models, envs
+        and runs may grow)."""
+        d = dataclasses.asdict(self)
+        for key in ("models", "envs", "runs"):
+            d.pop(key)
+        return d
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "demo": {},
+    "paper": dict(
+        models=["A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C"], envs=["saac/Seaquest-v0"], env_kwargs={},
+        runs=3, updates=150_000, n_envs=64, n_steps=20, learning_rate=5e-4, clip_reward=1.0,
+        lstm_hidden_size=512, head_dim=1024, net_arch=None, val_every=100, val_episodes=1,
+    ),  # fmt: skip
+}
+"""Named starting points; flags given on the command line override them."""
+
+
+def _check_int(cfg: ProtocolConfig, name: str, low: int) -> None:
+    v = getattr(cfg, name)
+    if isinstance(v, bool) or not isinstance(v, int) or v < low:
+        raise ValueError(f"{name} must be an int >= {low}, got {v!r}")
+
+
+def _check_number(cfg: ProtocolConfig, name: str, low: float, high: float = math.inf, low_open: bool = False) -> None:
+    v = getattr(cfg, name)
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and (v > low if low_open else v >= low) and v <= high
+    if not ok:
+        bounds = f"{'(' if low_open else '['}{low}, {high}]"
+        raise ValueError(f"{name} must be a number in {bounds}, got {v!r}")
+
+
+def check_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
+    """Makes the env once, so a bad id or keyword fails before training; returns it."""
+    if not isinstance(env_id, str) or not env_id:
+        raise ValueError(f"env must be a Gymnasium id, got {env_id!r}")
+    try:
+        gym.spec(env_id)
+    except Exception as e:  # gymnasium raises NameNotFound, VersionNotFound, ModuleNotFoundError, ...
+        raise ValueError(f"env {env_id!r} is not a registered Gymnasium id ({e}); use 'pkg:ns/Env-v0' to import pkg first") from None
+    try:
+        env = gym.make(env_id, **env_kwargs)
+    except TypeError as e:
+        raise ValueError(f"env_kwargs {env_kwargs!r} do not fit {env_id!r}: {e}") from None
+    if not isinstance(env.action_space, (spaces.Discrete, spaces.Box)):
+        env.close()
+        raise ValueError(f"env {env_id!r} has action space {env.action_space}; the protocol supports Discrete and Box")
+    return env
+
+
+def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
+    """Every check that can fail, before anything is trained or written."""
+    for name in ("models", "envs", "schemes"):
+        v = getattr(cfg, name)
+        if not isinstance(v, list) or not v or len(set(v)) != len(v):
+            raise ValueError(f"{name} must be a non-empty list without repeats, got {v!r}")
+    for m in cfg.models:
+        model_spec(m)
+    if not isinstance(cfg.env_kwargs, dict):
+        raise ValueError(f"env_kwargs must be a dict (JSON object), got {cfg.env_kwargs!r}")
+    if cfg.updates is not None:
+        if isinstance(cfg.updates, bool) or not isinstance(cfg.updates, int) or cfg.updates <= 0:
+            raise ValueError(f"updates (the training budget) must be an int > 0, got {cfg.updates!r}")
+    elif isinstance(cfg.frames, bool) or not isinstance(cfg.frames, int) or cfg.frames <= 0:
+        raise ValueError(f"frames (the training budget) must be an int > 0, got {cfg.frames!r}")
+    for name in ("runs", "n_envs", "n_steps", "val_every", "val_episodes", "test_seeds", "test_episodes", "variance_steps"):
+        _check_int(cfg, name, 1)
+    for name in ("seed", "variance_checkpoints", "vote_states"):
+        _check_int(cfg, name, 0)
+    _check_int(cfg, "variance_samples", 2)
+    _check_int(cfg, "lstm_hidden_size", 2)
+    _check_int(cfg, "head_dim", 2)
+    if cfg.max_eval_steps is not None:
+        _check_int(cfg, "max_eval_steps", 1)
+    if cfg.net_arch is not None and (not isinstance(cfg.net_arch, list) or not all(isinstance(w, int) and w >= 1 for w in cfg.net_arch)):
+        raise ValueError(f"net_arch must be none or a list of ints >= 1, got {cfg.net_arch!r}")
+    _check_number(cfg, "learning_rate", 0.0, low_open=True)
+    _check_number(cfg, "gamma", 0.0, 1.0)
+    _check_number(cfg, "gae_lambda", 0.0, 1.0)
+    _check_number(cfg, "ent_coef", 0.0)
+    _check_number(cfg, "vf_coef", 0.0)
+    _check_number(cfg, "max_grad_norm", 0.0, low_open=True)
+    if cfg.clip_reward is not None:
+        _check_number(cfg, "clip_reward", 0.0, low_open=True)
+    if cfg.neg_log_var is not None:
+        _check_number(cfg, "neg_log_var", -math.inf)
+    for s in cfg.schemes:
+        parse_scheme(s)
+    if cfg.table_scheme not in cfg.schemes:
+        raise ValueError(f"table_scheme must be one of schemes {cfg.schemes}, got {cfg.table_scheme!r}")
+    if make_envs:
+        for env_id in cfg.envs:
+            check_env(env_id, cfg.env_kwargs).close()
+
+
+def from_preset(preset: str = "demo", **overrides: Any) -> ProtocolConfig:
+    if preset not in PRESETS:
+        raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {preset!r}")
+    unknown = set(overrides) - {f.name for f in dataclasses.fields(ProtocolConfig)}
+    if unknown:
+        raise ValueError(f"unknown protocol settings {sorted(unknown)}; known: {[f.name for f in dataclasses.fields(ProtocolConfig)]}")
+    return ProtocolConfig(**{**PRESETS[preset], **overrides})
+
+
+__all__ = ["MODELS", "PRESETS", "ProtocolConfig", "check_env", "from_preset", "validate"]

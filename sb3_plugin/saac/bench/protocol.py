@@ -1,0 +1,208 @@
+"""The driver of ``saac.bench run``: checks the config, claims the results folder, and runs
+every (env, model, run) as a Ray task (an embedded local Ray unless an address is given),
+showing the frames done and the latest validation scores."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from filelock import FileLock
+
+from saac.bench.config import ProtocolConfig, validate
+from saac.bench.runner import execute_run, read_json, run_dir, write_json
+
+EXECUTORS = ("ray", "inline")
+VEC_ENVS = ("dummy", "subproc", "grouped")
+
+
+@dataclass
+class RunOptions:
+    """How runs execute; none of it changes their results."""
+
+    executor: str = "ray"
+    """'ray' (each run a Ray task) or 'inline' (one after another in this process)."""
+    address: str | None = None
+    """Ray cluster to join; none starts an embedded local Ray."""
+    num_cpus: int | None = None
+    """CPUs of the embedded local Ray (default: all)."""
+    cpus_per_run: float = 1.0
+    """Ray CPUs per run (torch threads = its integer part, at least 1)."""
+    gpus_per_run: float = 0.0
+    """Ray GPUs per run (the run then trains on cuda)."""
+    vec_env: str = "dummy"
+    """training VecEnv: 'dummy' (in-process), 'subproc' (SB3) or 'grouped' (saac.GroupedSubprocVecEnv)."""
+    workers: int = 2
+    """worker processes of the 'grouped' VecEnv."""
+    progress: bool = True
+    """show a progress bar."""
+
+
+class ConfigMismatch(ValueError):
+    """The results folder holds runs of other settings."""
+
+
+def claim_results(cfg: ProtocolConfig, results: Path) -> None:
+    """Writes ``config.json`` on first use; afterwards refuses other settings (the models, envs
+    and number of runs may grow)."""
+    results.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(results / ".config.lock")):
+        path = results / "config.json"
+        identity = json.loads(json.dumps(cfg.identity()))  # as JSON would read it back
+        if path.exists():
+            saved = read_json(path)
+            old = saved.get("identity", {})
+            diff = sorted(k for k in set(old) | set(identity) if old.get(k) != identity.get(k))
+            if diff:
+                detail = "; ".join(f"{k}: folder has {old.get(k)!r}, this call {identity.get(k)!r}" for k in diff)
+                raise ConfigMismatch(f"results folder {str(results)!r} holds runs of another config ({detail}); use another --results folder")
+            keys = {tuple(k) for k in saved.get("runs", [])}
+        else:
+            saved, keys = {"identity": identity}, set()
+        keys |= {(e, m, r) for e in cfg.envs for m in cfg.models for r in range(cfg.runs)}
+        saved["runs"] = sorted(keys)
+        saved["last_call"] = dataclasses.asdict(cfg)
+        write_json(path, saved)
+
+
+def load_config(results: Path) -> tuple[ProtocolConfig, list[tuple[str, str, int]]]:
+    path = Path(results) / "config.json"
+    if not path.exists():
+        raise FileNotFoundError(f"{str(results)!r} is not a results folder of saac.bench (no config.json)")
+    saved = read_json(path)
+    last = saved.get("last_call", {})
+    cfg = ProtocolConfig(**{**saved["identity"], **{k: last[k] for k in ("models", "envs", "runs") if k in last}})
+    return cfg, [tuple(k) for k in saved.get("runs", [])]  # type: ignore[misc]
+
+
+def _status(directory: Path) -> str | None:
+    try:
+        return read_json(directory / "state.json").get("status")
+    except (FileNotFoundError, json.JSONDecodeError):
+        return None
+
+
+class _Progress:
+    """A tqdm bar over all runs' frames, fed from their progress files."""
+
+    def __init__(self, dirs: list[tuple[str, Path]], total: int, enabled: bool) -> None:
+        self.dirs, self.bar = dirs, None
+        if enabled:
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=total, unit="frame", unit_scale=True, desc="protocol", mininterval=1.0, dynamic_ncols=True)
+
+    def update(self) -> None:
+        if self.bar is None:
+            return
+        frames, val = 0, {}
+        for model, d in self.dirs:
+            try:
+                p = read_json(d / "progress.json")
+            except (FileNotFoundError, json.JSONDecodeError):
+                continue
+            frames += int(p.get("frames", 0))
+            if p.get("val") is not None:
+                val.setdefault(model, []).append(float(p["val"]))
+        self.bar.n = frames
+        self.bar.set_postfix_str(" ".join(f"{m} {sum(v) / len(v):.3g}" for m, v in val.items()), refresh=False)
+        self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.update()
+            self.bar.close()
+
+
+def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = None) -> list[dict[str, Any]]:
+    """Trains, validates and tests every (env, model, run) of ``cfg`` into ``results``; runs
+    already done are skipped, interrupted ones resume from their last checkpoint. Returns one
+    summary per run; raises ``RuntimeError`` after the others finish if a run failed."""
+    opts = options or RunOptions()
+    if opts.executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {EXECUTORS}, got {opts.executor!r}")
+    if opts.vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {opts.vec_env!r}")
+    if not isinstance(opts.cpus_per_run, (int, float)) or opts.cpus_per_run <= 0:
+        raise ValueError(f"cpus_per_run must be a number > 0, got {opts.cpus_per_run!r}")
+    if not isinstance(opts.gpus_per_run, (int, float)) or opts.gpus_per_run < 0:
+        raise ValueError(f"gpus_per_run must be a number >= 0, got {opts.gpus_per_run!r}")
+    validate(cfg)
+    results = Path(results)
+    claim_results(cfg, results)
+
+    todo, summaries = [], []
+    for env_id in cfg.envs:
+        for model in cfg.models:
+            for r in range(cfg.runs):
+                d = run_dir(results, env_id, model, r)
+                if _status(d) == "done":
+                    summaries.append({"env": env_id, "model": model, "run": r, "status": "done", "skipped": True})
+                else:
+                    todo.append((env_id, model, r, d))
+    if summaries:
+        print(f"{len(summaries)} run(s) already done in {results}: skipped", flush=True)
+    if not todo:
+        return summaries
+    cfg_dict = dataclasses.asdict(cfg)
+    device = "cuda" if opts.gpus_per_run > 0 else "cpu"
+    threads = max(1, int(opts.cpus_per_run))
+    kwargs = dict(vec_env=opts.vec_env, workers=opts.workers, threads=threads, device=device)
+    progress = _Progress([(m, d) for _, m, _, d in todo], cfg.total_frames * len(todo), opts.progress)
+    failures: list[str] = []
+    try:
+        if opts.executor == "inline":
+            for env_id, model, r, d in todo:
+                summaries.append(execute_run(cfg_dict, env_id, model, r, str(d), **kwargs))
+                progress.update()
+        else:
+            summaries += _run_on_ray(cfg_dict, todo, kwargs, opts, progress, failures)
+    finally:
+        progress.close()
+    for s in summaries:
+        if s.get("status") == "busy":
+            print(f"{s['env']} {s['model']} run {s['run']}: skipped, another call is working on it", flush=True)
+    if failures:
+        raise RuntimeError("runs failed:\n" + "\n".join(failures))
+    return summaries
+
+
+def _run_on_ray(cfg_dict: dict[str, Any], todo: list, kwargs: dict[str, Any], opts: RunOptions, progress: _Progress, failures: list[str]) -> list[dict[str, Any]]:
+    import ray
+
+    started = False
+    if not ray.is_initialized():
+        init: dict[str, Any] = dict(include_dashboard=False, log_to_driver=False, configure_logging=True, logging_level="warning")
+        if opts.address:
+            ray.init(address=opts.address, **init)
+        else:
+            ray.init(num_cpus=opts.num_cpus, **init)
+        started = True
+    try:
+        task = ray.remote(execute_run).options(num_cpus=opts.cpus_per_run, num_gpus=opts.gpus_per_run, max_retries=0)
+        refs = {task.remote(cfg_dict, e, m, r, str(d), **kwargs): (e, m, r) for e, m, r, d in todo}
+        pending, out = list(refs), []
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1, timeout=1.0)
+            for ref in ready:
+                try:
+                    out.append(ray.get(ref))
+                except Exception as e:  # a crashed run: the others go on; it resumes next call
+                    e_id, m, r = refs[ref]
+                    failures.append(f"{e_id} {m} run {r}: {type(e).__name__}: {e}")
+            progress.update()
+        return out
+    except KeyboardInterrupt:
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        if started:
+            ray.shutdown()
+
+
+__all__ = ["ConfigMismatch", "RunOptions", "claim_results", "load_config", "run"]

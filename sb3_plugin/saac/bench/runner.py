@@ -1,0 +1,328 @@
+"""One protocol run (section 5.2, steps 1-3): train with periodic validation on a seed no
+training env sees, keep the best checkpoint, test it on the test seeds; resumable.
+
+Everything lands in the run's folder: ``state.json`` (the source of truth: progress, the
+validation history, the checkpoint to resume from, the test scores), ``metrics.csv`` (the
+validation curve), ``progress.json`` (frames, for the driver's progress bar), ``tb/``
+(TensorBoard), ``checkpoints/`` (``last_<update>.zip``, ``best.zip``, ``update_<update>.zip`` at
+the probed checkpoints), ``probes/`` (Fig. 4's value samples, Fig. 3's votes). Each file is
+written whole to a temporary name and renamed, so a killed run leaves no half-written file;
+``state.json`` names only checkpoints that are complete.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from filelock import FileLock, Timeout
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+from saac.bench.config import ProtocolConfig
+from saac.bench.models import ModelSpec, model_spec
+from saac.eval.episodes import parse_scheme, play, probe
+from saac.eval.seeds import SeedPlan
+
+METRICS_FIELDS = ("update", "frames", "val_mean", "val_std", "wall_s")
+
+
+def env_slug(env_id: str) -> str:
+    return env_id.replace(":", "-").replace("/", "-")
+
+
+def run_dir(results: Path, env_id: str, model: str, run: int) -> Path:
+    return Path(results) / "runs" / env_slug(env_id) / model / f"run{run}"
+
+
+def write_atomic(path: Path, data: bytes | str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(data.encode() if isinstance(data, str) else data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def write_json(path: Path, obj: Any) -> None:
+    write_atomic(path, json.dumps(obj, indent=1))
+
+
+def read_json(path: Path) -> Any:
+    with open(path) as f:
+        return json.load(f)
+
+
+def make_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
+    """Module-level so subprocess workers import saac (and its registrations) by reference."""
+    import saac  # noqa: F401
+
+    return gym.make(env_id, **env_kwargs)
+
+
+def variance_points(total_updates: int, n: int) -> list[int]:
+    """``n`` evenly spaced updates from 0 to ``total_updates``, both ends included."""
+    if n <= 0:
+        return []
+    if n == 1:
+        return [total_updates]
+    return sorted({round(k * total_updates / (n - 1)) for k in range(n)})
+
+
+class ProtocolCallback(BaseCallback):
+    """Validates every ``val_every`` updates (and at update 0), probes the value variance at the
+    chosen checkpoints, and writes the progress file about once a second."""
+
+    def __init__(self, run: ProtocolRun) -> None:
+        super().__init__()
+        self.run = run
+        self._last_progress = 0.0
+
+    def _on_rollout_start(self) -> None:
+        self.run.at_update(self.model)
+
+    def _on_step(self) -> bool:
+        now = time.monotonic()
+        if now - self._last_progress > 1.0:
+            self._last_progress = now
+            self.run.write_progress(self.model.num_timesteps)
+        return True
+
+
+class ProtocolRun:
+    """Train, validate and test one (env, model, run index) of a protocol in ``directory``."""
+
+    def __init__(self, cfg: ProtocolConfig, env_id: str, model: str, run: int, directory: Path,
+                 vec_env: str = "dummy", workers: int = 2, device: str = "cpu") -> None:  # fmt: skip
+        self.cfg, self.env_id, self.spec, self.run = cfg, env_id, model_spec(model), run
+        self.dir = Path(directory)
+        self.vec_env, self.workers, self.device = vec_env, workers, device
+        self.seeds = SeedPlan(cfg.seed, cfg.n_envs, cfg.test_seeds)
+        self.state: dict[str, Any] = {}
+        self._eval_env: gym.Env | None = None
+        self._t0 = time.monotonic()
+        self._wall0 = 0.0
+
+    # --- files ----------------------------------------------------------------------------
+    @property
+    def state_path(self) -> Path:
+        return self.dir / "state.json"
+
+    def load_state(self) -> dict[str, Any]:
+        if self.state_path.exists():
+            return read_json(self.state_path)
+        return {
+            "env": self.env_id, "model": self.spec.name, "run": self.run, "status": "training",
+            "train_seeds": self.seeds.training(self.run), "validation_seed": self.seeds.validation,
+            "test_seeds": self.seeds.test, "total_updates": self.cfg.total_updates, "total_frames": self.cfg.total_frames,
+            "updates": 0, "frames": 0, "wall_s": 0.0, "checkpoint": None, "best": None, "history": [],
+            "probed": [], "tests": {}, "resumes": 0,
+        }  # fmt: skip
+
+    def save_state(self) -> None:
+        self.state["wall_s"] = self._wall0 + (time.monotonic() - self._t0)
+        write_json(self.state_path, self.state)
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, METRICS_FIELDS)
+        w.writeheader()
+        for row in self.state["history"]:
+            w.writerow({k: row[k] for k in METRICS_FIELDS})
+        write_atomic(self.dir / "metrics.csv", buf.getvalue())
+
+    def write_progress(self, frames: int) -> None:
+        last = self.state["history"][-1]["val_mean"] if self.state.get("history") else None
+        write_json(self.dir / "progress.json", {"frames": int(frames), "total": self.cfg.total_frames, "val": last, "status": self.state.get("status")})
+
+    def save_model(self, model: Any, name: str) -> str:
+        path = self.dir / "checkpoints" / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.zip")
+        model.save(tmp)
+        os.replace(tmp, path)
+        return str(path.relative_to(self.dir))
+
+    # --- models ---------------------------------------------------------------------------
+    def algo_class(self) -> type:
+        import saac
+
+        return saac.RecurrentA2C if self.spec.recurrent else saac.A2C
+
+    def policy_kwargs(self) -> dict[str, Any]:
+        c = self.cfg
+        kw: dict[str, Any] = dict(self.spec.policy_kwargs)
+        if c.neg_log_var is not None and self.spec.stochastic_activation:
+            kw["neg_log_var"] = c.neg_log_var
+        if self.spec.recurrent:
+            kw.update(lstm_hidden_size=c.lstm_hidden_size, head_dim=c.head_dim)
+        else:
+            kw.update(latent_dim=c.head_dim)
+        if c.net_arch is not None:
+            kw["net_arch"] = list(c.net_arch)
+        return kw
+
+    def make_train_env(self) -> VecEnv:
+        kwargs = dict(env_id=self.env_id, env_kwargs=self.cfg.env_kwargs)
+        fns = [lambda kw=kwargs: make_env(**kw) for _ in range(self.cfg.n_envs)]
+        if self.vec_env == "dummy":
+            env: VecEnv = DummyVecEnv(fns)
+        elif self.vec_env == "subproc":
+            env = SubprocVecEnv(fns)
+        else:
+            from saac.envs.vec import GroupedSubprocVecEnv
+
+            env = GroupedSubprocVecEnv(fns, n_workers=min(self.workers, self.cfg.n_envs))
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        return VecMonitor(env)
+
+    def new_model(self, env: VecEnv) -> Any:
+        c = self.cfg
+        common = dict(
+            learning_rate=c.learning_rate, n_steps=c.n_steps, gamma=c.gamma, gae_lambda=c.gae_lambda, ent_coef=c.ent_coef,
+            policy_kwargs=self.policy_kwargs(), tensorboard_log=str(self.dir / "tb"), seed=self.seeds.train_seed(self.run),
+            device=self.device,
+        )  # fmt: skip
+        if self.spec.recurrent:
+            return self.algo_class()(self.spec.policy, env, vf_coef=c.vf_coef, max_grad_norm=c.max_grad_norm, clip_reward=c.clip_reward, **common)
+        return self.algo_class()(self.spec.policy, env, **common)
+
+    def load_model(self, rel: str, env: VecEnv | None) -> Any:
+        model = self.algo_class().load(self.dir / rel, env=env, device=self.device, tensorboard_log=str(self.dir / "tb"))
+        model._last_obs = None  # a fresh env: learn() resets it from the run's training seeds
+        return model
+
+    @property
+    def eval_env(self) -> gym.Env:
+        if self._eval_env is None:
+            self._eval_env = make_env(self.env_id, self.cfg.env_kwargs)
+        return self._eval_env
+
+    # --- training -----------------------------------------------------------------------------
+    def validate(self, model: Any, updates: int) -> None:
+        c = self.cfg
+        scores = play(model, self.eval_env, self.seeds.validation, c.val_episodes, "map", c.max_eval_steps)
+        row = {"update": updates, "frames": int(model.num_timesteps), "val_mean": float(np.mean(scores)),
+               "val_std": float(np.std(scores)), "wall_s": round(self._wall0 + time.monotonic() - self._t0, 2)}  # fmt: skip
+        self.state["history"].append(row)
+        model.logger.record("eval/validation_score", row["val_mean"])
+        model.logger.dump(model.num_timesteps)
+        old = self.state["checkpoint"]
+        self.state["checkpoint"] = self.save_model(model, f"last_{updates:08d}.zip")
+        best = self.state["best"]
+        if best is None or row["val_mean"] >= best["val_mean"]:
+            self.save_model(model, "best.zip")
+            self.state["best"] = {"update": updates, "val_mean": row["val_mean"]}
+        self.state["updates"], self.state["frames"] = updates, int(model.num_timesteps)
+        self.save_state()
+        if old and old != self.state["checkpoint"]:
+            (self.dir / old).unlink(missing_ok=True)
+        self.write_progress(model.num_timesteps)
+
+    def probe_variance(self, model: Any, updates: int) -> None:
+        c = self.cfg
+        p = probe(model, self.eval_env, self.seeds.validation, c.variance_samples, c.variance_steps, "map")
+        buf = io.BytesIO()
+        np.savez(buf, update=updates, values=p.values, variance=p.variance, rewards=p.rewards)
+        write_atomic(self.dir / "probes" / f"variance_{updates:08d}.npz", buf.getvalue())
+        self.save_model(model, f"update_{updates:08d}.zip")
+        self.state["probed"].append(updates)
+
+    def at_update(self, model: Any) -> None:
+        updates = int(model._n_updates)
+        done = {row["update"] for row in self.state["history"]}
+        if updates in self._probe_at and updates not in self.state["probed"]:
+            self.probe_variance(model, updates)
+        if (updates % self.cfg.val_every == 0 or updates >= self.cfg.total_updates) and updates not in done:
+            self.validate(model, updates)
+
+    def train(self) -> None:
+        c = self.cfg
+        env = self.make_train_env()
+        try:
+            if self.state["checkpoint"]:
+                model = self.load_model(self.state["checkpoint"], env)
+                self.state["resumes"] += 1
+            else:
+                model = self.new_model(env)
+            self._probe_at = set(variance_points(c.total_updates, c.variance_checkpoints)) if self.spec.stochastic_activation else set()
+            remaining = c.total_frames - int(model.num_timesteps)
+            if remaining > 0:
+                model.learn(remaining, callback=ProtocolCallback(self), tb_log_name="train", reset_num_timesteps=False)
+            self.at_update(model)  # the final model is validated (and probed) too
+        finally:
+            env.close()
+        self.state["status"] = "testing"
+        self.save_state()
+
+    # --- testing -------------------------------------------------------------------------------
+    def schemes(self) -> list[str]:
+        """Stochastic-activation models are tested under every scheme; the others act the same
+        under all of them, so only MAP (mean weights for NoisyNet) is run."""
+        return list(self.cfg.schemes) if self.spec.stochastic_activation else ["map"]
+
+    def test(self) -> None:
+        c = self.cfg
+        model = self.algo_class().load(self.dir / "checkpoints" / "best.zip", device=self.device)
+        for name in self.schemes():
+            if name in self.state["tests"]:
+                continue  # finished before a restart
+            parse_scheme(name)
+            # one score per test seed (the mean of its episodes): mu_i +- sigma_i over the seeds
+            scores = [float(np.mean(play(model, self.eval_env, seed, c.test_episodes, name, c.max_eval_steps))) for seed in self.seeds.test]
+            self.state["tests"][name] = scores
+            self.save_state()
+        if self.spec.stochastic_activation and c.vote_states > 0 and not (self.dir / "probes" / "votes.npz").exists():
+            p = probe(model, self.eval_env, self.seeds.test[0], c.variance_samples, c.variance_steps, "map")
+            states = np.unique(np.linspace(0, len(p.actions) - 1, c.vote_states).round().astype(int))
+            buf = io.BytesIO()
+            np.savez(buf, states=states, obs=p.obs[states], votes=p.votes if p.votes is not None else np.zeros((0, 0)),
+                     values=p.values, actions=p.actions)  # fmt: skip
+            write_atomic(self.dir / "probes" / "votes.npz", buf.getvalue())
+        self.state["status"] = "done"
+        self.save_state()
+        self.write_progress(self.state["frames"])
+
+    def execute(self) -> dict[str, Any]:
+        """Runs what is left of this run; returns its summary. Another process working on the
+        same run folder makes this return ``status="busy"`` at once."""
+        self.dir.mkdir(parents=True, exist_ok=True)
+        lock = FileLock(str(self.dir / ".lock"))
+        try:
+            lock.acquire(timeout=0)
+        except Timeout:
+            return {"env": self.env_id, "model": self.spec.name, "run": self.run, "status": "busy"}
+        try:
+            self.state = self.load_state()
+            self._wall0 = float(self.state.get("wall_s", 0.0))
+            self._t0 = time.monotonic()
+            if self.state["status"] == "training":
+                self.save_state()
+                self.train()
+            if self.state["status"] == "testing":
+                self.test()
+            return {k: self.state[k] for k in ("env", "model", "run", "status", "best", "updates", "frames", "resumes")}
+        finally:
+            if self._eval_env is not None:
+                self._eval_env.close()
+            lock.release()
+
+
+def execute_run(cfg: dict[str, Any], env_id: str, model: str, run: int, directory: str, vec_env: str = "dummy",
+                workers: int = 2, threads: int = 1, device: str = "cpu") -> dict[str, Any]:  # fmt: skip
+    """Entry point of a Ray task (plain arguments only)."""
+    torch.set_num_threads(max(1, threads))
+    return ProtocolRun(ProtocolConfig(**cfg), env_id, model, run, Path(directory), vec_env, workers, device).execute()
+
+
+__all__ = ["ProtocolRun", "execute_run", "env_slug", "run_dir", "variance_points"]

@@ -1,0 +1,159 @@
+"""Playing evaluation episodes under the paper's inference schemes (section 5.2, Table 3) and
+probing the sampled activations along an episode (Fig. 3, 4, 5)."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from saac.policies.feedforward import StochasticActPolicy
+from saac.policies.recurrent import RecurrentState, RecurrentStochasticPolicy
+
+
+@dataclass(frozen=True)
+class Scheme:
+    """An inference scheme of Table 3: ``map`` (z = mu), ``sample`` (one sampled activation,
+    greedy action) or ``vote<N>`` (majority over N sampled activations)."""
+
+    name: str
+    inference: str
+    n_votes: int
+
+    @property
+    def label(self) -> str:
+        """Table 3's row name: MAP, 1, 5, 50."""
+        return {"map": "MAP", "sample": "1"}.get(self.inference, str(self.n_votes))
+
+
+def parse_scheme(name: str) -> Scheme:
+    if name == "map":
+        return Scheme(name, "map", 1)
+    if name in ("sample", "sample1", "vote1"):
+        return Scheme(name, "sample", 1)
+    m = re.fullmatch(r"vote(\d+)", name)
+    if m and int(m.group(1)) >= 2:
+        return Scheme(name, "vote", int(m.group(1)))
+    raise ValueError(f"inference scheme must be 'map', 'sample' or 'vote<N>' with N >= 2 (e.g. 'vote5'), got {name!r}")
+
+
+def _policy(model: Any) -> StochasticActPolicy | RecurrentStochasticPolicy:
+    policy = getattr(model, "policy", model)
+    if not isinstance(policy, (StochasticActPolicy, RecurrentStochasticPolicy)):
+        raise TypeError(f"needs a saac policy (StochasticActPolicy or RecurrentStochasticPolicy), got {type(policy).__name__}")
+    return policy
+
+
+@contextmanager
+def inference_scheme(model: Any, scheme: Scheme | str) -> Iterator[None]:
+    """Temporarily make ``predict(deterministic=True)`` follow ``scheme``."""
+    s = parse_scheme(scheme) if isinstance(scheme, str) else scheme
+    policy = _policy(model)
+    old = policy.inference, policy.n_votes
+    policy.inference, policy.n_votes = s.inference, max(s.n_votes, 1)
+    try:
+        yield
+    finally:
+        policy.inference, policy.n_votes = old
+
+
+def _env_action(action: np.ndarray, space: gym.Space) -> Any:
+    return int(action) if isinstance(space, spaces.Discrete) else action
+
+
+def play(model: Any, env: gym.Env, seed: int, n_episodes: int = 1, scheme: Scheme | str = "map", max_steps: int | None = None) -> list[float]:
+    """Returns of ``n_episodes`` greedy episodes; the first reset takes ``seed``, the next ones
+    continue its stream, so the same seed always plays the same episodes for the same policy.
+    NoisyNet models act with their mean weights (the NoisyNet protocol). ``max_steps`` cuts
+    an episode (its return so far counts)."""
+    if isinstance(n_episodes, bool) or not isinstance(n_episodes, int) or n_episodes < 1:
+        raise ValueError(f"n_episodes must be an int >= 1, got {n_episodes!r}")
+    returns = []
+    with inference_scheme(model, scheme):
+        for ep in range(n_episodes):
+            obs, _ = env.reset(seed=seed if ep == 0 else None)
+            state, start, total, steps = None, np.ones(1, dtype=bool), 0.0, 0
+            while True:
+                action, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
+                start = np.zeros(1, dtype=bool)
+                obs, reward, terminated, truncated, _ = env.step(_env_action(action, env.action_space))
+                total += float(reward)
+                steps += 1
+                if terminated or truncated or (max_steps is not None and steps >= max_steps):
+                    break
+            returns.append(total)
+    return returns
+
+
+@dataclass
+class Probe:
+    """One greedy episode with ``n`` activation samples drawn at every step (section 5.4):
+    ``values[t, i] = f_V(k_t, z_t^i)``, ``votes[t, i]`` the greedy action of sample i
+    (Discrete spaces), ``actions[t]`` the action taken, ``obs[t]`` the observation."""
+
+    values: np.ndarray
+    votes: np.ndarray | None
+    actions: np.ndarray
+    rewards: np.ndarray
+    obs: np.ndarray
+
+    @property
+    def variance(self) -> np.ndarray:
+        """``sigma_v^2`` per step, the sample variance over the n values (ddof 1, section 5.4)."""
+        return self.values.var(axis=1, ddof=1)
+
+
+def probe(model: Any, env: gym.Env, seed: int, n_samples: int = 5, max_steps: int = 700, scheme: Scheme | str = "map") -> Probe:
+    """Plays one episode from ``seed`` greedily under ``scheme`` (mean weights for NoisyNet) and
+    draws ``n_samples`` activations at each of its first ``max_steps`` steps."""
+    if isinstance(n_samples, bool) or not isinstance(n_samples, int) or n_samples < 2:
+        raise ValueError(f"n_samples must be an int >= 2 (a variance needs two samples), got {n_samples!r}")
+    policy = _policy(model)
+    policy.set_training_mode(False)
+    discrete = isinstance(env.action_space, spaces.Discrete)
+    values, votes, actions, rewards, observations = [], [], [], [], []
+    noisy = policy.noisy_layers()
+    for m in noisy:
+        m.noise_enabled = False
+    try:
+        with inference_scheme(model, scheme), torch.no_grad():
+            obs, _ = env.reset(seed=seed)
+            state = policy.initial_state(1) if isinstance(policy, RecurrentStochasticPolicy) else None
+            start = torch.ones(1)
+            for _ in range(max_steps):
+                obs_t, _ = policy.obs_to_tensor(obs)
+                if isinstance(policy, RecurrentStochasticPolicy):
+                    assert isinstance(state, RecurrentState)
+                    rec = policy.recur(policy.features(obs_t), state, start)
+                    latents = policy.head_step(rec, n_samples=n_samples).latent
+                    action, state = policy._decide(rec, True)
+                else:
+                    latents = policy._latent(obs_t, n_samples=n_samples)
+                    action = policy._predict(obs_t, deterministic=True)
+                start = torch.zeros(1)
+                values.append(policy.value_net(latents).reshape(n_samples).cpu().numpy())
+                if discrete:
+                    votes.append(policy.action_net(latents).reshape(n_samples, -1).argmax(-1).cpu().numpy())
+                act = action.cpu().numpy().reshape(env.action_space.shape or ())
+                if isinstance(env.action_space, spaces.Box):
+                    act = np.clip(act, env.action_space.low, env.action_space.high)
+                observations.append(np.asarray(obs))
+                obs, reward, terminated, truncated, _ = env.step(_env_action(act, env.action_space))
+                actions.append(act)
+                rewards.append(float(reward))
+                if terminated or truncated:
+                    break
+    finally:
+        for m in noisy:
+            m.noise_enabled = True
+    return Probe(
+        np.asarray(values, np.float64), np.asarray(votes, np.int64) if discrete else None,
+        np.asarray(actions), np.asarray(rewards, np.float64), np.asarray(observations),
+    )  # fmt: skip
