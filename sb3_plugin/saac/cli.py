@@ -1,18 +1,83 @@
-"""Command-line arguments from a dataclass, for the demo and the benchmark scripts."""
+"""Command-line arguments from dataclasses, for the protocol CLI, the demo and the benchmarks."""
 
 from __future__ import annotations
 
 import argparse
+import ast
 import dataclasses
-from typing import TypeVar
+import inspect
+import json
+import textwrap
+import types
+import typing
+from typing import Any, TypeVar
 
 T = TypeVar("T")
 
 
-def parse_dataclass_args(cls: type[T], description: str, argv: list[str] | None = None) -> T:
-    """``--field-name value`` for every field of the dataclass ``cls``, typed and defaulted by
-    the field; the help text is the field's docstring line where the class keeps one."""
-    parser = argparse.ArgumentParser(description=description)
+def field_docs(cls: type) -> dict[str, str]:
+    """The docstring line under each field of a dataclass (``x: int = 1`` then ``\"\"\"doc\"\"\"``)."""
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    except (OSError, TypeError):
+        return {}
+    body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
+    docs = {}
+    for a, b in zip(body, body[1:]):
+        if isinstance(a, ast.AnnAssign) and isinstance(a.target, ast.Name) and isinstance(b, ast.Expr):
+            if isinstance(b.value, ast.Constant) and isinstance(b.value.value, str):
+                docs[a.target.id] = b.value.value.strip()
+    return docs
+
+
+def _converter(hint: Any, name: str) -> Any:
+    """A string -> value function for a field's type: ``none`` for Optional, commas for lists,
+    JSON for dicts."""
+    args = typing.get_args(hint)
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType) and type(None) in args:
+        inner = _converter(next(a for a in args if a is not type(None)), name)
+        return lambda s: None if s.lower() == "none" else inner(s)
+    if origin is list:
+        item = args[0] if args else str
+        return lambda s: [item(x.strip()) for x in s.split(",") if x.strip()]
+    if origin is dict or hint is dict:
+
+        def parse_json(s: str) -> dict[str, Any]:
+            v = json.loads(s)
+            if not isinstance(v, dict):
+                raise argparse.ArgumentTypeError(f"--{name} takes a JSON object, got {s!r}")
+            return v
+
+        return parse_json
+    return hint
+
+
+def add_dataclass_arguments(parser: argparse.ArgumentParser, cls: type, defaults: dict[str, Any] | None = None,
+                            suppress: bool = False, aliases: dict[str, list[str]] | None = None) -> None:  # fmt: skip
+    """``--field-name value`` for every field of ``cls``, typed by its annotation; the help is
+    the field's docstring. ``suppress`` leaves ungiven flags out of the namespace (for presets)."""
+    hints = typing.get_type_hints(cls)
+    docs = field_docs(cls)
     for f in dataclasses.fields(cls):  # type: ignore[arg-type]
-        parser.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default)
+        if defaults is not None and f.name in defaults:
+            default = defaults[f.name]
+        elif f.default is not dataclasses.MISSING:
+            default = f.default
+        else:
+            default = f.default_factory()  # type: ignore[misc]
+        shown = json.dumps(default) if isinstance(default, dict) else (",".join(map(str, default)) if isinstance(default, list) else default)
+        flags = [f"--{f.name.replace('_', '-')}", *((aliases or {}).get(f.name, []))]
+        kw: dict[str, Any] = dict(help=f"{docs.get(f.name, '')} (default: {shown})", dest=f.name)
+        kw["default"] = argparse.SUPPRESS if suppress else default
+        if hints[f.name] is bool:
+            parser.add_argument(*flags, action=argparse.BooleanOptionalAction, **kw)
+        else:
+            parser.add_argument(*flags, type=_converter(hints[f.name], f.name), metavar=f.name.upper(), **kw)
+
+
+def parse_dataclass_args(cls: type[T], description: str, argv: list[str] | None = None) -> T:
+    """Parses ``argv`` into an instance of the dataclass ``cls``."""
+    parser = argparse.ArgumentParser(description=description)
+    add_dataclass_arguments(parser, cls)
     return cls(**vars(parser.parse_args(argv)))

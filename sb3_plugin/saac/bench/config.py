@@ -67,8 +67,8 @@ class ProtocolConfig:
     """greedy (MAP) episodes per validation, all from the validation seed (the paper: 1)."""
     test_seeds: int = 10
     """test seeds, none of them used in training or validation (protocol step 3)."""
-    test_episodes: int = 1
-    """episodes per test seed."""
+    test_episodes: int = 10
+    """episodes per test seed; a seed's score is their mean (the paper: 1)."""
     schemes: list[str] = field(default_factory=lambda: ["map", "sample", "vote5", "vote50"])
     """inference schemes tested on stochastic-activation models (Table 3)."""
     table_scheme: str = "vote5"
@@ -110,7 +110,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": dict(
         models=["A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C"], envs=["saac/Seaquest-v0"], env_kwargs={},
         runs=3, updates=150_000, n_envs=64, n_steps=20, learning_rate=5e-4, clip_reward=1.0,
-        lstm_hidden_size=512, head_dim=1024, net_arch=None, val_every=100, val_episodes=1,
+        lstm_hidden_size=512, head_dim=1024, net_arch=None, val_every=100, val_episodes=1, test_episodes=1,
     ),  # fmt: skip
 }
 """Named starting points; flags given on the command line override them."""

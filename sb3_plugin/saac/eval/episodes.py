@@ -119,7 +119,7 @@ def probe(model: Any, env: gym.Env, seed: int, n_samples: int = 5, max_steps: in
     policy.set_training_mode(False)
     discrete = isinstance(env.action_space, spaces.Discrete)
     values, votes, actions, rewards, observations = [], [], [], [], []
-    noisy = policy.noisy_layers()
+    noisy = policy.noisy_layers() if hasattr(policy, "noisy_layers") else []
     for m in noisy:
         m.noise_enabled = False
     try:

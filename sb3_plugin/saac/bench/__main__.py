@@ -1,0 +1,90 @@
+"""``python -m saac.bench {run,report,demo}``: the paper's protocol from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+from saac.bench.config import PRESETS, ProtocolConfig, from_preset
+from saac.bench.models import MODELS
+from saac.bench.protocol import RunOptions, run
+from saac.bench.report import report
+from saac.cli import add_dataclass_arguments
+
+ALIASES = {"envs": ["--env"], "models": ["--model"]}
+
+
+def _run_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", default="demo", choices=sorted(PRESETS), help="starting settings; flags override them (default: demo)")
+    p.add_argument("--results", default=None, help="results folder (default: results/<preset>)")
+    add_dataclass_arguments(p.add_argument_group("protocol (stored in the results folder)"), ProtocolConfig, suppress=True, aliases=ALIASES)
+    add_dataclass_arguments(p.add_argument_group("execution"), RunOptions)
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="python -m saac.bench", description=__doc__.splitlines()[0])
+    sub = top.add_subparsers(dest="command", required=True)
+    _run_arguments(sub.add_parser("run", help="train, validate and test every model x env x run; resumes and skips what is done"))
+    rep = sub.add_parser("report", help="Tables 2-3 (Markdown, CSV) and Fig. 2-5 (PNG) from a results folder")
+    rep.add_argument("results", help="results folder written by `run`")
+    rep.add_argument("--out", default=None, help="output folder (default: <results>/report)")
+    rep.add_argument("--plots", action=argparse.BooleanOptionalAction, default=True, help="write the figures (default: yes)")
+    _run_arguments(sub.add_parser("demo", help="the short default protocol (`run` on the demo preset), then its report"))
+    sub.add_parser("models", help="list the model names")
+    return top
+
+
+def _protocol(ns: argparse.Namespace) -> tuple[ProtocolConfig, RunOptions, Path]:
+    names = {f.name for f in dataclasses.fields(ProtocolConfig)}
+    given = {k: v for k, v in vars(ns).items() if k in names}
+    cfg = from_preset(ns.preset, **given)
+    opts = RunOptions(**{f.name: getattr(ns, f.name) for f in dataclasses.fields(RunOptions)})
+    return cfg, opts, Path(ns.results or f"results/{ns.preset}")
+
+
+def _report(results: Path, out: str | None = None, plots: bool = True) -> None:
+    rep = report(results, out, plots)
+    print("\nTable 2\n\n" + rep.table2)
+    print("Table 3\n\n" + rep.table3)
+    print("Written:")
+    for f in rep.files:
+        print(f"  {f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ns = parser().parse_args(argv)
+    try:
+        if ns.command == "models":
+            for name, spec in MODELS.items():
+                kind = "recurrent" if spec.recurrent else "feed-forward"
+                print(f"{name:<10} {kind:<12} {'stochastic activations' if spec.stochastic_activation else ''}")
+            return 0
+        if ns.command == "report":
+            _report(Path(ns.results), ns.out, ns.plots)
+            return 0
+        cfg, opts, results = _protocol(ns)
+        n = len(cfg.envs) * len(cfg.models) * cfg.runs
+        print(f"Protocol: {', '.join(cfg.models)} on {', '.join(cfg.envs)}; {cfg.runs} run(s) each ({n} in all), "
+              f"{cfg.total_updates:,} updates of {cfg.n_envs} envs x {cfg.n_steps} steps = {cfg.total_frames:,} frames per run; "
+              f"results in {results}", flush=True)  # fmt: skip
+        t0 = time.monotonic()
+        summaries = run(cfg, results, opts)
+        print(f"{len(summaries)} run(s) finished in {time.monotonic() - t0:.0f} s", flush=True)
+        if ns.command == "demo":
+            _report(results)
+        else:
+            print(f"Tables and plots: python -m saac.bench report {results}")
+        return 0
+    except (ValueError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except RuntimeError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

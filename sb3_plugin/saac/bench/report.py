@@ -1,0 +1,300 @@
+"""``saac.bench report``: the paper's tables and figures from a results folder.
+
+Table 2 (Best and Avg, protocol steps 4-5), Table 3 (MAP / 1 / 5 / 50 sampled activations),
+Fig. 2 (validation curves, median and interquartile range over runs), Fig. 3 (actions of 5
+sampled policies at chosen states), Fig. 4 and 5 (value variance over 5 activation samples
+along an episode at several training checkpoints, and at the last one).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from saac.bench.models import model_spec
+from saac.bench.protocol import load_config
+from saac.bench.runner import env_slug, read_json, run_dir, write_atomic
+from saac.eval.episodes import parse_scheme
+from saac.eval.stats import BestAvg, best_and_avg, median_iqr
+
+
+@dataclass
+class RunRecord:
+    env: str
+    model: str
+    run: int
+    dir: Path
+    state: dict[str, Any]
+
+    @property
+    def history(self) -> list[dict[str, Any]]:
+        return self.state.get("history", [])
+
+    @property
+    def tests(self) -> dict[str, list[float]]:
+        return self.state.get("tests", {})
+
+
+@dataclass
+class Report:
+    """The tables as Markdown, and every file written."""
+
+    table2: str
+    table3: str
+    files: list[Path] = field(default_factory=list)
+
+
+def collect(results: Path) -> tuple[Any, list[RunRecord]]:
+    cfg, keys = load_config(results)
+    records = []
+    for env_id, model, r in keys:
+        d = run_dir(results, env_id, model, r)
+        try:
+            state = read_json(d / "state.json")
+        except (FileNotFoundError, json.JSONDecodeError):
+            continue
+        records.append(RunRecord(env_id, model, r, d, state))
+    env_rank = {e: i for i, e in enumerate(cfg.envs)}
+    model_rank = {m: i for i, m in enumerate(cfg.models)}
+    records.sort(key=lambda x: (env_rank.get(x.env, len(env_rank)), x.env, model_rank.get(x.model, len(model_rank)), x.model, x.run))
+    return cfg, records
+
+
+def table_scheme(cfg: Any, model: str) -> str:
+    return cfg.table_scheme if model_spec(model).stochastic_activation else "map"
+
+
+def _ordered(values: list[str]) -> list[str]:
+    return list(dict.fromkeys(values))
+
+
+def _cell(stat: Any) -> str:
+    return f"{stat.mean:.2f} ± {stat.std:.2f}"
+
+
+def table2(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]]]:
+    envs, models = _ordered([r.env for r in records]), _ordered([r.model for r in records])
+    rows, lines = [], []
+    header = "| env | " + " | ".join(f"{m} Best | {m} Avg" for m in models) + " |"
+    lines += [header, "|" + "---|" * (1 + 2 * len(models))]
+    for env_id in envs:
+        cells = [env_id]
+        for m in models:
+            scheme = table_scheme(cfg, m)
+            runs = [r for r in records if r.env == env_id and r.model == m and scheme in r.tests]
+            if not runs:
+                cells += ["—", "—"]
+                continue
+            ba: BestAvg = best_and_avg([r.tests[scheme] for r in runs])
+            n_req = cfg.runs
+            note = "" if len(runs) >= n_req else f" ({len(runs)}/{n_req} runs)"
+            cells += [_cell(ba.best), _cell(ba.avg) + note]
+            rows.append({
+                "env": env_id, "model": m, "scheme": scheme, "runs": len(runs), "best_run": runs[ba.best_run].run,
+                "best_mean": ba.best.mean, "best_std": ba.best.std, "avg_mean": ba.avg.mean, "avg_std": ba.avg.std,
+                "run_means": ";".join(f"{x:.6g}" for x in ba.run_means),
+            })  # fmt: skip
+        lines.append("| " + " | ".join(cells) + " |")
+    legend = (
+        f"Best: the best run's test score, mean ± std over {cfg.test_seeds} test seeds; Avg: mean ± std over the runs' means "
+        f"(paper section 5.2, steps 4-5). Stochastic-activation models vote over sampled activations "
+        f"({parse_scheme(cfg.table_scheme).label} samples); the others act greedily (NoisyNet with its mean weights)."
+    )
+    return "\n".join(lines) + "\n\n" + legend + "\n", rows
+
+
+def table3(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]]]:
+    envs = _ordered([r.env for r in records])
+    models = [m for m in _ordered([r.model for r in records]) if model_spec(m).stochastic_activation]
+    out, rows = [], []
+    if not models:
+        return "No stochastic-activation model in these results: Table 3 compares none.\n", rows
+    for env_id in envs:
+        for stat in ("Best", "Avg"):
+            out += [f"**{env_id}** — {stat}", "", "| inference | " + " | ".join(models) + " |", "|" + "---|" * (1 + len(models))]
+            for name in cfg.schemes:
+                scheme = parse_scheme(name)
+                cells = [scheme.label]
+                for m in models:
+                    runs = [r for r in records if r.env == env_id and r.model == m and name in r.tests]
+                    if not runs:
+                        cells.append("—")
+                        continue
+                    ba = best_and_avg([r.tests[name] for r in runs])
+                    cells.append(_cell(ba.best if stat == "Best" else ba.avg))
+                    if stat == "Best":
+                        rows.append({
+                            "env": env_id, "model": m, "scheme": name, "label": scheme.label, "runs": len(runs),
+                            "best_mean": ba.best.mean, "best_std": ba.best.std, "avg_mean": ba.avg.mean, "avg_std": ba.avg.std,
+                        })  # fmt: skip
+                out.append("| " + " | ".join(cells) + " |")
+            out.append("")
+    legend = "Rows: MAP (z = mu), 1 sampled activation, majority vote over N sampled activations (paper Table 3)."
+    return "\n".join(out) + legend + "\n", rows
+
+
+def _csv(rows: list[dict[str, Any]]) -> str:
+    if not rows:
+        return ""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def _best_run(cfg: Any, records: list[RunRecord], env_id: str, model: str) -> RunRecord | None:
+    """The run whose test score is best (the one Table 2's Best shows); the first run when
+    none is tested yet."""
+    runs = [r for r in records if r.env == env_id and r.model == model]
+    if not runs:
+        return None
+    scheme = table_scheme(cfg, model)
+    tested = [r for r in runs if scheme in r.tests]
+    if tested:
+        return max(tested, key=lambda r: float(np.mean(r.tests[scheme])))
+    return min(runs, key=lambda r: r.run)
+
+
+def plot_training_curves(cfg: Any, records: list[RunRecord], env_id: str, path: Path) -> bool:
+    """Fig. 2: validation score over training frames, median over runs and interquartile range."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    drawn = False
+    for m in _ordered([r.model for r in records if r.env == env_id]):
+        runs = [r for r in records if r.env == env_id and r.model == m and r.history]
+        if not runs:
+            continue
+        curves = [[h["val_mean"] for h in r.history] for r in runs]
+        med, q25, q75 = median_iqr(curves)
+        frames = np.asarray([h["frames"] for h in min((r.history for r in runs), key=len)][: len(med)])
+        (line,) = ax.plot(frames, med, label=f"{m} ({len(runs)} runs)")
+        ax.fill_between(frames, q25, q75, color=line.get_color(), alpha=0.2)
+        drawn = True
+    if drawn:
+        ax.set(xlabel="training frames", ylabel="validation score", title=f"{env_id}: median and IQR over runs")
+        ax.legend()
+        fig.tight_layout()
+        _save(fig, path)
+    plt.close(fig)
+    return drawn
+
+
+def _probes(run: RunRecord) -> list[tuple[int, np.ndarray]]:
+    out = []
+    for p in sorted((run.dir / "probes").glob("variance_*.npz")):
+        with np.load(p) as z:
+            out.append((int(z["update"]), np.asarray(z["variance"])))
+    return out
+
+
+def plot_value_variance(run: RunRecord, path: Path, last_only: bool = False) -> bool:
+    """Fig. 4 (every probed checkpoint) or Fig. 5 (the last one): the sample variance of V over
+    5 activation samples at each step of a validation episode."""
+    import matplotlib.pyplot as plt
+
+    probes = _probes(run)
+    if not probes:
+        return False
+    if last_only:
+        probes = probes[-1:]
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    for update, var in probes:
+        ax.plot(np.arange(1, len(var) + 1), var, label=f"update {update}", lw=1.0)
+    ax.set(xlabel="step t", ylabel="value variance σ_v²", title=f"{run.model} on {run.env} (run {run.run})")
+    if len(probes) > 1:
+        ax.legend()
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+    return True
+
+
+def plot_action_votes(run: RunRecord, path: Path, n_actions: int | None = None) -> bool:
+    """Fig. 3: at chosen states of a test episode, how many of the sampled policies pick each action."""
+    import matplotlib.pyplot as plt
+
+    p = run.dir / "probes" / "votes.npz"
+    if not p.exists():
+        return False
+    with np.load(p) as z:
+        states, obs, votes = z["states"], z["obs"], z["votes"]
+    if votes.size == 0:
+        return False  # continuous actions: nothing to count
+    k = votes.shape[1]
+    n_actions = n_actions or int(votes.max()) + 1
+    image = obs.ndim == 4
+    fig, axes = plt.subplots(2 if image else 1, len(states), figsize=(2.6 * len(states), 4.6 if image else 2.6), squeeze=False)
+    for j, s in enumerate(states):
+        counts = np.bincount(votes[s], minlength=n_actions)
+        ax = axes[-1][j]
+        ax.bar(np.arange(n_actions), counts)
+        ax.set(ylim=(0, k), xticks=np.arange(n_actions), title=f"step {s}", xlabel="action")
+        if j == 0:
+            ax.set_ylabel(f"votes (of {k})")
+        if image:
+            frame = np.moveaxis(obs[j], 0, -1) if obs[j].shape[0] in (1, 3, 4) else obs[j]
+            lo, hi = float(frame.min()), float(frame.max())
+            axes[0][j].imshow(((frame - lo) / (hi - lo + 1e-8)).squeeze(), cmap="gray")
+            axes[0][j].axis("off")
+        else:
+            ax.set_title(f"step {s}\nobs {np.round(obs[j], 2).tolist()}", fontsize=7)
+    fig.suptitle(f"{run.model} on {run.env}: actions of {k} sampled policies")
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+    return True
+
+
+def _save(fig: Any, path: Path) -> None:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    write_atomic(path, buf.getvalue())
+
+
+def report(results: str | Path, out: str | Path | None = None, plots: bool = True) -> Report:
+    """Writes ``table2.{md,csv}``, ``table3.{md,csv}`` and the figures into ``out`` (default
+    ``<results>/report``) and returns the tables."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    results = Path(results)
+    cfg, records = collect(results)
+    if not records:
+        raise ValueError(f"results folder {str(results)!r} holds no run yet; start one with `python -m saac.bench run`")
+    out = Path(out) if out is not None else results / "report"
+    t2, rows2 = table2(cfg, records)
+    t3, rows3 = table3(cfg, records)
+    files = []
+    for name, text in (("table2.md", "# Table 2\n\n" + t2), ("table2.csv", _csv(rows2)), ("table3.md", "# Table 3\n\n" + t3), ("table3.csv", _csv(rows3))):
+        write_atomic(out / name, text)
+        files.append(out / name)
+    if plots:
+        for env_id in _ordered([r.env for r in records]):
+            slug = env_slug(env_id)
+            if plot_training_curves(cfg, records, env_id, out / f"fig2_training_{slug}.png"):
+                files.append(out / f"fig2_training_{slug}.png")
+            for m in _ordered([r.model for r in records if r.env == env_id]):
+                if not model_spec(m).stochastic_activation:
+                    continue
+                best = _best_run(cfg, records, env_id, m)
+                if best is None:
+                    continue
+                for fig_name, fn in (
+                    (f"fig3_votes_{slug}_{m}.png", lambda p, b=best: plot_action_votes(b, p)),
+                    (f"fig4_value_variance_{slug}_{m}.png", lambda p, b=best: plot_value_variance(b, p)),
+                    (f"fig5_value_variance_last_{slug}_{m}.png", lambda p, b=best: plot_value_variance(b, p, last_only=True)),
+                ):
+                    if fn(out / fig_name):
+                        files.append(out / fig_name)
+    return Report(t2, t3, files)
+
+
+__all__ = ["Report", "collect", "report", "table2", "table3"]
