@@ -24,7 +24,7 @@ $(DEPS_STAMP): requirements.txt pyproject.toml
 	touch $@
 
 demo: setup
-	python -m saac.demo
+	python -m saac.bench demo --results results/demo
 
 test: setup test-rust test-python
 

@@ -14,12 +14,14 @@ SCRIPTS = [
     (["benchmarks/env_throughput.py", "--steps", "30", "--rounds", "1", "--kernel-frames", "10", "--vec-steps", "16"], "ratio"),
     (["benchmarks/overhead.py", "--n-envs", "2", "--n-steps", "2", "--rounds", "1", "--fast-reps", "1"], "Rust SA layer"),
     (["benchmarks/atari_throughput.py", "--n-envs", "2", "--n-workers", "1", "--n-steps", "2", "--updates", "1"], "of floor"),
-    (["-m", "saac.demo", "--timesteps", "400", "--seeds", "1", "--n-envs", "2", "--eval-episodes", "2"], "mean return"),
+    (["-m", "saac.demo", "--frames", "640", "--runs", "1", "--n-envs", "4", "--val-every", "4", "--test-seeds", "2",
+      "--test-episodes", "1", "--schemes", "map,vote5", "--variance-steps", "10", "--results", "{tmp}"], "Best"),
 ]
 
 
 @pytest.mark.parametrize("argv,expect", SCRIPTS, ids=[a[0] if a[0] != "-m" else a[1] for a, _ in SCRIPTS])
-def test_script_runs_and_prints_its_table(argv, expect):
+def test_script_runs_and_prints_its_table(argv, expect, tmp_path):
+    argv = [a.replace("{tmp}", str(tmp_path / "results")) for a in argv]
     out = subprocess.run([sys.executable, *argv], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     assert expect in out.stdout

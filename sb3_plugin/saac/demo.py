@@ -1,73 +1,20 @@
-"""The demo: the deterministic twin, SA and NoisyNet A2C trained side by side on a quick task.
+"""The demo, ``make demo``: the paper's protocol, short, on a memory task (``saac.bench demo``).
 
-    python -m saac.demo                       # CartPole-v1, 3 seeds, 80k steps each
-    python -m saac.demo --env Acrobot-v1 --timesteps 200000 --seeds 3
+    python -m saac.demo                        # A3C-LSTM vs SA3C vs NN-A3C on saac/CueRecall-v0
+    python -m saac.demo --runs 3 --frames 1000000 --results results/demo3
 
-Each model is ``saac.A2C`` with the same trunk and hyperparameters; only the shared layer
-differs (``stochastic="none"``, ``"half"``, NoisyNet heads). Returns are greedy (MAP, mean
-weights for NoisyNet) over 20 evaluation episodes on seeds never used in training.
+Each model trains 2 runs of 500k frames (16 envs x 20 steps per update, LSTM 64) on a local
+Ray, validated every 10 updates on a seed no training env sees; the best checkpoint of each run
+is tested on 10 further seeds; then Table 2 (Best / Avg), Table 3 (MAP / 1 / 5 / 50 samples)
+and Fig. 2-5 are written under the results folder (default ``results/demo``). A finished folder
+is reported again without training; delete it to train anew.
 """
 
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass
+import sys
 
-import gymnasium as gym
-import numpy as np
-from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.evaluation import evaluate_policy
-from stable_baselines3.common.monitor import Monitor
-
-import saac
-from saac.cli import parse_dataclass_args
-
-MODELS: dict[str, tuple[str, dict]] = {
-    "A2C (deterministic twin)": ("StochasticActPolicy", {"stochastic": "none"}),
-    "SA-A2C (half stochastic)": ("StochasticActPolicy", {"stochastic": "half"}),
-    "NoisyNet-A2C": ("NoisyNetPolicy", {}),
-}
-
-
-@dataclass
-class Args:
-    env: str = "CartPole-v1"
-    """Gymnasium id of the task."""
-    timesteps: int = 80_000
-    """training steps per model and seed."""
-    seeds: int = 3
-    """training runs per model."""
-    n_envs: int = 8
-    """parallel environments per run."""
-    eval_episodes: int = 20
-    """greedy evaluation episodes per run."""
-
-
-def run(args: Args) -> dict[str, list[float]]:
-    scores: dict[str, list[float]] = {name: [] for name in MODELS}
-    for name, (policy, kwargs) in MODELS.items():
-        for seed in range(args.seeds):
-            env = make_vec_env(args.env, n_envs=args.n_envs, seed=seed)
-            model = saac.A2C(policy, env, seed=seed, n_steps=8, learning_rate=1e-3, ent_coef=0.0, policy_kwargs={"latent_dim": 64, **kwargs})
-            t = time.perf_counter()
-            model.learn(args.timesteps)
-            dt = time.perf_counter() - t
-            eval_env = Monitor(gym.make(args.env))
-            eval_env.reset(seed=10_000 + seed)  # test seeds apart from the training seeds
-            mean, _ = evaluate_policy(model, eval_env, n_eval_episodes=args.eval_episodes, deterministic=True)
-            scores[name].append(float(mean))
-            print(f"  {name:<26} seed {seed}: return {mean:8.1f}  ({args.timesteps / dt:,.0f} steps/s)", flush=True)
-    return scores
-
-
-def main() -> None:
-    args = parse_dataclass_args(Args, __doc__.splitlines()[0])
-    print(f"Training on {args.env}: {args.seeds} seed(s) x {args.timesteps:,} steps per model")
-    scores = run(args)
-    print(f"\n{'model':<28} {'mean return':>12} {'std':>8} {'best run':>9}   ({args.eval_episodes} greedy episodes per run)")
-    for name, s in scores.items():
-        print(f"{name:<28} {np.mean(s):>12.1f} {np.std(s):>8.1f} {np.max(s):>9.1f}")
-
+from saac.bench.__main__ import main
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main(["demo", *sys.argv[1:]]))

@@ -115,7 +115,7 @@ def test_the_value_variance_probe_sees_noise_only_where_activations_are_sampled(
         assert z["values"].shape[1] == 5 and (z["variance"] > 0).all()
         assert np.allclose(z["variance"], z["values"].var(1, ddof=1))
     with np.load(d / "probes" / "votes.npz") as z:
-        assert z["votes"].shape[1] == 5 and len(z["states"]) == 2 and z["obs"].shape == (2, 4)
+        assert z["votes"].shape[1] == 5 and len(z["states"]) == 2 and z["obs"].shape == (2, 5) and int(z["n_actions"]) == 4
     assert not (run_dir(tmp_path, cfg.envs[0], "A3C-LSTM", 0) / "probes").exists()
 
 
@@ -209,3 +209,29 @@ def test_bad_input_fails_before_any_training(tmp_path):
     out = subprocess.run([sys.executable, "-m", "saac.bench", "run", "--model", "SA4C", "--results", str(tmp_path / "c")],
                          cwd=ROOT, capture_output=True, text=True, timeout=120)  # fmt: skip
     assert out.returncode == 2 and "model must be one of" in out.stderr and not (tmp_path / "c").exists()
+
+
+def test_the_vec_env_choice_does_not_change_results(tmp_path):
+    cfg = from_preset("demo", **{**TINY, "runs": 1, "n_envs": 4}, models=["SA3C"])
+    states = []
+    for vec_env in ("dummy", "grouped"):
+        run(cfg, tmp_path / vec_env, RunOptions(executor="inline", progress=False, vec_env=vec_env, workers=2))
+        states.append(read_json(run_dir(tmp_path / vec_env, cfg.envs[0], "SA3C", 0) / "state.json"))
+    strip = lambda s: [{k: v for k, v in h.items() if k != "wall_s"} for h in s["history"]]  # noqa: E731
+    assert strip(states[0]) == strip(states[1]) and states[0]["tests"] == states[1]["tests"]
+
+
+def test_the_paper_preset_runs_on_atari_frames(tmp_path):
+    """The paper's trunk on saac/Seaquest-v0 for two updates: the same pipeline, image probes."""
+    cfg = from_preset(
+        "paper", models=["SA3C"], runs=1, updates=2, n_envs=2, val_every=1, test_seeds=1, schemes=["map", "vote5"],
+        max_eval_steps=30, variance_checkpoints=2, variance_steps=12, vote_states=2,
+    )  # fmt: skip
+    run(cfg, tmp_path, INLINE)
+    d = run_dir(tmp_path, "saac/Seaquest-v0", "SA3C", 0)
+    state = read_json(d / "state.json")
+    assert state["status"] == "done" and [h["update"] for h in state["history"]] == [0, 1, 2]
+    with np.load(d / "probes" / "votes.npz") as z:
+        assert z["obs"].shape == (2, 3, 80, 80)
+    rep = report(tmp_path)
+    assert any(f.name == "fig3_votes_saac-Seaquest-v0_SA3C.png" for f in rep.files)

@@ -27,11 +27,11 @@ class ProtocolConfig:
     """model names (see saac.bench.MODELS)."""
     envs: list[str] = field(default_factory=lambda: ["saac/CueRecall-v0"])
     """Gymnasium ids ('pkg:ns/Env-v0' imports pkg first)."""
-    env_kwargs: dict[str, Any] = field(default_factory=lambda: {"n_cues": 3, "delay": 2})
+    env_kwargs: dict[str, Any] = field(default_factory=lambda: {"n_cues": 4, "delay": 3})
     """keyword arguments for gymnasium.make of every env (JSON)."""
     runs: int = 2
     """independent training runs per model and env (protocol step 1; the paper: 3)."""
-    frames: int = 300_000
+    frames: int = 500_000
     """training budget per run, in env steps (agent frames); rounded up to whole updates."""
     updates: int | None = None
     """training budget in updates of n_envs x n_steps; overrides frames when given."""

@@ -207,7 +207,7 @@ def plot_value_variance(run: RunRecord, path: Path, last_only: bool = False) -> 
         probes = probes[-1:]
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     for update, var in probes:
-        ax.plot(np.arange(1, len(var) + 1), var, label=f"update {update}", lw=1.0)
+        ax.plot(np.arange(1, len(var) + 1), var, label=f"update {update}", lw=1.0, marker="o" if len(var) <= 50 else None, ms=3)
     ax.set(xlabel="step t", ylabel="value variance σ_v²", title=f"{run.model} on {run.env} (run {run.run})")
     if len(probes) > 1:
         ax.legend()
@@ -226,6 +226,7 @@ def plot_action_votes(run: RunRecord, path: Path, n_actions: int | None = None) 
         return False
     with np.load(p) as z:
         states, obs, votes = z["states"], z["obs"], z["votes"]
+        n_actions = n_actions or (int(z["n_actions"]) if "n_actions" in z else None)
     if votes.size == 0:
         return False  # continuous actions: nothing to count
     k = votes.shape[1]

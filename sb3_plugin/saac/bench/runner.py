@@ -286,8 +286,9 @@ class ProtocolRun:
             p = probe(model, self.eval_env, self.seeds.test[0], c.variance_samples, c.variance_steps, "map")
             states = np.unique(np.linspace(0, len(p.actions) - 1, c.vote_states).round().astype(int))
             buf = io.BytesIO()
+            space = self.eval_env.action_space
             np.savez(buf, states=states, obs=p.obs[states], votes=p.votes if p.votes is not None else np.zeros((0, 0)),
-                     values=p.values, actions=p.actions)  # fmt: skip
+                     values=p.values, actions=p.actions, n_actions=int(getattr(space, "n", 0)))  # fmt: skip
             write_atomic(self.dir / "probes" / "votes.npz", buf.getvalue())
         self.state["status"] = "done"
         self.save_state()
