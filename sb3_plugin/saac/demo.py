@@ -1,6 +1,6 @@
 """The demo, ``make demo``: the paper's protocol, short, on a memory task (``saac.bench demo``).
 
-    python -m saac.demo                        # A3C-LSTM vs SA3C vs NN-A3C on saac/CueRecall-v0
+    python -m saac.demo                        # A3C-LSTM vs SA3C vs NN-A3C on saac/CueRecall-v0 (6 cues, delay 3)
     python -m saac.demo --runs 3 --frames 1000000 --results results/demo3
 
 Each model trains 2 runs of 500k frames (16 envs x 20 steps per update, LSTM 64) on a local

@@ -115,7 +115,7 @@ def test_the_value_variance_probe_sees_noise_only_where_activations_are_sampled(
         assert z["values"].shape[1] == 5 and (z["variance"] > 0).all()
         assert np.allclose(z["variance"], z["values"].var(1, ddof=1))
     with np.load(d / "probes" / "votes.npz") as z:
-        assert z["votes"].shape[1] == 5 and len(z["states"]) == 2 and z["obs"].shape == (2, 5) and int(z["n_actions"]) == 4
+        assert z["votes"].shape[1] == 5 and len(z["states"]) == 2 and z["obs"].shape == (2, 7) and int(z["n_actions"]) == 6
     assert not (run_dir(tmp_path, cfg.envs[0], "A3C-LSTM", 0) / "probes").exists()
 
 

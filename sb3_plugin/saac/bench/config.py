@@ -27,7 +27,7 @@ class ProtocolConfig:
     """model names (see saac.bench.MODELS)."""
     envs: list[str] = field(default_factory=lambda: ["saac/CueRecall-v0"])
     """Gymnasium ids ('pkg:ns/Env-v0' imports pkg first)."""
-    env_kwargs: dict[str, Any] = field(default_factory=lambda: {"n_cues": 4, "delay": 3})
+    env_kwargs: dict[str, Any] = field(default_factory=lambda: {"n_cues": 6, "delay": 3})
     """keyword arguments for gymnasium.make of every env (JSON)."""
     runs: int = 2
     """independent training runs per model and env (protocol step 1; the paper: 3)."""

@@ -26,6 +26,8 @@ from saac.eval.stats import BestAvg, best_and_avg, median_iqr
 
 @dataclass
 class RunRecord:
+    """One run of a results folder: its key, folder and ``state.json``."""
+
     env: str
     model: str
     run: int
