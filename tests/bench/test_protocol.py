@@ -85,6 +85,9 @@ def test_a_real_protocol_on_local_ray_then_report(tmp_path):
             assert list((d / "tb").rglob("events.out.tfevents.*"))
             expected = cfg.schemes if m != "A3C-LSTM" else ["map"]
             assert sorted(state["tests"]) == sorted(expected) and all(len(v) == 3 for v in state["tests"].values())
+            lines = (d / "test_scores.csv").read_text().splitlines()
+            assert lines[0] == "scheme,seed,score" and len(lines) == 1 + 3 * len(expected)
+            assert {int(x.split(",")[1]) for x in lines[1:]} == set(state["test_seeds"])
             if m == "SA3C":
                 assert state["probed"] == [0, 3, 6]
             algo = saac.RecurrentA2C if m != "SA-A2C" else saac.A2C

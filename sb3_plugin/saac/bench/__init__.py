@@ -7,8 +7,8 @@
 From Python::
 
     from saac.bench import from_preset, run, report, RunOptions
-    run(from_preset("demo", runs=3), "results/demo", RunOptions(num_cpus=2))
-    print(report("results/demo").table2)
+    run(from_preset("short", models=["A3C-LSTM", "HPA3C"]), "results/short", RunOptions(num_cpus=2))
+    print(report("results/short").table2)
 """
 
 from saac.bench.config import PRESETS, ProtocolConfig, check_env, from_preset, validate

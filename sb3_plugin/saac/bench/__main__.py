@@ -17,8 +17,8 @@ from saac.cli import add_dataclass_arguments
 ALIASES = {"envs": ["--env"], "models": ["--model"]}
 
 
-def _run_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--preset", default="demo", choices=sorted(PRESETS), help="starting settings; flags override them (default: demo)")
+def _run_arguments(p: argparse.ArgumentParser, preset: str) -> None:
+    p.add_argument("--preset", default=preset, choices=sorted(PRESETS), help=f"starting settings; flags override them (default: {preset})")
     p.add_argument("--results", default=None, help="results folder (default: results/<preset>)")
     add_dataclass_arguments(p.add_argument_group("protocol (stored in the results folder)"), ProtocolConfig, suppress=True, aliases=ALIASES)
     add_dataclass_arguments(p.add_argument_group("execution"), RunOptions)
@@ -27,12 +27,12 @@ def _run_arguments(p: argparse.ArgumentParser) -> None:
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="python -m saac.bench", description=__doc__.splitlines()[0])
     sub = top.add_subparsers(dest="command", required=True)
-    _run_arguments(sub.add_parser("run", help="train, validate and test every model x env x run; resumes and skips what is done"))
+    _run_arguments(sub.add_parser("run", help="train, validate and test every model x env x run; resumes and skips what is done"), "short")
     rep = sub.add_parser("report", help="Tables 2-3 (Markdown, CSV) and Fig. 2-5 (PNG) from a results folder")
     rep.add_argument("results", help="results folder written by `run`")
     rep.add_argument("--out", default=None, help="output folder (default: <results>/report)")
     rep.add_argument("--plots", action=argparse.BooleanOptionalAction, default=True, help="write the figures (default: yes)")
-    _run_arguments(sub.add_parser("demo", help="the short default protocol (`run` on the demo preset), then its report"))
+    _run_arguments(sub.add_parser("demo", help="the short protocol with 2 runs per model (`run --preset demo`), then its report"), "demo")
     sub.add_parser("models", help="list the model names")
     return top
 

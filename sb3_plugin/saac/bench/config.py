@@ -19,8 +19,9 @@ from saac.eval.episodes import parse_scheme
 class ProtocolConfig:
     """What ``saac.bench run`` trains and how it validates and tests (paper section 5.2).
 
-    The defaults are the demo: a short protocol on a memory task. ``PRESETS["paper"]`` holds
-    the paper's Atari settings (64 envs x 20 steps, 150k updates).
+    The defaults (``PRESETS["short"]``) are a short protocol on a memory task with the MLP trunk;
+    ``"demo"`` is the same with 2 runs per model; ``"paper"`` holds the paper's Atari settings
+    (64 envs x 20 steps, 150k updates, LSTM 512).
     """
 
     models: list[str] = field(default_factory=lambda: ["A3C-LSTM", "SA3C", "NN-A3C"])
@@ -29,8 +30,8 @@ class ProtocolConfig:
     """Gymnasium ids ('pkg:ns/Env-v0' imports pkg first)."""
     env_kwargs: dict[str, Any] = field(default_factory=lambda: {"n_cues": 6, "delay": 3})
     """keyword arguments for gymnasium.make of every env (JSON)."""
-    runs: int = 2
-    """independent training runs per model and env (protocol step 1; the paper: 3)."""
+    runs: int = 3
+    """independent training runs per model and env (protocol step 1, as the paper)."""
     frames: int = 500_000
     """training budget per run, in env steps (agent frames); rounded up to whole updates."""
     updates: int | None = None
@@ -106,7 +107,8 @@ class ProtocolConfig:
 
 
 PRESETS: dict[str, dict[str, Any]] = {
-    "demo": {},
+    "short": {},
+    "demo": dict(runs=2),
     "paper": dict(
         models=["A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C"], envs=["saac/Seaquest-v0"], env_kwargs={},
         runs=3, updates=150_000, n_envs=64, n_steps=20, learning_rate=5e-4, clip_reward=1.0,
@@ -193,7 +195,7 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
             check_env(env_id, cfg.env_kwargs).close()
 
 
-def from_preset(preset: str = "demo", **overrides: Any) -> ProtocolConfig:
+def from_preset(preset: str = "short", **overrides: Any) -> ProtocolConfig:
     if preset not in PRESETS:
         raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {preset!r}")
     unknown = set(overrides) - {f.name for f in dataclasses.fields(ProtocolConfig)}

@@ -1,9 +1,9 @@
 """One protocol run (section 5.2, steps 1-3): train with periodic validation on a seed no
 training env sees, keep the best checkpoint, test it on the test seeds; resumable.
 
-Everything lands in the run's folder: ``state.json`` (the source of truth: progress, the
+Everything lands in the run's folder: ``state.json`` (the source of truth: progress, seeds, the
 validation history, the checkpoint to resume from, the test scores), ``metrics.csv`` (the
-validation curve), ``progress.json`` (frames, for the driver's progress bar), ``tb/``
+validation curve), ``test_scores.csv`` (scheme, seed, score), ``progress.json`` (frames, for the driver's progress bar), ``tb/``
 (TensorBoard), ``checkpoints/`` (``last_<update>.zip``, ``best.zip``, ``update_<update>.zip`` at
 the probed checkpoints), ``probes/`` (Fig. 4's value samples, Fig. 3's votes). Each file is
 written whole to a temporary name and renamed, so a killed run leaves no half-written file;
@@ -139,6 +139,10 @@ class ProtocolRun:
         for row in self.state["history"]:
             w.writerow({k: row[k] for k in METRICS_FIELDS})
         write_atomic(self.dir / "metrics.csv", buf.getvalue())
+        if self.state["tests"]:
+            rows = ["scheme,seed,score", *(f"{name},{seed},{score!r}" for name, scores in self.state["tests"].items()
+                                           for seed, score in zip(self.state["test_seeds"], scores))]  # fmt: skip
+            write_atomic(self.dir / "test_scores.csv", "\n".join(rows) + "\n")
 
     def write_progress(self, frames: int) -> None:
         last = self.state["history"][-1]["val_mean"] if self.state.get("history") else None
