@@ -91,7 +91,8 @@ def test_a_real_protocol_on_local_ray_then_report(tmp_path):
             if m == "SA3C":
                 assert state["probed"] == [0, 3, 6]
             algo = saac.RecurrentA2C if m != "SA-A2C" else saac.A2C
-            best = algo.load(d / "checkpoints" / "best.zip")
+            assert sorted(f.name for f in (d / "checkpoints").glob("best_*.zip")) == [f"best_{state['best']['update']:08d}.zip"]
+            best = algo.load(d / state["best"]["checkpoint"])
             assert best.num_timesteps == state["history"][[h["update"] for h in state["history"]].index(state["best"]["update"])]["frames"]
     rep = report(tmp_path)
     names = {f.name for f in rep.files}

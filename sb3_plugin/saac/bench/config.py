@@ -49,9 +49,9 @@ class ProtocolConfig:
     ent_coef: float = 0.01
     """entropy weight."""
     vf_coef: float = 5.0
-    """value weight (recurrent models: the paper's (policy + 5 value) / T)."""
+    """value weight of the recurrent models, the paper's (policy + 5 value) / T (feed-forward models keep SB3 A2C's)."""
     max_grad_norm: float = 40.0
-    """gradient-norm clip (recurrent models)."""
+    """gradient-norm clip of the recurrent models (feed-forward models keep SB3 A2C's)."""
     clip_reward: float | None = None
     """clip training rewards to [-c, c] (the paper: 1 on Atari); none for off."""
     lstm_hidden_size: int = 64

@@ -4,8 +4,8 @@ training env sees, keep the best checkpoint, test it on the test seeds; resumabl
 Everything lands in the run's folder: ``state.json`` (the source of truth: progress, seeds, the
 validation history, the checkpoint to resume from, the test scores), ``metrics.csv`` (the
 validation curve), ``test_scores.csv`` (scheme, seed, score), ``progress.json`` (frames, for the driver's progress bar), ``tb/``
-(TensorBoard), ``checkpoints/`` (``last_<update>.zip``, ``best.zip``, ``update_<update>.zip`` at
-the probed checkpoints), ``probes/`` (Fig. 4's value samples, Fig. 3's votes). Each file is
+(TensorBoard), ``checkpoints/`` (``last_<update>.zip``, ``best_<update>.zip``, ``update_<update>.zip``
+at the probed checkpoints), ``probes/`` (Fig. 4's value samples, Fig. 3's votes). Each file is
 written whole to a temporary name and renamed, so a killed run leaves no half-written file;
 ``state.json`` names only checkpoints that are complete.
 """
@@ -221,16 +221,19 @@ class ProtocolRun:
         self.state["history"].append(row)
         model.logger.record("eval/validation_score", row["val_mean"])
         model.logger.dump(model.num_timesteps)
-        old = self.state["checkpoint"]
+        # new files under new names first, then the state that names them, then the old files go
+        stale = [self.state["checkpoint"]]
         self.state["checkpoint"] = self.save_model(model, f"last_{updates:08d}.zip")
         best = self.state["best"]
         if best is None or row["val_mean"] >= best["val_mean"]:
-            self.save_model(model, "best.zip")
-            self.state["best"] = {"update": updates, "val_mean": row["val_mean"]}
+            stale.append(best and best["checkpoint"])
+            self.state["best"] = {"update": updates, "val_mean": row["val_mean"], "checkpoint": self.save_model(model, f"best_{updates:08d}.zip")}
         self.state["updates"], self.state["frames"] = updates, int(model.num_timesteps)
         self.save_state()
-        if old and old != self.state["checkpoint"]:
-            (self.dir / old).unlink(missing_ok=True)
+        keep = {self.state["checkpoint"], self.state["best"]["checkpoint"]}
+        for old in stale:
+            if old and old not in keep:
+                (self.dir / old).unlink(missing_ok=True)
         self.write_progress(model.num_timesteps)
 
     def probe_variance(self, model: Any, updates: int) -> None:
@@ -277,7 +280,7 @@ class ProtocolRun:
 
     def test(self) -> None:
         c = self.cfg
-        model = self.algo_class().load(self.dir / "checkpoints" / "best.zip", device=self.device)
+        model = self.algo_class().load(self.dir / self.state["best"]["checkpoint"], device=self.device)
         for name in self.schemes():
             if name in self.state["tests"]:
                 continue  # finished before a restart
