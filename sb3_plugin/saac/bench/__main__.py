@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from saac.bench.config import PRESETS, ProtocolConfig, from_preset
+from saac.bench.config import PRESETS, ProtocolConfig, from_preset, validate
 from saac.bench.models import MODELS
 from saac.bench.protocol import RunOptions, run
 from saac.bench.report import report
@@ -60,12 +60,14 @@ def main(argv: list[str] | None = None) -> int:
         if ns.command == "models":
             for name, spec in MODELS.items():
                 kind = "recurrent" if spec.recurrent else "feed-forward"
-                print(f"{name:<10} {kind:<12} {'stochastic activations' if spec.stochastic_activation else ''}")
+                noise = "stochastic activations" if spec.stochastic_activation else ("noisy weights (NoisyNet)" if name.startswith("NN-") else "deterministic")
+                print(f"{name:<10} {kind:<12} {noise}")
             return 0
         if ns.command == "report":
             _report(Path(ns.results), ns.out, ns.plots)
             return 0
         cfg, opts, results = _protocol(ns)
+        validate(cfg, make_envs=False)  # the cheap checks before the summary line; run() makes the envs
         n = len(cfg.envs) * len(cfg.models) * cfg.runs
         print(f"Protocol: {', '.join(cfg.models)} on {', '.join(cfg.envs)}; {cfg.runs} run(s) each ({n} in all), "
               f"{cfg.total_updates:,} updates of {cfg.n_envs} envs x {cfg.n_steps} steps = {cfg.total_frames:,} frames per run; "
