@@ -239,3 +239,62 @@ def test_the_paper_preset_runs_on_atari_frames(tmp_path):
         assert z["obs"].shape == (2, 3, 80, 80)
     rep = report(tmp_path)
     assert any(f.name == "fig3_votes_saac-Seaquest-v0_SA3C.png" for f in rep.files)
+
+
+class Flaky(gym.Env):
+    """2-step episodes; one step raises once ``Flaky.crash_at`` steps have run (in all instances)."""
+
+    crash_at: int | None = None
+    steps = 0
+    observation_space = gym.spaces.Box(0.0, 1.0, (2,), np.float32)
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(2, np.float32), {}
+
+    def step(self, action):
+        Flaky.steps += 1
+        if Flaky.crash_at is not None and Flaky.steps >= Flaky.crash_at:
+            Flaky.crash_at = None  # once
+            raise RuntimeError("the emulator died")
+        self.t += 1
+        return np.ones(2, np.float32), float(action), self.t >= 2, False, {}
+
+
+gym.register("saac-test/Flaky-v0", entry_point=Flaky)
+
+
+def test_a_crashed_run_lets_the_others_finish_and_resumes_next_call(tmp_path):
+    cfg = from_preset("demo", **{**TINY, "runs": 1, "n_envs": 2, "frames": 2 * 20 * 40, "val_every": 5, "val_episodes": 1},
+                      models=["A3C-LSTM", "SA3C"], envs=["saac-test/Flaky-v0"], env_kwargs={})  # fmt: skip
+    Flaky.steps, Flaky.crash_at = 0, 2 * 20 * 22  # A3C-LSTM dies after its validation at update 20
+    try:
+        with pytest.raises(RuntimeError, match="A3C-LSTM run 0: RuntimeError: the emulator died"):
+            run(cfg, tmp_path, INLINE)
+    finally:
+        Flaky.crash_at = None
+    crashed = read_json(run_dir(tmp_path, cfg.envs[0], "A3C-LSTM", 0) / "state.json")
+    assert crashed["status"] == "training" and crashed["updates"] == 20
+    assert read_json(run_dir(tmp_path, cfg.envs[0], "SA3C", 0) / "state.json")["status"] == "done"
+    out = run(cfg, tmp_path, INLINE)
+    resumed = read_json(run_dir(tmp_path, cfg.envs[0], "A3C-LSTM", 0) / "state.json")
+    assert resumed["status"] == "done" and resumed["resumes"] == 1
+    assert resumed["history"][:5] == crashed["history"] and [h["update"] for h in resumed["history"]] == list(range(0, 41, 5))
+    assert {s["model"]: s.get("skipped", False) for s in out} == {"SA3C": True, "A3C-LSTM": False}
+
+
+def test_two_calls_at_once_share_the_work_and_train_each_run_once(tmp_path):
+    args = ["run", "--results", str(tmp_path), "--models", "A3C-LSTM", "--runs", "2", "--frames", str(16 * 20 * 150),
+            "--val-every", "5", "--lstm-hidden-size", "16", "--head-dim", "16", "--net-arch", "16", "--test-seeds", "2",
+            "--executor", "inline", "--no-progress"]  # fmt: skip
+    procs = [subprocess.Popen([sys.executable, "-m", "saac.bench", *args], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]  # fmt: skip
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1][-2000:] for o in outs]
+    for r in range(2):
+        state = read_json(run_dir(tmp_path, "saac/CueRecall-v0", "A3C-LSTM", r) / "state.json")
+        updates = [h["update"] for h in state["history"]]
+        assert state["status"] == "done" and state["resumes"] == 0 and updates == list(range(0, 151, 5))
+    assert sum("another call is working on it" in o[0] for o in outs) >= 1

@@ -157,7 +157,10 @@ def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = N
     try:
         if opts.executor == "inline":
             for env_id, model, r, d in todo:
-                summaries.append(execute_run(cfg_dict, env_id, model, r, str(d), **kwargs))
+                try:
+                    summaries.append(execute_run(cfg_dict, env_id, model, r, str(d), **kwargs))
+                except Exception as e:  # as on Ray: the others go on; this one resumes next call
+                    failures.append(f"{env_id} {model} run {r}: {type(e).__name__}: {e}")
                 progress.update()
         else:
             summaries += _run_on_ray(cfg_dict, todo, kwargs, opts, progress, failures)
