@@ -74,7 +74,8 @@ def main(argv: list[str] | None = None) -> int:
               f"results in {results}", flush=True)  # fmt: skip
         t0 = time.monotonic()
         summaries = run(cfg, results, opts)
-        print(f"{len(summaries)} run(s) finished in {time.monotonic() - t0:.0f} s", flush=True)
+        worked = sum(not s.get("skipped") for s in summaries)
+        print(f"{worked} run(s) worked on, {len(summaries) - worked} found done; {time.monotonic() - t0:.0f} s", flush=True)
         if ns.command == "demo":
             _report(results)
         else:
