@@ -198,6 +198,7 @@ def test_bad_input_fails_before_any_training(tmp_path):
         (dict(env_kwargs={"n_cue": 3}), "env_kwargs"),
         (dict(table_scheme="vote7"), "table_scheme must be one of"),
         (dict(schemes=["map", "vote"]), "inference scheme must be"),
+        (dict(vote_steps=[3, -1]), "vote_steps must be"),
     ]
     for overrides, message in cases:
         with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
@@ -229,14 +230,14 @@ def test_the_paper_preset_runs_on_atari_frames(tmp_path):
     """The paper's trunk on saac/Seaquest-v0 for two updates: the same pipeline, image probes."""
     cfg = from_preset(
         "paper", models=["SA3C"], runs=1, updates=2, n_envs=2, val_every=1, test_seeds=1, schemes=["map", "vote5"],
-        max_eval_steps=30, variance_checkpoints=2, variance_steps=12, vote_states=2,
+        max_eval_steps=30, variance_checkpoints=2, variance_steps=12, vote_steps=[3, 20, 100_000],
     )  # fmt: skip
     run(cfg, tmp_path, INLINE)
     d = run_dir(tmp_path, "saac/Seaquest-v0", "SA3C", 0)
     state = read_json(d / "state.json")
     assert state["status"] == "done" and [h["update"] for h in state["history"]] == [0, 1, 2]
-    with np.load(d / "probes" / "votes.npz") as z:
-        assert z["obs"].shape == (2, 3, 80, 80)
+    with np.load(d / "probes" / "votes.npz") as z:  # the chosen steps, those within the episode
+        assert z["states"].tolist() == [3, 20] and z["obs"].shape == (2, 3, 80, 80)
     rep = report(tmp_path)
     assert any(f.name == "fig3_votes_saac-Seaquest-v0_SA3C.png" for f in rep.files)
 

@@ -83,7 +83,9 @@ class ProtocolConfig:
     variance_samples: int = 5
     """activation samples per step for the value variance and the votes (Fig. 3, 4)."""
     vote_states: int = 4
-    """states of the first test episode whose sampled actions Fig. 3 shows."""
+    """states of the first test episode whose sampled actions Fig. 3 shows, evenly spaced."""
+    vote_steps: list[int] | None = None
+    """the steps Fig. 3 shows instead (those past the episode's end are dropped); none for vote_states."""
     max_eval_steps: int | None = None
     """cut validation and test episodes after this many steps; none for no cut."""
 
@@ -174,6 +176,9 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
     _check_int(cfg, "head_dim", 2)
     if cfg.max_eval_steps is not None:
         _check_int(cfg, "max_eval_steps", 1)
+    if cfg.vote_steps is not None and (not isinstance(cfg.vote_steps, list) or not cfg.vote_steps
+                                       or not all(isinstance(t, int) and not isinstance(t, bool) and t >= 0 for t in cfg.vote_steps)):
+        raise ValueError(f"vote_steps must be none or a non-empty list of ints >= 0, got {cfg.vote_steps!r}")
     if cfg.net_arch is not None and (not isinstance(cfg.net_arch, list) or not all(isinstance(w, int) and w >= 1 for w in cfg.net_arch)):
         raise ValueError(f"net_arch must be none or a list of ints >= 1, got {cfg.net_arch!r}")
     _check_number(cfg, "learning_rate", 0.0, low_open=True)

@@ -238,7 +238,7 @@ class ProtocolRun:
 
     def probe_variance(self, model: Any, updates: int) -> None:
         c = self.cfg
-        p = probe(model, self.eval_env, self.seeds.validation, c.variance_samples, c.variance_steps, "map")
+        p = probe(model, self.eval_env, self.seeds.validation, c.variance_samples, c.variance_steps, "map", keep_obs=lambda t: False)
         buf = io.BytesIO()
         np.savez(buf, update=updates, values=p.values, variance=p.variance, rewards=p.rewards)
         write_atomic(self.dir / "probes" / f"variance_{updates:08d}.npz", buf.getvalue())
@@ -289,12 +289,20 @@ class ProtocolRun:
             scores = [float(np.mean(play(model, self.eval_env, seed, c.test_episodes, name, c.max_eval_steps))) for seed in self.seeds.test]
             self.state["tests"][name] = scores
             self.save_state()
-        if self.spec.stochastic_activation and c.vote_states > 0 and not (self.dir / "probes" / "votes.npz").exists():
-            p = probe(model, self.eval_env, self.seeds.test[0], c.variance_samples, c.variance_steps, "map")
-            states = np.unique(np.linspace(0, len(p.actions) - 1, c.vote_states).round().astype(int))
+        wanted = c.vote_steps is not None or c.vote_states > 0
+        if self.spec.stochastic_activation and wanted and not (self.dir / "probes" / "votes.npz").exists():
+            if c.vote_steps is not None:
+                chosen = set(c.vote_steps)
+                p = probe(model, self.eval_env, self.seeds.test[0], c.variance_samples, 1 + max(chosen), "map", keep_obs=chosen.__contains__)
+                states = np.asarray(sorted(t for t in chosen if t < len(p.actions)), dtype=int)
+                obs = p.obs
+            else:
+                p = probe(model, self.eval_env, self.seeds.test[0], c.variance_samples, c.variance_steps, "map")
+                states = np.unique(np.linspace(0, len(p.actions) - 1, c.vote_states).round().astype(int))
+                obs = p.obs[states]
             buf = io.BytesIO()
             space = self.eval_env.action_space
-            np.savez(buf, states=states, obs=p.obs[states], votes=p.votes if p.votes is not None else np.zeros((0, 0)),
+            np.savez(buf, states=states, obs=obs, votes=p.votes if p.votes is not None else np.zeros((0, 0)),
                      values=p.values, actions=p.actions, n_actions=int(getattr(space, "n", 0)))  # fmt: skip
             write_atomic(self.dir / "probes" / "votes.npz", buf.getvalue())
         self.state["status"] = "done"

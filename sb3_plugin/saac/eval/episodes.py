@@ -4,7 +4,7 @@ probing the sampled activations along an episode (Fig. 3, 4, 5)."""
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
@@ -96,7 +96,8 @@ def play(model: Any, env: gym.Env, seed: int, n_episodes: int = 1, scheme: Schem
 class Probe:
     """One greedy episode with ``n`` activation samples drawn at every step (section 5.4):
     ``values[t, i] = f_V(k_t, z_t^i)``, ``votes[t, i]`` the greedy action of sample i
-    (Discrete spaces), ``actions[t]`` the action taken, ``obs[t]`` the observation."""
+    (Discrete spaces), ``actions[t]`` the action taken, ``obs`` the observations kept (all by
+    default, in step order)."""
 
     values: np.ndarray
     votes: np.ndarray | None
@@ -110,9 +111,11 @@ class Probe:
         return self.values.var(axis=1, ddof=1)
 
 
-def probe(model: Any, env: gym.Env, seed: int, n_samples: int = 5, max_steps: int = 700, scheme: Scheme | str = "map") -> Probe:
+def probe(model: Any, env: gym.Env, seed: int, n_samples: int = 5, max_steps: int = 700, scheme: Scheme | str = "map",
+          keep_obs: Callable[[int], bool] | None = None) -> Probe:  # fmt: skip
     """Plays one episode from ``seed`` greedily under ``scheme`` (mean weights for NoisyNet) and
-    draws ``n_samples`` activations at each of its first ``max_steps`` steps."""
+    draws ``n_samples`` activations at each of its first ``max_steps`` steps. ``keep_obs(t)``
+    says which observations to keep (default: all), so long image episodes stay small."""
     if isinstance(n_samples, bool) or not isinstance(n_samples, int) or n_samples < 2:
         raise ValueError(f"n_samples must be an int >= 2 (a variance needs two samples), got {n_samples!r}")
     policy = _policy(model)
@@ -144,7 +147,8 @@ def probe(model: Any, env: gym.Env, seed: int, n_samples: int = 5, max_steps: in
                 act = action.cpu().numpy().reshape(env.action_space.shape or ())
                 if isinstance(env.action_space, spaces.Box):
                     act = np.clip(act, env.action_space.low, env.action_space.high)
-                observations.append(np.asarray(obs))
+                if keep_obs is None or keep_obs(len(actions)):
+                    observations.append(np.asarray(obs))
                 obs, reward, terminated, truncated, _ = env.step(_env_action(act, env.action_space))
                 actions.append(act)
                 rewards.append(float(reward))
