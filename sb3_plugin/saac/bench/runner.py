@@ -27,11 +27,11 @@ import torch
 from filelock import FileLock, Timeout
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecMonitor
 
 from saac.bench.config import ProtocolConfig
 from saac.bench.models import ModelSpec, model_spec
-from saac.eval.episodes import parse_scheme, play, probe
+from saac.eval.episodes import play, probe
 from saac.eval.seeds import SeedPlan
 
 METRICS_FIELDS = ("update", "frames", "val_mean", "val_std", "wall_s")
@@ -57,6 +57,12 @@ def write_atomic(path: Path, data: bytes | str) -> None:
 
 def write_json(path: Path, obj: Any) -> None:
     write_atomic(path, json.dumps(obj, indent=1))
+
+
+def write_npz(path: Path, **arrays: Any) -> None:
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    write_atomic(path, buf.getvalue())
 
 
 def read_json(path: Path) -> Any:
@@ -111,6 +117,7 @@ class ProtocolRun:
         self.seeds = SeedPlan(cfg.seed, cfg.n_envs, cfg.test_seeds)
         self.state: dict[str, Any] = {}
         self._eval_env: gym.Env | None = None
+        self._probe_at: set[int] = set()
         self._t0 = time.monotonic()
         self._wall0 = 0.0
 
@@ -149,12 +156,10 @@ class ProtocolRun:
         write_json(self.dir / "progress.json", {"frames": int(frames), "total": self.cfg.total_frames, "val": last, "status": self.state.get("status")})
 
     def save_model(self, model: Any, name: str) -> str:
-        path = self.dir / "checkpoints" / name
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.zip")
-        model.save(tmp)
-        os.replace(tmp, path)
-        return str(path.relative_to(self.dir))
+        buf = io.BytesIO()
+        model.save(buf)
+        write_atomic(self.dir / "checkpoints" / name, buf.getvalue())
+        return f"checkpoints/{name}"
 
     # --- models ---------------------------------------------------------------------------
     def algo_class(self) -> type:
@@ -186,8 +191,6 @@ class ProtocolRun:
             from saac.envs.vec import GroupedSubprocVecEnv
 
             env = GroupedSubprocVecEnv(fns, n_workers=min(self.workers, self.cfg.n_envs))
-        from stable_baselines3.common.vec_env import VecMonitor
-
         return VecMonitor(env)
 
     def new_model(self, env: VecEnv) -> Any:
@@ -239,18 +242,16 @@ class ProtocolRun:
     def probe_variance(self, model: Any, updates: int) -> None:
         c = self.cfg
         p = probe(model, self.eval_env, self.seeds.validation, c.variance_samples, c.variance_steps, "map", keep_obs=lambda t: False)
-        buf = io.BytesIO()
-        np.savez(buf, update=updates, values=p.values, variance=p.variance, rewards=p.rewards)
-        write_atomic(self.dir / "probes" / f"variance_{updates:08d}.npz", buf.getvalue())
+        write_npz(self.dir / "probes" / f"variance_{updates:08d}.npz", update=updates, values=p.values, variance=p.variance, rewards=p.rewards)
         self.save_model(model, f"update_{updates:08d}.zip")
         self.state["probed"].append(updates)
 
     def at_update(self, model: Any) -> None:
         updates = int(model._n_updates)
-        done = {row["update"] for row in self.state["history"]}
         if updates in self._probe_at and updates not in self.state["probed"]:
             self.probe_variance(model, updates)
-        if (updates % self.cfg.val_every == 0 or updates >= self.cfg.total_updates) and updates not in done:
+        history = self.state["history"]  # in update order: validated up to its last entry
+        if (updates % self.cfg.val_every == 0 or updates >= self.cfg.total_updates) and (not history or history[-1]["update"] < updates):
             self.validate(model, updates)
 
     def train(self) -> None:
@@ -284,7 +285,6 @@ class ProtocolRun:
         for name in self.schemes():
             if name in self.state["tests"]:
                 continue  # finished before a restart
-            parse_scheme(name)
             # one score per test seed (the mean of its episodes): mu_i +- sigma_i over the seeds
             scores = [float(np.mean(play(model, self.eval_env, seed, c.test_episodes, name, c.max_eval_steps))) for seed in self.seeds.test]
             self.state["tests"][name] = scores
@@ -300,11 +300,8 @@ class ProtocolRun:
                 p = probe(model, self.eval_env, self.seeds.test[0], c.variance_samples, c.variance_steps, "map")
                 states = np.unique(np.linspace(0, len(p.actions) - 1, c.vote_states).round().astype(int))
                 obs = p.obs[states]
-            buf = io.BytesIO()
-            space = self.eval_env.action_space
-            np.savez(buf, states=states, obs=obs, votes=p.votes if p.votes is not None else np.zeros((0, 0)),
-                     values=p.values, actions=p.actions, n_actions=int(getattr(space, "n", 0)))  # fmt: skip
-            write_atomic(self.dir / "probes" / "votes.npz", buf.getvalue())
+            write_npz(self.dir / "probes" / "votes.npz", states=states, obs=obs, votes=p.votes if p.votes is not None else np.zeros((0, 0)),
+                      values=p.values, actions=p.actions, n_actions=int(getattr(self.eval_env.action_space, "n", 0)))  # fmt: skip
         self.state["status"] = "done"
         self.save_state()
         self.write_progress(self.state["frames"])
