@@ -7,11 +7,11 @@ BIN := $(VENV)/bin
 DEPS_STAMP := $(VENV)/.deps-$(shell cat requirements.txt pyproject.toml | sha256sum | cut -c1-16)
 TORCH_LIB = $(shell $(BIN)/python -c "import os, torch; print(os.path.join(os.path.dirname(torch.__file__), 'lib'))")
 
-export LIBTORCH_USE_PYTORCH := 1
+# LIBTORCH_USE_PYTORCH=1 (torch-sys takes libtorch from the venv's torch) is set for every cargo run in .cargo/config.toml.
 export VIRTUAL_ENV := $(VENV)
 export PATH := $(BIN):$(PATH)
 
-.PHONY: setup demo test test-rust test-python bench lint clean
+.PHONY: setup demo test test-rust test-python bench lint wheel wheel-check clean
 
 setup: $(DEPS_STAMP)
 	maturin develop --release -q
@@ -38,6 +38,27 @@ bench: setup
 	python benchmarks/env_throughput.py
 	python benchmarks/overhead.py
 	python benchmarks/atari_throughput.py
+
+# Every check runs, so that one report shows all findings; the target fails if any did.
+lint: setup
+	@status=0; \
+	ruff format --check || status=1; \
+	ruff check || status=1; \
+	mypy || status=1; \
+	python -m mypy.stubtest saac._core --mypy-config-file pyproject.toml || status=1; \
+	exit $$status
+
+# A wheel of a few MB for `pip install`: libtorch stays in the torch package (see [tool.maturin] in pyproject.toml).
+# `maturin develop` writes this venv's absolute rpaths into cargo's copy of the extension (a hard link), so the
+# extension is linked afresh (~20 s) rather than taken from setup's build.
+wheel: setup
+	cargo clean --release -p saac-py -q
+	rm -f target/wheels/saac-*.whl
+	maturin build --release -q -o target/wheels
+
+# The wheel in a fresh venv: small, no bundled libtorch, its own rpath, imports and makes saac/Seaquest-v0.
+wheel-check: wheel
+	PYTHON=$(BIN)/python tests/packaging/check_wheel.sh target/wheels/saac-*.whl
 
 clean:
 	rm -rf target $(VENV)

@@ -6,10 +6,12 @@ registered with Gymnasium on import.
 
 from __future__ import annotations
 
+import importlib.metadata
+
 import torch  # noqa: F401  (libtorch must be loaded before the extension links against it)
 
 from saac import _core
-from saac.algos import A2C, PPO, NoiseRolloutBuffer, RecurrentA2C
+from saac.algos import A2C, DDPG, PPO, TD3, NoiseRolloutBuffer, RecurrentA2C
 from saac.envs import (
     CropResize,
     CueRecall,
@@ -22,28 +24,40 @@ from saac.envs import (
     register_envs,
 )
 
+from saac.eval import value_variance
+from saac.paper import PAPER_A3C
 from saac.policies import (
     A3CLSTMPolicy,
+    DeterministicActorPolicy,
     FSA3CPolicy,
     FullyStochasticActPolicy,
     HPA3CPolicy,
     NNA3CPolicy,
     NoisyNetPolicy,
     PaperConvTrunk,
+    ParamNoisePolicy,
     RecurrentStochasticPolicy,
     SA3CPolicy,
     StochasticActPolicy,
-    value_variance,
+    StochasticActor,
+    StochasticActorPolicy,
 )
 
 CAR_RACING_ACTIONS = _core.ActionTable.car_racing().values
 """The default CarRacing table, rows [steer, gas, brake]; names in ``CAR_RACING_ACTION_NAMES``."""
 CAR_RACING_ACTION_NAMES: list[str] = _core.ActionTable.car_racing_names()
 
-__version__ = "0.1.0"
+__version__ = importlib.metadata.version("saac")  # the wheel's, i.e. Cargo.toml's [workspace.package] version
 
 __all__ = [
     "A2C",
+    "DDPG",
+    "TD3",
+    "DeterministicActorPolicy",
+    "ParamNoisePolicy",
+    "StochasticActor",
+    "StochasticActorPolicy",
+    "PAPER_A3C",
     "RecurrentA2C",
     "A3CLSTMPolicy",
     "FSA3CPolicy",

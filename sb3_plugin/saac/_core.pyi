@@ -1,25 +1,58 @@
-"""Type stubs for the native extension ``saac._core`` (Rust, pyo3)."""
+"""Type stubs for the native extension ``saac._core`` (Rust, pyo3).
 
-from typing import Any
+Errors: a bad argument, shape or an unlearned palette colour raises ``ValueError``; a libtorch
+failure ``RuntimeError``; a non-tensor where a tensor is expected ``TypeError``; an exception
+raised by the ALE object inside ``AtariCore`` propagates unchanged.
+"""
+
+from typing import Any, Self, TypeAlias, final
 
 import numpy as np
 import numpy.typing as npt
 import torch
 
+__all__ = [
+    "SkipSampler",
+    "FramePreprocessor",
+    "Normalizer",
+    "ActionTable",
+    "Palette",
+    "AtariCore",
+    "gaussian_activation",
+    "stochastic_activation",
+    "hierarchical_prior",
+    "noisy_linear",
+    "noisy_noise",
+    "bernoulli_dropout",
+    "crelu",
+]
+
+# (x_w, x_b, mu_w, mu_b, logvar_w, logvar_b, prior_w, prior_b): the weight and bias of the x,
+# mu, log-variance and prior-mean layers of ``hierarchical_prior``, in this order.
+_HierarchicalPriorWeights: TypeAlias = tuple[
+    torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor
+]
+
+@final
 class SkipSampler:
     """Per-step frame skip k ~ U{low..high} (inclusive), from an explicit seed."""
 
-    def __init__(self, low: int, high: int, seed: int) -> None: ...
-    def sample(self) -> int: ...
-    def reseed(self, seed: int) -> None: ...
+    def __new__(cls, low: int, high: int, seed: int) -> Self:
+        """``1 <= low <= high``; ``low == high`` is a fixed skip. Raises ValueError otherwise."""
+    def sample(self) -> int:
+        """Draw the next skip."""
+    def reseed(self, seed: int) -> None:
+        """Restart the draws from ``seed``."""
     @property
-    def bounds(self) -> tuple[int, int]: ...
+    def bounds(self) -> tuple[int, int]:
+        """``(low, high)``."""
 
+@final
 class FramePreprocessor:
     """Crop + INTER_AREA resize + normalise of (H, W, 3) uint8 frames into float32 CHW."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         in_shape: tuple[int, int],
         crop: tuple[int, int, int, int],
         size: tuple[int, int],
@@ -28,51 +61,81 @@ class FramePreprocessor:
         mean: list[float] | None = None,
         std: list[float] | None = None,
         alpha: float = 0.9999,
-    ) -> None: ...
-    def __call__(self, frame: npt.NDArray[np.uint8]) -> npt.NDArray[np.float32]: ...
-    def process_indexed(self, indices: npt.NDArray[np.uint8], palette: Palette) -> npt.NDArray[np.float32]: ...
+    ) -> Self:
+        """``crop`` is (top, bottom, left, right) in source pixels, ``size`` (height, width) of the
+        output; ``color`` 'rgb' or 'gray'; ``normalize`` 'none', 'fixed' (needs ``mean`` and ``std``,
+        one value per channel) or 'running' (EMA weight ``alpha``)."""
+    def __call__(self, frame: npt.NDArray[np.uint8]) -> npt.NDArray[np.float32]:
+        """Process one RGB frame of shape ``in_shape + (3,)``; the GIL is released meanwhile."""
+    def process_indexed(self, indices: npt.NDArray[np.uint8], palette: Palette) -> npt.NDArray[np.float32]:
+        """Process one frame of palette indices (shape ``in_shape``) coloured through ``palette``."""
     @property
-    def running_stats(self) -> tuple[float, float, int] | None: ...
-    def reset_stats(self) -> None: ...
+    def running_stats(self) -> tuple[float, float, int] | None:
+        """The running normaliser's (mean, std, count) before bias correction, or None."""
+    def reset_stats(self) -> None:
+        """Forget the running normaliser's statistics."""
 
+@final
 class Palette:
     """Palette index -> RGB, learned from (getScreen, getScreenRGB) pairs of the same frame."""
 
-    def __init__(self) -> None: ...
-    def learn(self, indices: npt.NDArray[np.uint8], rgb: npt.NDArray[np.uint8]) -> None: ...
-    def __contains__(self, index: int) -> bool: ...
+    def __new__(cls) -> Self:
+        """An empty palette (no index known)."""
+    def learn(self, indices: npt.NDArray[np.uint8], rgb: npt.NDArray[np.uint8]) -> None:
+        """Learn from indices (H, W) and the RGB screen (H, W, 3) of the same frame; raises
+        ValueError if an index was seen with another colour."""
+    def __contains__(self, key: int, /) -> bool:
+        """Whether the colour of palette index ``key`` is known."""
 
+@final
 class Normalizer:
     """The paper code's observation normaliser for channel-first float32 in [0, 1]."""
 
-    def __init__(
-        self, mode: str, channels: int, mean: list[float] | None = None, std: list[float] | None = None, alpha: float = 0.9999
-    ) -> None: ...
-    def __call__(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]: ...
+    def __new__(
+        cls, mode: str, channels: int, mean: list[float] | None = None, std: list[float] | None = None, alpha: float = 0.9999
+    ) -> Self:
+        """``mode`` 'none', 'fixed' (per-channel ``mean`` and ``std``) or 'running' (EMA weight ``alpha``)."""
+    def __call__(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+        """A normalised copy of ``obs`` (``channels`` leading planes)."""
     @property
-    def running_stats(self) -> tuple[float, float, int] | None: ...
-    def reset_stats(self) -> None: ...
+    def running_stats(self) -> tuple[float, float, int] | None:
+        """The running normaliser's (mean, std, count) before bias correction, or None."""
+    def reset_stats(self) -> None:
+        """Forget the running statistics."""
 
+@final
 class ActionTable:
     """Discrete index -> continuous action rows, checked against bounds."""
 
-    def __init__(self, values: npt.NDArray[np.float32], low: list[float], high: list[float]) -> None: ...
+    def __new__(cls, values: npt.NDArray[np.float32], low: list[float], high: list[float]) -> Self:
+        """Rows of ``values`` (n, dim), each component within ``[low, high]``."""
     @staticmethod
-    def car_racing() -> ActionTable: ...
+    def car_racing() -> ActionTable:
+        """The default CarRacing table, rows [steer, gas, brake]."""
     @staticmethod
-    def car_racing_names() -> list[str]: ...
+    def car_racing_names() -> list[str]:
+        """Names of the default CarRacing actions, in table order."""
     @staticmethod
-    def car_racing_bounds() -> tuple[list[float], list[float]]: ...
-    def __len__(self) -> int: ...
-    def __getitem__(self, index: int) -> npt.NDArray[np.float32]: ...
+    def car_racing_bounds() -> tuple[list[float], list[float]]:
+        """CarRacing's action bounds ``(low, high)``."""
+    def __len__(self) -> int:
+        """Number of actions."""
+    def __getitem__(self, key: int, /) -> npt.NDArray[np.float32]:
+        """The continuous action of discrete action ``key``."""
     @property
-    def values(self) -> npt.NDArray[np.float32]: ...
+    def values(self) -> npt.NDArray[np.float32]:
+        """The whole table, (n, dim)."""
 
+@final
 class AtariCore:
-    """Stochastic frame skip + fused preprocessing over an ale-py ALEInterface."""
+    """Stochastic frame skip + fused preprocessing over an ale-py ALEInterface, one call per step.
 
-    def __init__(
-        self,
+    Grabs palette indices and colours them inside the kernel; colours are learned from
+    ``getScreenRGB`` at every reset and whenever a new one appears.
+    """
+
+    def __new__(
+        cls,
         ale: Any,
         actions: list[Any],
         frame_skip: tuple[int, int],
@@ -86,13 +149,68 @@ class AtariCore:
         std: list[float] | None = None,
         alpha: float = 0.9999,
         seed: int = 0,
-    ) -> None: ...
-    def seed(self, seed: int) -> None: ...
-    def observe(self) -> npt.NDArray[np.float32]: ...
-    def step(self, action: int) -> tuple[npt.NDArray[np.float32], float, bool, int, int]: ...
+    ) -> Self:
+        """``ale`` an ``ALEInterface`` with a ROM loaded, ``actions`` its action set; the rest as
+        for ``FramePreprocessor``, ``frame_skip`` as for ``SkipSampler``."""
+    def seed(self, seed: int) -> None:
+        """Reseed the frame-skip RNG."""
+    def observe(self) -> npt.NDArray[np.float32]:
+        """Observation of the current screen (after a reset); checks the palette against RGB."""
+    def step(self, action: int) -> tuple[npt.NDArray[np.float32], float, bool, int, int]:
+        """One agent step: (observation, reward, game_over, skip drawn, frames emulated)."""
     @property
-    def running_stats(self) -> tuple[float, float, int] | None: ...
-    def reset_stats(self) -> None: ...
+    def running_stats(self) -> tuple[float, float, int] | None:
+        """The running normaliser's (mean, std, count) before bias correction, or None."""
+    def reset_stats(self) -> None:
+        """Forget the running normaliser's statistics."""
 
 def gaussian_activation(mu: torch.Tensor, sigma: float, eps: torch.Tensor | None = None) -> torch.Tensor:
     """z = mu + sigma * eps computed by libtorch through tch; autograd flows into mu."""
+
+def stochastic_activation(
+    h: torch.Tensor,
+    w: torch.Tensor,
+    b: torch.Tensor,
+    z_features: int,
+    sigma: float,
+    mode: str,
+    activation: str = "leaky_relu",
+    eps: torch.Tensor | None = None,
+    n_samples: int | None = None,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """SA layer (Algorithm 1): ``(act(cat[x, z]), eps)``. ``w``, ``b`` stack the x and mu layers,
+    the last ``z_features`` outputs being mu; ``mode`` 'half' (SA3C), 'full' (FSA3C) or 'none';
+    ``n_samples`` adds a leading sample axis."""
+
+def hierarchical_prior(
+    h: torch.Tensor,
+    weights: _HierarchicalPriorWeights,
+    z_prev: torch.Tensor,
+    prior_logvar: float,
+    logvar_range: tuple[float, float],
+    crelu_prior: bool = False,
+    activation: str = "leaky_relu",
+    eps: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """HPA3C layer: ``(act(cat[x, z]), z, kl per sample, eps)``. ``weights`` is
+    (x_w, x_b, mu_w, mu_b, logvar_w, logvar_b, prior_w, prior_b)."""
+
+def noisy_linear(
+    x: torch.Tensor,
+    mu_w: torch.Tensor,
+    sigma_w: torch.Tensor,
+    mu_b: torch.Tensor,
+    sigma_b: torch.Tensor,
+    eps_w: torch.Tensor,
+    eps_b: torch.Tensor,
+) -> torch.Tensor:
+    """NoisyNet's linear layer ``(mu_w + sigma_w * eps_w) x + mu_b + sigma_b * eps_b``."""
+
+def noisy_noise(out_features: int, in_features: int, factorised: bool, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Fresh NoisyNet noise ``(eps_w, eps_b)`` for an (out, in) layer, dtype and device of ``like``."""
+
+def bernoulli_dropout(x: torch.Tensor, p: float, mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Bernoulli dropout unit: ``(x * m / (1 - p), m)``, ``m ~ Bernoulli(1 - p)`` unless given."""
+
+def crelu(x: torch.Tensor) -> torch.Tensor:
+    """CReLU, ``cat[relu(x), relu(-x)]`` on the last dimension."""

@@ -193,8 +193,8 @@ def test_bad_input_fails_before_any_training(tmp_path):
     cases = [
         (dict(models=["A3C-LSTM", "SA4C"]), "model must be one of"),
         (dict(envs=["saac/NoSuchEnv-v0"]), "not a registered Gymnasium id"),
-        (dict(frames=0), "frames (the training budget) must be an int > 0"),
-        (dict(updates=-3), "updates (the training budget) must be an int > 0"),
+        (dict(frames=0), "frames (the training budget) must be an int >= 1"),
+        (dict(updates=-3), "updates (the training budget) must be an int >= 1"),
         (dict(env_kwargs={"n_cue": 3}), "env_kwargs"),
         (dict(table_scheme="vote7"), "table_scheme must be one of"),
         (dict(schemes=["map", "vote"]), "inference scheme must be"),

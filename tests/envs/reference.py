@@ -6,13 +6,15 @@ import cv2
 import numpy as np
 
 
-def reference_frame(rgb: np.ndarray, rows: tuple[int, int], size: int = 80, color: str = "rgb",
+def reference_frame(rgb: np.ndarray, rows: tuple[int, int], size: int | tuple[int, int] = 80, color: str = "rgb",
                     mean=None, std=None, cols: tuple[int, int] | None = None) -> np.ndarray:
-    """Crop rows (and columns), gray via cv2, INTER_AREA resize, /255, optional (x - mean) / std, CHW."""
+    """Crop rows (and columns), gray via cv2, INTER_AREA resize to ``size`` (side, or (height, width)),
+    /255, optional (x - mean) / std, CHW."""
+    height, width = (size, size) if isinstance(size, int) else size
     crop = rgb[rows[0]:rows[1], slice(*cols) if cols else slice(None)]
     if color == "gray":
         crop = cv2.cvtColor(np.ascontiguousarray(crop), cv2.COLOR_RGB2GRAY)[..., None]
-    small = cv2.resize(np.ascontiguousarray(crop), (size, size), interpolation=cv2.INTER_AREA)
+    small = cv2.resize(np.ascontiguousarray(crop), (width, height), interpolation=cv2.INTER_AREA)  # cv2 takes (w, h)
     if small.ndim == 2:
         small = small[..., None]
     x = small.astype(np.float64) / 255.0

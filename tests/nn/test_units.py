@@ -117,10 +117,8 @@ def test_hp_matches_reference_kl_and_gradchecks():
         torch.testing.assert_close(kl, kl_divergence(q, p).sum(-1), rtol=1e-6, atol=1e-6)
 
         def fn(h, zp, wl, wp):
-            return _core.hierarchical_prior(
-                h, layer.x.weight, layer.x.bias, layer.mu.weight, layer.mu.bias, wl, layer.logvar.bias,
-                zp, wp, layer.prior.bias, layer.prior_logvar, (-50.0, 50.0), crelu, "tanh", eps,
-            )[2]  # fmt: skip
+            weights = (layer.x.weight, layer.x.bias, layer.mu.weight, layer.mu.bias, wl, layer.logvar.bias, wp, layer.prior.bias)
+            return _core.hierarchical_prior(h, weights, zp, layer.prior_logvar, (-50.0, 50.0), crelu, "tanh", eps)[2]
 
         assert torch.autograd.gradcheck(fn, (h, z_prev, layer.logvar.weight, layer.prior.weight))
 

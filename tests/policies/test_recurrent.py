@@ -108,20 +108,45 @@ def test_hpa3c_prior_reads_the_previous_sample_and_kl_matches_torch():
         state = RecurrentState(state.h, state.c, z)
 
 
-def test_noise_is_replayed_so_the_update_sees_the_rollout_log_probs():
-    model = saac.RecurrentA2C("FSA3C", cue_env(4), seed=0, n_steps=6, policy_kwargs={**SMALL, "sigma": 0.5})
-    seen = {}
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_the_second_rollout_replays_from_the_state_the_first_one_left(variant):
+    # episodes last 4 steps and rollouts 3: the second rollout starts mid-episode, so its replay
+    # is right only if it starts from the LSTM (and HPA3C z) state the first rollout ended in
+    model = saac.RecurrentA2C(variant, cue_env(4, delay=2), seed=0, n_steps=3, policy_kwargs={**SMALL, "sigma": 0.5})
+    if variant != "NN-A3C":  # NoisyNet heads start with O(1) logits already
+        with torch.no_grad():
+            model.policy.action_net.weight.mul_(300.0)  # logits that depend strongly on the state
+    seen = []
     original = model.policy.evaluate_sequence
 
     def spy(obs, actions, starts, state, eps):
         out = original(obs, actions, starts, state, eps)
-        seen.setdefault("lp", out[1].detach().numpy().copy())
-        seen.setdefault("rollout", model.rollout_buffer.log_probs.copy())
+        buf = model.rollout_buffer
+        with torch.no_grad():
+            zero = original(obs, actions, starts, model.policy.initial_state(4), eps)[1]
+        seen.append((out[1].detach().numpy().copy(), buf.log_probs.copy(), zero.numpy(), buf.episode_starts.copy(), state))
         return out
 
     model.policy.evaluate_sequence = spy
-    model.learn(24)
-    np.testing.assert_allclose(seen["lp"], seen["rollout"], atol=1e-5)
+    ends = []
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class EndState(BaseCallback):
+        def _on_rollout_end(self) -> None:
+            ends.append(self.model._last_state)
+
+        def _on_step(self) -> bool:
+            return True
+
+    model.learn(24, callback=EndState())
+    assert len(seen) == 2
+    replayed, rollout, from_zero, starts, initial = seen[1]
+    np.testing.assert_allclose(replayed, rollout, atol=1e-5)
+    assert starts[0].sum() == 0  # no env starts an episode at the second rollout's first step
+    assert np.abs(from_zero[0] - rollout[0]).max() > 1e-3  # a zero start state would be caught
+    for got, want in zip(initial, ends[0]):
+        torch.testing.assert_close(got, want.detach())
+    assert initial.h.abs().sum() > 0
 
 
 def test_nn_a3c_uses_mean_weights_at_test_and_resamples_per_update():

@@ -1,6 +1,6 @@
 use thiserror::Error;
 
-/// Every failure of the core. The binding crate maps each variant onto a Python exception.
+/// Every failure of the core. The binding crate maps each variant onto one Python exception.
 #[derive(Debug, Error)]
 pub enum CoreError {
     /// A setting outside its allowed values: `param` names it, `allowed` says what is accepted.
@@ -10,10 +10,14 @@ pub enum CoreError {
     #[error("{what} has length {got}, expected {expected}")]
     Shape { what: &'static str, got: usize, expected: usize },
     /// The indexed frame holds a colour index whose RGB value has not been learned yet.
-    #[error("the indexed frame holds a colour not learned yet")]
+    #[error("invalid indices: a colour index the palette has not learned")]
     UnknownColour,
     #[error(transparent)]
     Torch(#[from] tch::TchError),
+    /// A failure of the host the core runs in (an [`Emulator`](crate::frameskip::Emulator)
+    /// callback, the caller's runtime), carried through unchanged so the host can re-raise it.
+    #[error(transparent)]
+    Host(Box<dyn std::error::Error + Send + Sync>),
 }
 
 impl CoreError {

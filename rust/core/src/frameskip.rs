@@ -5,6 +5,7 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
 use crate::error::{CoreError, Result};
+use crate::screens::Screens;
 
 /// Draws the number of frames each step repeats its action.
 #[derive(Debug)]
@@ -47,13 +48,22 @@ impl SkipSampler {
     }
 }
 
-/// What the frame-skip loop needs of an emulator. Screens go to numbered slots:
-/// slot 0 is the last frame of a step, slot 1 the one before it (for max-pooling).
+/// What the frame-skip loop needs of an emulator with a palette-indexed screen (ALE): actions,
+/// the game-over flag, and the current screen as palette indices or as RGB. Screens are written
+/// into the caller's buffers, row-major: `height * width` indices, `height * width * 3` bytes.
+/// A host failure inside a call comes back as [`CoreError::Host`].
 pub trait Emulator {
-    type Error;
-    fn act(&mut self, action: usize) -> std::result::Result<f64, Self::Error>;
-    fn game_over(&mut self) -> std::result::Result<bool, Self::Error>;
-    fn grab(&mut self, slot: usize) -> std::result::Result<(), Self::Error>;
+    fn act(&mut self, action: usize) -> Result<f64>;
+    fn game_over(&mut self) -> Result<bool>;
+    /// The current screen as palette indices (ALE's `getScreen`).
+    fn screen(&mut self, out: &mut [u8]) -> Result<()>;
+    /// The current screen as interleaved RGB (ALE's `getScreenRGB`).
+    fn screen_rgb(&mut self, out: &mut [u8]) -> Result<()>;
+    /// Run pixel work that touches no emulator state; a host may release its locks meanwhile
+    /// (the Python binding releases the GIL).
+    fn detached<T: Send>(&mut self, work: impl FnOnce() -> T + Send) -> T {
+        work()
+    }
 }
 
 /// The result of one agent step.
@@ -71,13 +81,15 @@ pub struct StepOutcome {
 }
 
 /// One agent step: repeat `action` for a drawn number of frames, stop early at game over,
-/// grab the last screen (and the one before it when `max_pool`).
+/// grab the last screen into slot 0 of `screens` (and the one before it into slot 1 when
+/// `max_pool`).
 pub fn skip_step<E: Emulator>(
     emu: &mut E,
     sampler: &mut SkipSampler,
+    screens: &mut Screens,
     action: usize,
     max_pool: bool,
-) -> std::result::Result<StepOutcome, E::Error> {
+) -> Result<StepOutcome> {
     let skip = sampler.sample();
     let mut reward = 0.0;
     let mut frames = 0;
@@ -91,40 +103,18 @@ pub fn skip_step<E: Emulator>(
             break;
         }
         if max_pool && i + 2 == skip {
-            emu.grab(1)?;
+            screens.grab(emu, 1)?;
             pooled = true;
         }
     }
-    emu.grab(0)?;
+    screens.grab(emu, 0)?;
     Ok(StepOutcome { reward, skip, frames, game_over, pooled })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A tiny deterministic game: reward = action each frame, over after `length` frames;
-    /// the "screen" is the frame counter.
-    struct Counter {
-        frame: u32,
-        length: u32,
-        screens: [u32; 2],
-    }
-
-    impl Emulator for Counter {
-        type Error = ();
-        fn act(&mut self, action: usize) -> std::result::Result<f64, ()> {
-            self.frame += 1;
-            Ok(action as f64)
-        }
-        fn game_over(&mut self) -> std::result::Result<bool, ()> {
-            Ok(self.frame >= self.length)
-        }
-        fn grab(&mut self, slot: usize) -> std::result::Result<(), ()> {
-            self.screens[slot] = self.frame;
-            Ok(())
-        }
-    }
+    use crate::fake_emulator::FakeAtari;
 
     #[test]
     fn skips_are_uniform_and_reproducible() {
@@ -154,17 +144,39 @@ mod tests {
 
     #[test]
     fn step_sums_rewards_pools_and_stops_at_game_over() {
-        let mut emu = Counter { frame: 0, length: 1000, screens: [0; 2] };
+        let mut emu = FakeAtari::new(4, 4, 1000);
+        let mut screens = Screens::new(4, 4, (0, 4)).unwrap();
         let mut s = SkipSampler::new(4, 4, 0).unwrap();
-        let out = skip_step(&mut emu, &mut s, 2, true).unwrap();
+        let out = skip_step(&mut emu, &mut s, &mut screens, 2, true).unwrap();
         assert_eq!(out, StepOutcome { reward: 8.0, skip: 4, frames: 4, game_over: false, pooled: true });
-        assert_eq!(emu.screens, [4, 3]);
+        assert_eq!(screens.indexed(0), emu.indices_at(4));
+        assert_eq!(screens.indexed(1), emu.indices_at(3));
 
-        let mut emu = Counter { frame: 0, length: 2, screens: [0; 2] };
-        let out = skip_step(&mut emu, &mut s, 1, true).unwrap();
-        assert_eq!(out.frames, 2);
-        assert!(out.game_over);
-        assert!(!out.pooled);
-        assert_eq!(emu.screens[0], 2);
+        let mut emu = FakeAtari::new(4, 4, 2);
+        let out = skip_step(&mut emu, &mut s, &mut screens, 1, true).unwrap();
+        assert_eq!(out, StepOutcome { reward: 2.0, skip: 4, frames: 2, game_over: true, pooled: false });
+        assert_eq!(screens.indexed(0), emu.indices_at(2));
+    }
+
+    #[test]
+    fn drawn_skips_set_the_frames_and_only_pooled_steps_grab_twice() {
+        let mut emu = FakeAtari::new(4, 4, u32::MAX);
+        let mut screens = Screens::new(4, 4, (0, 4)).unwrap();
+        let mut s = SkipSampler::new(2, 4, 3).unwrap();
+        let mut want = SkipSampler::new(2, 4, 3).unwrap();
+        let mut frames = 0;
+        for _ in 0..50 {
+            let out = skip_step(&mut emu, &mut s, &mut screens, 1, false).unwrap();
+            let k = want.sample();
+            assert_eq!((out.skip, out.frames, out.reward, out.pooled), (k, k, k as f64, false));
+            frames += k;
+            assert_eq!(emu.frame, frames);
+            assert_eq!(screens.indexed(0), emu.indices_at(frames));
+        }
+        assert_eq!(emu.index_grabs, 50);
+        // The first pooled step meets every colour in slot 1: learned there, once.
+        skip_step(&mut emu, &mut s, &mut screens, 1, true).unwrap();
+        assert_eq!((emu.index_grabs, emu.rgb_grabs), (52, 1));
+        assert_eq!(screens.indexed(1), emu.indices_at(emu.frame - 1));
     }
 }

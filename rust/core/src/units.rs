@@ -187,21 +187,27 @@ pub struct HpOutput {
     pub eps: Tensor,
 }
 
+/// The parameters of HPA3C's layer: the deterministic `x` channel, the posterior mean and
+/// log-variance heads, and the prior-mean map `f_p` (each a `Linear`'s weight and bias).
+pub struct HierarchicalPriorWeights {
+    pub x_w: Tensor,
+    pub x_b: Tensor,
+    pub mu_w: Tensor,
+    pub mu_b: Tensor,
+    pub logvar_w: Tensor,
+    pub logvar_b: Tensor,
+    pub prior_w: Tensor,
+    pub prior_b: Tensor,
+}
+
 /// HPA3C's layer (section 4.1): learned `log var_t = clamp(W_v h + b_v)`, `z = mu + exp(log var / 2) * eps`,
 /// prior `N(W_p g(z_{t-1}) + b_p, exp(prior_logvar))` with `g` identity or CReLU, and the analytic
 /// Gaussian KL `0.5 * sum(prior_logvar - logvar + (var + (mu - mu_p)^2) / var_p - 1)`.
 #[allow(clippy::too_many_arguments)]
 pub fn hierarchical_prior(
     h: &Tensor,
-    w_x: &Tensor,
-    b_x: &Tensor,
-    w_mu: &Tensor,
-    b_mu: &Tensor,
-    w_lv: &Tensor,
-    b_lv: &Tensor,
+    weights: &HierarchicalPriorWeights,
     z_prev: &Tensor,
-    w_p: &Tensor,
-    b_p: &Tensor,
     prior_logvar: f64,
     logvar_range: (f64, f64),
     crelu_prior: bool,
@@ -215,14 +221,15 @@ pub fn hierarchical_prior(
     if !prior_logvar.is_finite() {
         return Err(CoreError::invalid("prior_logvar", prior_logvar, "a finite number"));
     }
-    let x = h.f_linear(w_x, Some(b_x))?;
-    let mu = h.f_linear(w_mu, Some(b_mu))?;
-    let logvar = h.f_linear(w_lv, Some(b_lv))?.f_clamp(lo, hi)?;
+    let w = weights;
+    let x = h.f_linear(&w.x_w, Some(&w.x_b))?;
+    let mu = h.f_linear(&w.mu_w, Some(&w.mu_b))?;
+    let logvar = h.f_linear(&w.logvar_w, Some(&w.logvar_b))?.f_clamp(lo, hi)?;
     let e = noise(eps, &mu.size(), &mu)?;
     let z = mu.f_add(&logvar.f_mul_scalar(0.5)?.f_exp()?.f_mul(&e)?)?;
     check_shape("z_prev", z_prev, &mu.size())?;
     let prior_in = if crelu_prior { crelu(z_prev)? } else { z_prev.shallow_clone() };
-    let mu_p = prior_in.f_linear(w_p, Some(b_p))?;
+    let mu_p = prior_in.f_linear(&w.prior_w, Some(&w.prior_b))?;
     let inv_var_p = (-prior_logvar).exp();
     let kl = logvar
         .f_neg()?
@@ -332,5 +339,36 @@ mod tests {
         let (y2, _) = bernoulli_dropout(&x, 0.25, Some(&m)).unwrap();
         assert!(y.allclose(&y2, 0.0, 0.0, false));
         assert!(bernoulli_dropout(&x, 1.0, None).is_err());
+    }
+
+    #[test]
+    fn hp_layer_kl_is_zero_when_posterior_equals_prior() {
+        // h = 0: mu = b_mu, logvar = b_lv; the prior maps z_prev = 0 to b_p. Equal means and
+        // variances give KL 0; a unit mean shift gives 0.5 * dz / var_p.
+        let (dz, lv) = (3i64, -2.0f64);
+        let opts = (Kind::Double, Device::Cpu);
+        let weights = |mu_b: f64| HierarchicalPriorWeights {
+            x_w: Tensor::ones([2, 4], opts),
+            x_b: Tensor::zeros([2], opts),
+            mu_w: Tensor::ones([dz, 4], opts),
+            mu_b: Tensor::full([dz], mu_b, opts),
+            logvar_w: Tensor::ones([dz, 4], opts),
+            logvar_b: Tensor::full([dz], lv, opts),
+            prior_w: Tensor::ones([dz, dz], opts),
+            prior_b: Tensor::full([dz], 0.5, opts),
+        };
+        let h = Tensor::zeros([5, 4], opts);
+        let z_prev = Tensor::zeros([5, dz], opts);
+        let eps = Tensor::zeros([5, dz], opts);
+        let same = hierarchical_prior(&h, &weights(0.5), &z_prev, lv, (-10.0, 10.0), false, Activation::Identity, Some(&eps)).unwrap();
+        assert_eq!(same.out.size(), vec![5, 2 + dz]);
+        assert!(same.kl.allclose(&Tensor::zeros([5], opts), 0.0, 1e-12, false));
+        assert!(same.z.allclose(&Tensor::full([5, dz], 0.5, opts), 0.0, 1e-12, false));
+        let shifted = hierarchical_prior(&h, &weights(1.5), &z_prev, lv, (-10.0, 10.0), true, Activation::Relu, Some(&eps));
+        assert!(shifted.is_err(), "CReLU doubles the prior's input: a (dz, dz) prior_w does not fit");
+        let shifted = hierarchical_prior(&h, &weights(1.5), &z_prev, lv, (-10.0, 10.0), false, Activation::Relu, Some(&eps)).unwrap();
+        let want = 0.5 * dz as f64 / lv.exp();
+        assert!(shifted.kl.allclose(&Tensor::full([5], want, opts), 1e-12, 1e-12, false));
+        assert!(hierarchical_prior(&h, &weights(0.5), &z_prev, lv, (1.0, -1.0), false, Activation::Relu, None).is_err());
     }
 }

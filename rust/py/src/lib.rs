@@ -1,41 +1,113 @@
 //! Thin pyo3 binding over `saac-core`: conversions, GIL release, errors -> Python exceptions.
 //! Python (the `saac` package) owns the spaces, argument checks and the Gymnasium API.
 
-use numpy::{PyArray2, PyArray3, PyArrayDyn, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use std::borrow::Cow;
+
+use numpy::ndarray::{Array2, Array3, Dimension};
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods, PyReadonlyArray, PyReadonlyArray2, PyReadonlyArray3, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use saac_core::actions::{ActionTable as CoreTable, CAR_RACING_HIGH, CAR_RACING_LOW, CAR_RACING_NAMES};
-use saac_core::frameskip::{skip_step, Emulator, SkipSampler as CoreSampler};
+use saac_core::frameskip::{Emulator, SkipSampler as CoreSampler};
 use saac_core::preprocess::{Color, Crop, Frame, Normalizer, Palette, PreprocessConfig, Preprocessor};
-use saac_core::units::{Activation, NoiseMode};
+use saac_core::screens::StepPipeline;
+use saac_core::units::{Activation, HierarchicalPriorWeights, NoiseMode};
 use saac_core::CoreError;
 
-fn to_py(e: CoreError) -> PyErr {
-    match e {
-        CoreError::InvalidArgument { .. } | CoreError::Shape { .. } => PyValueError::new_err(e.to_string()),
-        CoreError::UnknownColour | CoreError::Torch(_) => PyRuntimeError::new_err(e.to_string()),
+/// The one place core errors become Python exceptions, one class per variant:
+///
+/// | `CoreError`        | Python exception                                   |
+/// |--------------------|----------------------------------------------------|
+/// | `InvalidArgument`  | `ValueError` ("invalid {param}: ...; allowed: ...") |
+/// | `Shape`            | `ValueError`                                       |
+/// | `UnknownColour`    | `ValueError` (an index frame the palette has not learned) |
+/// | `Torch`            | `RuntimeError` (libtorch's message)                |
+/// | `Host`             | the Python exception it carries, unchanged (`RuntimeError` otherwise) |
+///
+/// Python errors met inside the binding (a failed ALE call, a wrong argument type) travel as
+/// `Host`, so every binding function returns `Result<_, PyCoreError>` and uses `?` throughout.
+/// A Rust panic is not an error value: pyo3 raises it as `pyo3_runtime.PanicException`.
+struct PyCoreError(CoreError);
+
+type CoreResult<T> = Result<T, PyCoreError>;
+
+impl From<CoreError> for PyCoreError {
+    fn from(e: CoreError) -> Self {
+        PyCoreError(e)
     }
 }
 
-fn make_normalizer(mode: &str, mean: Option<Vec<f32>>, std: Option<Vec<f32>>, alpha: f64, channels: usize) -> PyResult<Normalizer> {
-    match mode {
-        "none" => Ok(Normalizer::None),
-        "running" => Normalizer::running(alpha).map_err(to_py),
-        "fixed" => match (mean, std) {
-            (Some(m), Some(s)) => Normalizer::fixed(m, s, channels).map_err(to_py),
-            _ => Err(PyValueError::new_err("invalid normalize: 'fixed' needs mean and std; allowed: give both")),
-        },
-        other => Err(PyValueError::new_err(format!(
-            "invalid normalize: {other:?}; allowed: 'fixed', 'running', 'none'"
-        ))),
+impl From<PyErr> for PyCoreError {
+    fn from(e: PyErr) -> Self {
+        PyCoreError(CoreError::Host(Box::new(e)))
     }
 }
 
-fn normalizer_stats(n: &Normalizer) -> Option<(f64, f64, u64)> {
-    match n {
-        Normalizer::Running { mean, std, count, .. } => Some((*mean, *std, *count)),
-        _ => None,
+impl From<tch::TchError> for PyCoreError {
+    fn from(e: tch::TchError) -> Self {
+        PyCoreError(CoreError::Torch(e))
     }
+}
+
+impl From<PyCoreError> for PyErr {
+    fn from(PyCoreError(e): PyCoreError) -> PyErr {
+        match e {
+            CoreError::InvalidArgument { .. } | CoreError::Shape { .. } | CoreError::UnknownColour => PyValueError::new_err(e.to_string()),
+            CoreError::Torch(_) => PyRuntimeError::new_err(e.to_string()),
+            CoreError::Host(inner) => match inner.downcast::<PyErr>() {
+                Ok(py_err) => *py_err,
+                Err(other) => PyRuntimeError::new_err(other.to_string()),
+            },
+        }
+    }
+}
+
+/// A Python error as the core's `Host` error (inside [`Emulator`] calls, which return core results).
+fn host<T>(r: PyResult<T>) -> saac_core::error::Result<T> {
+    r.map_err(|e| CoreError::Host(Box::new(e)))
+}
+
+/// The array's bytes, borrowed when C-contiguous, copied otherwise.
+fn bytes<'a, D: Dimension>(a: &'a PyReadonlyArray<'_, u8, D>) -> Cow<'a, [u8]> {
+    match a.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
+    }
+}
+
+/// A fresh (c, h, w) float32 array filled by `fill`.
+fn chw<'py>(
+    py: Python<'py>,
+    (c, h, w): (usize, usize, usize),
+    fill: impl FnOnce(&mut [f32]) -> saac_core::error::Result<()>,
+) -> CoreResult<Bound<'py, PyArray3<f32>>> {
+    let mut out = vec![0.0f32; c * h * w];
+    fill(&mut out)?;
+    let out = Array3::from_shape_vec((c, h, w), out).expect("c * h * w elements");
+    Ok(PyArray3::from_owned_array(py, out))
+}
+
+fn out_shape(pre: &Preprocessor) -> (usize, usize, usize) {
+    let cfg = pre.config();
+    (cfg.color.channels(), cfg.out_height, cfg.out_width)
+}
+
+/// The fused kernel from the Python-side settings.
+#[allow(clippy::too_many_arguments)]
+fn preprocessor(
+    (in_height, in_width): (usize, usize),
+    crop: (usize, usize, usize, usize),
+    (out_height, out_width): (usize, usize),
+    color: &str,
+    normalize: &str,
+    mean: Option<Vec<f32>>,
+    std: Option<Vec<f32>>,
+    alpha: f64,
+) -> saac_core::error::Result<Preprocessor> {
+    let color = Color::parse(color)?;
+    let norm = Normalizer::from_mode(normalize, mean, std, alpha, color.channels())?;
+    let crop = Crop { top: crop.0, bottom: crop.1, left: crop.2, right: crop.3 };
+    Preprocessor::new(PreprocessConfig { in_height, in_width, crop, out_height, out_width, color }, norm)
 }
 
 /// Draws per-step frame skips k uniformly from [low, high] (inclusive), seeded explicitly.
@@ -45,8 +117,8 @@ struct SkipSampler(CoreSampler);
 #[pymethods]
 impl SkipSampler {
     #[new]
-    fn new(low: u32, high: u32, seed: u64) -> PyResult<Self> {
-        CoreSampler::new(low, high, seed).map(SkipSampler).map_err(to_py)
+    fn new(low: u32, high: u32, seed: u64) -> CoreResult<Self> {
+        Ok(SkipSampler(CoreSampler::new(low, high, seed)?))
     }
     fn sample(&mut self) -> u32 {
         self.0.sample()
@@ -80,47 +152,21 @@ impl FramePreprocessor {
         mean: Option<Vec<f32>>,
         std: Option<Vec<f32>>,
         alpha: f64,
-    ) -> PyResult<Self> {
-        let color = Color::parse(color).map_err(to_py)?;
-        let norm = make_normalizer(normalize, mean, std, alpha, color.channels())?;
-        let cfg = PreprocessConfig {
-            in_height: in_shape.0,
-            in_width: in_shape.1,
-            crop: Crop { top: crop.0, bottom: crop.1, left: crop.2, right: crop.3 },
-            out_height: size.0,
-            out_width: size.1,
-            color,
-        };
-        Ok(FramePreprocessor { pre: Preprocessor::new(cfg, norm).map_err(to_py)? })
+    ) -> CoreResult<Self> {
+        Ok(FramePreprocessor { pre: preprocessor(in_shape, crop, size, color, normalize, mean, std, alpha)? })
     }
 
     /// Process one RGB frame (H, W, 3) uint8; the GIL is released while pixels are processed.
-    fn __call__<'py>(&mut self, py: Python<'py>, frame: PyReadonlyArray3<'py, u8>) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    fn __call__<'py>(&mut self, py: Python<'py>, frame: PyReadonlyArray3<'py, u8>) -> CoreResult<Bound<'py, PyArray3<f32>>> {
         let cfg = self.pre.config();
         let shape = frame.shape();
         if shape != [cfg.in_height, cfg.in_width, 3] {
-            return Err(PyValueError::new_err(format!(
-                "invalid frame: shape {shape:?}; allowed: ({}, {}, 3) uint8",
-                cfg.in_height, cfg.in_width
-            )));
+            let allowed = format!("({}, {}, 3) uint8", cfg.in_height, cfg.in_width);
+            return Err(CoreError::invalid("frame", format!("shape {shape:?}"), allowed).into());
         }
-        let owned;
-        let src: &[u8] = match frame.as_slice() {
-            Ok(s) => s,
-            Err(_) => {
-                owned = frame.as_array().iter().copied().collect::<Vec<u8>>();
-                &owned
-            }
-        };
-        let (c, h, w) = (cfg.color.channels(), cfg.out_height, cfg.out_width);
-        let out = PyArray3::<f32>::zeros(py, [c, h, w], false);
-        {
-            let mut rw = out.readwrite();
-            let dst = rw.as_slice_mut()?;
-            let pre = &mut self.pre;
-            py.detach(|| pre.process(Frame::Rgb(src), None, dst)).map_err(to_py)?;
-        }
-        Ok(out)
+        let src = bytes(&frame);
+        let (shape, pre) = (out_shape(&self.pre), &mut self.pre);
+        chw(py, shape, |dst| py.detach(|| pre.process(Frame::Rgb(&src), None, dst)))
     }
 
     /// Process one indexed frame (H, W) uint8 of palette indices, coloured through `palette`
@@ -130,35 +176,21 @@ impl FramePreprocessor {
         py: Python<'py>,
         indices: PyReadonlyArray2<'py, u8>,
         palette: &ScreenPalette,
-    ) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    ) -> CoreResult<Bound<'py, PyArray3<f32>>> {
         let cfg = self.pre.config();
         if indices.shape() != [cfg.in_height, cfg.in_width] {
-            return Err(PyValueError::new_err(format!(
-                "invalid indices: shape {:?}; allowed: ({}, {}) uint8",
-                indices.shape(),
-                cfg.in_height,
-                cfg.in_width
-            )));
+            let allowed = format!("({}, {}) uint8", cfg.in_height, cfg.in_width);
+            return Err(CoreError::invalid("indices", format!("shape {:?}", indices.shape()), allowed).into());
         }
-        let src = indices.as_slice()?;
-        let (c, h, w) = (cfg.color.channels(), cfg.out_height, cfg.out_width);
-        let out = PyArray3::<f32>::zeros(py, [c, h, w], false);
-        {
-            let mut rw = out.readwrite();
-            let dst = rw.as_slice_mut()?;
-            let (pre, pal) = (&mut self.pre, &palette.0);
-            py.detach(|| pre.process(Frame::Indexed(src, pal), None, dst)).map_err(|e| match e {
-                CoreError::UnknownColour => PyValueError::new_err("invalid indices: a colour index the palette has not learned"),
-                e => to_py(e),
-            })?;
-        }
-        Ok(out)
+        let src = bytes(&indices);
+        let (shape, pre, pal) = (out_shape(&self.pre), &mut self.pre, &palette.0);
+        chw(py, shape, |dst| py.detach(|| pre.process(Frame::Indexed(&src, pal), None, dst)))
     }
 
     /// Running normaliser state (mean, std, count) before bias correction, or None.
     #[getter]
     fn running_stats(&self) -> Option<(f64, f64, u64)> {
-        normalizer_stats(self.pre.normalizer())
+        self.pre.normalizer().running_stats()
     }
 
     fn reset_stats(&mut self) {
@@ -178,14 +210,12 @@ impl ScreenPalette {
     }
 
     /// Learn from an indexed screen (H, W) and the RGB screen (H, W, 3) of the same frame.
-    fn learn(&mut self, indices: PyReadonlyArray2<'_, u8>, rgb: PyReadonlyArray3<'_, u8>) -> PyResult<()> {
+    fn learn(&mut self, indices: PyReadonlyArray2<'_, u8>, rgb: PyReadonlyArray3<'_, u8>) -> CoreResult<()> {
         let (h, w) = (indices.shape()[0], indices.shape()[1]);
         if rgb.shape() != [h, w, 3] {
-            return Err(PyValueError::new_err(format!("invalid rgb: shape {:?}; allowed: ({h}, {w}, 3)", rgb.shape())));
+            return Err(CoreError::invalid("rgb", format!("shape {:?}", rgb.shape()), format!("({h}, {w}, 3)")).into());
         }
-        let idx: Vec<u8> = indices.as_array().iter().copied().collect();
-        let px: Vec<u8> = rgb.as_array().iter().copied().collect();
-        self.0.learn(&idx, &px).map_err(to_py)
+        Ok(self.0.learn(&bytes(&indices), &bytes(&rgb))?)
     }
 
     fn __contains__(&self, index: u8) -> bool {
@@ -204,35 +234,31 @@ struct PyNormalizer {
 impl PyNormalizer {
     #[new]
     #[pyo3(signature = (mode, channels, mean=None, std=None, alpha=0.9999))]
-    fn new(mode: &str, channels: usize, mean: Option<Vec<f32>>, std: Option<Vec<f32>>, alpha: f64) -> PyResult<Self> {
+    fn new(mode: &str, channels: usize, mean: Option<Vec<f32>>, std: Option<Vec<f32>>, alpha: f64) -> CoreResult<Self> {
         if channels == 0 {
-            return Err(PyValueError::new_err("invalid channels: 0; allowed: >= 1"));
+            return Err(CoreError::invalid("channels", 0, ">= 1").into());
         }
-        Ok(PyNormalizer { norm: make_normalizer(mode, mean, std, alpha, channels)?, channels })
+        Ok(PyNormalizer { norm: Normalizer::from_mode(mode, mean, std, alpha, channels)?, channels })
     }
 
-    fn __call__<'py>(&mut self, py: Python<'py>, obs: PyReadonlyArrayDyn<'py, f32>) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    fn __call__<'py>(&mut self, py: Python<'py>, obs: PyReadonlyArrayDyn<'py, f32>) -> CoreResult<Bound<'py, PyArrayDyn<f32>>> {
         let shape = obs.shape().to_vec();
         if shape.first() != Some(&self.channels) {
-            return Err(PyValueError::new_err(format!(
-                "invalid observation: shape {shape:?}; allowed: channel-first with {} channels",
-                self.channels
-            )));
+            let allowed = format!("channel-first with {} channels", self.channels);
+            return Err(CoreError::invalid("observation", format!("shape {shape:?}"), allowed).into());
         }
-        let out = obs.as_array().to_owned().into_dyn();
-        let out = PyArrayDyn::from_owned_array(py, out);
+        let mut out = obs.as_array().to_owned();
         {
-            let mut rw = out.readwrite();
-            let dst = rw.as_slice_mut()?;
+            let dst = out.as_slice_mut().expect("a fresh array is contiguous");
             let (norm, c) = (&mut self.norm, self.channels);
             py.detach(|| norm.apply_unit(dst, c));
         }
-        Ok(out)
+        Ok(PyArrayDyn::from_owned_array(py, out))
     }
 
     #[getter]
     fn running_stats(&self) -> Option<(f64, f64, u64)> {
-        normalizer_stats(&self.norm)
+        self.norm.running_stats()
     }
 
     fn reset_stats(&mut self) {
@@ -247,10 +273,10 @@ struct ActionTable(CoreTable);
 #[pymethods]
 impl ActionTable {
     #[new]
-    fn new(values: PyReadonlyArray2<'_, f32>, low: Vec<f32>, high: Vec<f32>) -> PyResult<Self> {
+    fn new(values: PyReadonlyArray2<'_, f32>, low: Vec<f32>, high: Vec<f32>) -> CoreResult<Self> {
         let dim = values.shape()[1];
         let v: Vec<f32> = values.as_array().iter().copied().collect();
-        CoreTable::new(v, dim, &low, &high).map(ActionTable).map_err(to_py)
+        Ok(ActionTable(CoreTable::new(v, dim, &low, &high)?))
     }
 
     /// The default CarRacing table: rows [steer, gas, brake].
@@ -273,115 +299,80 @@ impl ActionTable {
         self.0.len()
     }
 
-    fn __getitem__<'py>(&self, py: Python<'py>, index: isize) -> PyResult<Bound<'py, numpy::PyArray1<f32>>> {
+    fn __getitem__<'py>(&self, py: Python<'py>, index: isize) -> CoreResult<Bound<'py, PyArray1<f32>>> {
         if index < 0 {
-            return Err(PyValueError::new_err(format!("invalid action: {index}; allowed: an integer in [0, {})", self.0.len())));
+            return Err(CoreError::invalid("action", index, format!("an integer in [0, {})", self.0.len())).into());
         }
-        let row = self.0.get(index as usize).map_err(to_py)?;
-        Ok(numpy::PyArray1::from_slice(py, row))
+        Ok(PyArray1::from_slice(py, self.0.get(index as usize)?))
     }
 
     #[getter]
-    fn values<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let rows: Vec<Vec<f32>> = self.0.values().chunks(self.0.dim()).map(|r| r.to_vec()).collect();
-        Ok(PyArray2::from_vec2(py, &rows)?)
+    fn values<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        let rows = Array2::from_shape_vec((self.0.len(), self.0.dim()), self.0.values().to_vec()).expect("len * dim values");
+        PyArray2::from_owned_array(py, rows)
     }
 }
 
-/// The ale-py handles and buffers the frame-skip loop drives.
+/// An ale-py `ALEInterface` as the core's [`Emulator`]: each call forwards to Python, and the
+/// screens go through numpy buffers ALE fills, copied into the core's own.
 struct Ale {
     act: Py<PyAny>,
     game_over: Py<PyAny>,
     get_screen: Py<PyAny>,
     get_rgb: Py<PyAny>,
     actions: Vec<Py<PyAny>>,
-    screens: [Py<PyArray2<u8>>; 2],
+    screen: Py<PyArray2<u8>>,
     rgb: Py<PyArray3<u8>>,
-    palette: Palette,
-    crop_rows: (usize, usize),
 }
 
-impl Ale {
-    /// Learn the palette from the RGB screen matching the indexed screen in `slot`.
-    fn learn_current(&mut self, py: Python<'_>, slot: usize) -> PyResult<()> {
-        self.get_rgb.bind(py).call1((self.rgb.bind(py),))?;
-        let idx = self.screens[slot].bind(py).readonly();
-        let rgb = self.rgb.bind(py).readonly();
-        self.palette.learn(idx.as_slice()?, rgb.as_slice()?).map_err(to_py)
+/// [`Ale`] while the GIL is held.
+struct AleEmu<'a, 'py> {
+    py: Python<'py>,
+    ale: &'a Ale,
+}
+
+impl AleEmu<'_, '_> {
+    /// Call `getter(buffer)` and copy the filled buffer into `out`.
+    fn fill<D: Dimension>(&self, getter: &Py<PyAny>, buffer: &Bound<'_, numpy::PyArray<u8, D>>, out: &mut [u8]) -> saac_core::error::Result<()> {
+        host(getter.bind(self.py).call1((buffer,)))?;
+        let filled = buffer.readonly();
+        out.copy_from_slice(&bytes(&filled));
+        Ok(())
     }
 }
+
+impl Emulator for AleEmu<'_, '_> {
+    fn act(&mut self, action: usize) -> saac_core::error::Result<f64> {
+        let py = self.py;
+        host(self.ale.act.bind(py).call1((self.ale.actions[action].bind(py), 1.0f64)).and_then(|r| r.extract::<f64>()))
+    }
+
+    fn game_over(&mut self) -> saac_core::error::Result<bool> {
+        host(self.ale.game_over.bind(self.py).call0().and_then(|r| r.extract::<bool>()))
+    }
+
+    fn screen(&mut self, out: &mut [u8]) -> saac_core::error::Result<()> {
+        self.fill(&self.ale.get_screen, self.ale.screen.bind(self.py), out)
+    }
+
+    fn screen_rgb(&mut self, out: &mut [u8]) -> saac_core::error::Result<()> {
+        self.fill(&self.ale.get_rgb, self.ale.rgb.bind(self.py), out)
+    }
+
+    fn detached<T: Send>(&mut self, work: impl FnOnce() -> T + Send) -> T {
+        self.py.detach(work)
+    }
+}
+
+/// (observation, reward, game_over, skip drawn, frames emulated).
+type StepResult<'py> = (Bound<'py, PyArray3<f32>>, f64, bool, u32, u32);
 
 /// The stochastic frame-skip loop and the fused preprocessing over an ale-py `ALEInterface`,
 /// one native call per agent step.
 #[pyclass(module = "saac._core")]
 struct AtariCore {
     ale: Ale,
-    sampler: CoreSampler,
-    pre: Preprocessor,
-    max_pool: bool,
-}
-
-struct AleEmu<'a, 'py> {
-    py: Python<'py>,
-    ale: &'a mut Ale,
-}
-
-impl AtariCore {
-    /// Preprocess slot 0 (max-pooled with slot 1 when `pooled`) into a fresh CHW array.
-    fn render<'py>(&mut self, py: Python<'py>, pooled: bool) -> PyResult<Bound<'py, PyArray3<f32>>> {
-        let cfg = self.pre.config();
-        let out = PyArray3::<f32>::zeros(py, [cfg.color.channels(), cfg.out_height, cfg.out_width], false);
-        for attempt in 0..2 {
-            let result = {
-                let s0 = self.ale.screens[0].bind(py).readonly();
-                let s1 = self.ale.screens[1].bind(py).readonly();
-                let (a, b) = (s0.as_slice()?, s1.as_slice()?);
-                let mut rw = out.readwrite();
-                let dst = rw.as_slice_mut()?;
-                let (pal, pre) = (&self.ale.palette, &mut self.pre);
-                py.detach(|| pre.process(Frame::Indexed(a, pal), pooled.then_some(Frame::Indexed(b, pal)), dst))
-            };
-            match result {
-                Ok(()) => return Ok(out),
-                // A colour never seen before: the screen is still the current one, learn it, retry.
-                Err(CoreError::UnknownColour) if attempt == 0 => self.ale.learn_current(py, 0)?,
-                Err(e) => return Err(to_py(e)),
-            }
-        }
-        unreachable!()
-    }
-}
-
-impl Emulator for AleEmu<'_, '_> {
-    type Error = PyErr;
-
-    fn act(&mut self, action: usize) -> PyResult<f64> {
-        let py = self.py;
-        let a = self.ale.actions[action].bind(py);
-        self.ale.act.bind(py).call1((a, 1.0f64))?.extract::<f64>()
-    }
-
-    fn game_over(&mut self) -> PyResult<bool> {
-        self.ale.game_over.bind(self.py).call0()?.extract::<bool>()
-    }
-
-    fn grab(&mut self, slot: usize) -> PyResult<()> {
-        let py = self.py;
-        self.ale.get_screen.bind(py).call1((self.ale.screens[slot].bind(py),))?;
-        if slot == 1 {
-            // The pooled frame is gone after the next act: make sure its colours are known now.
-            let covered = {
-                let s = self.ale.screens[1].bind(py).readonly();
-                let w = s.shape()[1];
-                let (t, b) = self.ale.crop_rows;
-                self.ale.palette.covers(&s.as_slice()?[t * w..b * w])
-            };
-            if !covered {
-                self.ale.learn_current(py, 1)?;
-            }
-        }
-        Ok(())
-    }
+    pipeline: StepPipeline,
 }
 
 #[pymethods]
@@ -404,93 +395,78 @@ impl AtariCore {
         std: Option<Vec<f32>>,
         alpha: f64,
         seed: u64,
-    ) -> PyResult<Self> {
+    ) -> CoreResult<Self> {
         if actions.is_empty() {
-            return Err(PyValueError::new_err("invalid actions: empty; allowed: the ROM's action set"));
+            return Err(CoreError::invalid("actions", "empty", "the ROM's action set").into());
         }
-        let color = Color::parse(color).map_err(to_py)?;
-        let norm = make_normalizer(normalize, mean, std, alpha, color.channels())?;
+        let pre = preprocessor(screen_shape, crop, size, color, normalize, mean, std, alpha)?;
+        let pipeline = StepPipeline::new(CoreSampler::new(frame_skip.0, frame_skip.1, seed)?, pre, max_pool)?;
         let (h, w) = screen_shape;
-        let cfg = PreprocessConfig {
-            in_height: h,
-            in_width: w,
-            crop: Crop { top: crop.0, bottom: crop.1, left: crop.2, right: crop.3 },
-            out_height: size.0,
-            out_width: size.1,
-            color,
-        };
-        let pre = Preprocessor::new(cfg, norm).map_err(to_py)?;
-        Ok(AtariCore {
-            ale: Ale {
+        let ale = Ale {
             act: ale.getattr("act")?.unbind(),
             game_over: ale.getattr("game_over")?.unbind(),
             get_screen: ale.getattr("getScreen")?.unbind(),
             get_rgb: ale.getattr("getScreenRGB")?.unbind(),
             actions,
-            screens: [PyArray2::zeros(py, [h, w], false).unbind(), PyArray2::zeros(py, [h, w], false).unbind()],
+            screen: PyArray2::zeros(py, [h, w], false).unbind(),
             rgb: PyArray3::zeros(py, [h, w, 3], false).unbind(),
-            palette: Palette::default(),
-            crop_rows: (crop.0, crop.1),
-            },
-            sampler: CoreSampler::new(frame_skip.0, frame_skip.1, seed).map_err(to_py)?,
-            pre,
-            max_pool,
-        })
+        };
+        Ok(AtariCore { ale, pipeline })
     }
 
     /// Reseed the frame-skip RNG (from the seed split done at `reset(seed=...)`).
     fn seed(&mut self, seed: u64) {
-        self.sampler.reseed(seed)
+        self.pipeline.reseed(seed)
     }
 
     /// Observation of the current screen (after a reset); checks the learned palette against RGB.
-    fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f32>>> {
-        self.ale.get_screen.bind(py).call1((self.ale.screens[0].bind(py),))?;
-        self.ale.learn_current(py, 0)?;
-        self.render(py, false)
+    fn observe<'py>(&mut self, py: Python<'py>) -> CoreResult<Bound<'py, PyArray3<f32>>> {
+        let (pipeline, mut emu) = (&mut self.pipeline, AleEmu { py, ale: &self.ale });
+        chw(py, out_shape(pipeline.preprocessor()), |out| pipeline.observe(&mut emu, out))
     }
 
     /// One agent step: returns (observation, reward, game_over, skip, frames emulated).
-    fn step<'py>(&mut self, py: Python<'py>, action: usize) -> PyResult<(Bound<'py, PyArray3<f32>>, f64, bool, u32, u32)> {
-        if action >= self.ale.actions.len() {
-            return Err(PyValueError::new_err(format!(
-                "invalid action: {action}; allowed: an integer in [0, {})",
-                self.ale.actions.len()
-            )));
+    fn step<'py>(&mut self, py: Python<'py>, action: usize) -> CoreResult<StepResult<'py>> {
+        let n = self.ale.actions.len();
+        if action >= n {
+            return Err(CoreError::invalid("action", action, format!("an integer in [0, {n})")).into());
         }
-        let mut emu = AleEmu { py, ale: &mut self.ale };
-        let out = skip_step(&mut emu, &mut self.sampler, action, self.max_pool)?;
-        let obs = self.render(py, out.pooled)?;
-        Ok((obs, out.reward, out.game_over, out.skip, out.frames))
+        let (pipeline, mut emu) = (&mut self.pipeline, AleEmu { py, ale: &self.ale });
+        let mut outcome = None;
+        let obs = chw(py, out_shape(pipeline.preprocessor()), |out| {
+            outcome = Some(pipeline.step(&mut emu, action, out)?);
+            Ok(())
+        })?;
+        let o = outcome.expect("set by the step");
+        Ok((obs, o.reward, o.game_over, o.skip, o.frames))
     }
 
     /// Running normaliser state (mean, std, count) before bias correction, or None.
     #[getter]
     fn running_stats(&self) -> Option<(f64, f64, u64)> {
-        normalizer_stats(self.pre.normalizer())
+        self.pipeline.preprocessor().normalizer().running_stats()
     }
 
     fn reset_stats(&mut self) {
-        self.pre.normalizer_mut().reset()
+        self.pipeline.preprocessor_mut().normalizer_mut().reset()
     }
 }
 
-fn unpack(o: &Bound<'_, PyAny>, name: &str) -> PyResult<tch::Tensor> {
+fn unpack(o: &Bound<'_, PyAny>, name: &str) -> CoreResult<tch::Tensor> {
     // SAFETY: a live PyObject pointer; pyobject_unpack checks that it is a torch.Tensor.
-    unsafe { tch::Tensor::pyobject_unpack(o.as_ptr() as *mut tch::python::CPyObject) }
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
-        .ok_or_else(|| PyTypeError::new_err(format!("invalid {name}: expected a torch.Tensor, got {}", o.get_type())))
+    let t = unsafe { tch::Tensor::pyobject_unpack(o.as_ptr() as *mut tch::python::CPyObject) }?;
+    t.ok_or_else(|| PyTypeError::new_err(format!("invalid {name}: expected a torch.Tensor, got {}", o.get_type())).into())
 }
 
-fn unpack_opt(o: &Option<Bound<'_, PyAny>>, name: &str) -> PyResult<Option<tch::Tensor>> {
+fn unpack_opt(o: &Option<Bound<'_, PyAny>>, name: &str) -> CoreResult<Option<tch::Tensor>> {
     match o {
         Some(t) if !t.is_none() => Ok(Some(unpack(t, name)?)),
         _ => Ok(None),
     }
 }
 
-fn wrap<'py>(py: Python<'py>, t: &tch::Tensor) -> PyResult<Bound<'py, PyAny>> {
-    let ptr = t.pyobject_wrap().map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+fn wrap<'py>(py: Python<'py>, t: &tch::Tensor) -> CoreResult<Bound<'py, PyAny>> {
+    let ptr = t.pyobject_wrap()?;
     // SAFETY: pyobject_wrap returns a new reference.
     Ok(unsafe { Bound::from_owned_ptr(py, ptr as *mut pyo3::ffi::PyObject) })
 }
@@ -499,8 +475,8 @@ fn wrap<'py>(py: Python<'py>, t: &tch::Tensor) -> PyResult<Bound<'py, PyAny>> {
 /// on the caller's tensor (no copy; autograd flows back into `mu`). `eps` replays given noise.
 #[pyfunction]
 #[pyo3(signature = (mu, sigma, eps=None))]
-fn gaussian_activation<'py>(py: Python<'py>, mu: Bound<'py, PyAny>, sigma: f64, eps: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
-    let z = saac_core::units::gaussian_activation(&unpack(&mu, "mu")?, sigma, unpack_opt(&eps, "eps")?.as_ref()).map_err(to_py)?;
+fn gaussian_activation<'py>(py: Python<'py>, mu: Bound<'py, PyAny>, sigma: f64, eps: Option<Bound<'py, PyAny>>) -> CoreResult<Bound<'py, PyAny>> {
+    let z = saac_core::units::gaussian_activation(&unpack(&mu, "mu")?, sigma, unpack_opt(&eps, "eps")?.as_ref())?;
     wrap(py, &z)
 }
 
@@ -520,65 +496,65 @@ fn stochastic_activation<'py>(
     activation: &str,
     eps: Option<Bound<'py, PyAny>>,
     n_samples: Option<i64>,
-) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-    let mode = NoiseMode::parse(mode).map_err(to_py)?;
-    let act = Activation::parse(activation).map_err(to_py)?;
+) -> CoreResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     let o = saac_core::units::stochastic_activation(
         &unpack(&h, "h")?,
         &unpack(&w, "w")?,
         &unpack(&b, "b")?,
         z_features,
         sigma,
-        mode,
-        act,
+        NoiseMode::parse(mode)?,
+        Activation::parse(activation)?,
         unpack_opt(&eps, "eps")?.as_ref(),
         n_samples,
-    )
-    .map_err(to_py)?;
+    )?;
     Ok((wrap(py, &o.out)?, wrap(py, &o.eps)?))
 }
 
-/// HPA3C layer: returns (act(cat[x, z]), z, kl per sample, eps).
+/// (act(cat[x, z]), z, kl per sample, eps) of the HP layer.
+type HpResult<'py> = (Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>);
+
+/// The order of the HP layer's `weights` sequence.
+const HP_WEIGHTS: [&str; 8] = ["x_w", "x_b", "mu_w", "mu_b", "logvar_w", "logvar_b", "prior_w", "prior_b"];
+
+/// HPA3C layer: returns (act(cat[x, z]), z, kl per sample, eps). `weights` is the sequence
+/// (x_w, x_b, mu_w, mu_b, logvar_w, logvar_b, prior_w, prior_b).
 #[pyfunction]
-#[pyo3(signature = (h, w_x, b_x, w_mu, b_mu, w_lv, b_lv, z_prev, w_p, b_p, prior_logvar, logvar_range, crelu_prior=false, activation="leaky_relu", eps=None))]
+#[pyo3(signature = (h, weights, z_prev, prior_logvar, logvar_range, crelu_prior=false, activation="leaky_relu", eps=None))]
 #[allow(clippy::too_many_arguments)]
 fn hierarchical_prior<'py>(
     py: Python<'py>,
     h: Bound<'py, PyAny>,
-    w_x: Bound<'py, PyAny>,
-    b_x: Bound<'py, PyAny>,
-    w_mu: Bound<'py, PyAny>,
-    b_mu: Bound<'py, PyAny>,
-    w_lv: Bound<'py, PyAny>,
-    b_lv: Bound<'py, PyAny>,
+    weights: Vec<Bound<'py, PyAny>>,
     z_prev: Bound<'py, PyAny>,
-    w_p: Bound<'py, PyAny>,
-    b_p: Bound<'py, PyAny>,
     prior_logvar: f64,
     logvar_range: (f64, f64),
     crelu_prior: bool,
     activation: &str,
     eps: Option<Bound<'py, PyAny>>,
-) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-    let act = Activation::parse(activation).map_err(to_py)?;
+) -> CoreResult<HpResult<'py>> {
+    let [x_w, x_b, mu_w, mu_b, logvar_w, logvar_b, prior_w, prior_b] = <[Bound<'py, PyAny>; 8]>::try_from(weights)
+        .map_err(|w| CoreError::invalid("weights", format!("{} tensors", w.len()), format!("8 tensors ({})", HP_WEIGHTS.join(", "))))?;
+    let weights = HierarchicalPriorWeights {
+        x_w: unpack(&x_w, HP_WEIGHTS[0])?,
+        x_b: unpack(&x_b, HP_WEIGHTS[1])?,
+        mu_w: unpack(&mu_w, HP_WEIGHTS[2])?,
+        mu_b: unpack(&mu_b, HP_WEIGHTS[3])?,
+        logvar_w: unpack(&logvar_w, HP_WEIGHTS[4])?,
+        logvar_b: unpack(&logvar_b, HP_WEIGHTS[5])?,
+        prior_w: unpack(&prior_w, HP_WEIGHTS[6])?,
+        prior_b: unpack(&prior_b, HP_WEIGHTS[7])?,
+    };
     let o = saac_core::units::hierarchical_prior(
         &unpack(&h, "h")?,
-        &unpack(&w_x, "w_x")?,
-        &unpack(&b_x, "b_x")?,
-        &unpack(&w_mu, "w_mu")?,
-        &unpack(&b_mu, "b_mu")?,
-        &unpack(&w_lv, "w_lv")?,
-        &unpack(&b_lv, "b_lv")?,
+        &weights,
         &unpack(&z_prev, "z_prev")?,
-        &unpack(&w_p, "w_p")?,
-        &unpack(&b_p, "b_p")?,
         prior_logvar,
         logvar_range,
         crelu_prior,
-        act,
+        Activation::parse(activation)?,
         unpack_opt(&eps, "eps")?.as_ref(),
-    )
-    .map_err(to_py)?;
+    )?;
     Ok((wrap(py, &o.out)?, wrap(py, &o.z)?, wrap(py, &o.kl)?, wrap(py, &o.eps)?))
 }
 
@@ -594,7 +570,7 @@ fn noisy_linear<'py>(
     sigma_b: Bound<'py, PyAny>,
     eps_w: Bound<'py, PyAny>,
     eps_b: Bound<'py, PyAny>,
-) -> PyResult<Bound<'py, PyAny>> {
+) -> CoreResult<Bound<'py, PyAny>> {
     let y = saac_core::units::noisy_linear(
         &unpack(&x, "x")?,
         &unpack(&mu_w, "mu_w")?,
@@ -603,35 +579,32 @@ fn noisy_linear<'py>(
         &unpack(&sigma_b, "sigma_b")?,
         &unpack(&eps_w, "eps_w")?,
         &unpack(&eps_b, "eps_b")?,
-    )
-    .map_err(to_py)?;
+    )?;
     wrap(py, &y)
 }
 
 /// Fresh NoisyNet noise (eps_w, eps_b) for an (out, in) layer, dtype/device of `like`.
 #[pyfunction]
-fn noisy_noise<'py>(py: Python<'py>, out_features: i64, in_features: i64, factorised: bool, like: Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+fn noisy_noise<'py>(py: Python<'py>, out_features: i64, in_features: i64, factorised: bool, like: Bound<'py, PyAny>) -> CoreResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     if out_features < 1 || in_features < 1 {
-        return Err(PyValueError::new_err(format!(
-            "invalid features: ({out_features}, {in_features}); allowed: positive sizes"
-        )));
+        return Err(CoreError::invalid("features", format!("({out_features}, {in_features})"), "positive sizes").into());
     }
-    let (w, b) = saac_core::units::noisy_noise(out_features, in_features, factorised, &unpack(&like, "like")?).map_err(to_py)?;
+    let (w, b) = saac_core::units::noisy_noise(out_features, in_features, factorised, &unpack(&like, "like")?)?;
     Ok((wrap(py, &w)?, wrap(py, &b)?))
 }
 
 /// Bernoulli dropout unit: returns (x * m / (1 - p), m).
 #[pyfunction]
 #[pyo3(signature = (x, p, mask=None))]
-fn bernoulli_dropout<'py>(py: Python<'py>, x: Bound<'py, PyAny>, p: f64, mask: Option<Bound<'py, PyAny>>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-    let (y, m) = saac_core::units::bernoulli_dropout(&unpack(&x, "x")?, p, unpack_opt(&mask, "mask")?.as_ref()).map_err(to_py)?;
+fn bernoulli_dropout<'py>(py: Python<'py>, x: Bound<'py, PyAny>, p: f64, mask: Option<Bound<'py, PyAny>>) -> CoreResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let (y, m) = saac_core::units::bernoulli_dropout(&unpack(&x, "x")?, p, unpack_opt(&mask, "mask")?.as_ref())?;
     Ok((wrap(py, &y)?, wrap(py, &m)?))
 }
 
 /// CReLU, cat[relu(x), relu(-x)] on the last dimension.
 #[pyfunction]
-fn crelu<'py>(py: Python<'py>, x: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    wrap(py, &saac_core::units::crelu(&unpack(&x, "x")?).map_err(to_py)?)
+fn crelu<'py>(py: Python<'py>, x: Bound<'py, PyAny>) -> CoreResult<Bound<'py, PyAny>> {
+    wrap(py, &saac_core::units::crelu(&unpack(&x, "x")?)?)
 }
 
 #[pymodule]

@@ -11,7 +11,9 @@ from typing import Any
 import gymnasium as gym
 from gymnasium import spaces
 
+from saac import validation
 from saac.bench.models import MODELS, model_spec
+from saac.paper import PAPER_A3C
 from saac.eval.episodes import parse_scheme
 
 
@@ -38,19 +40,19 @@ class ProtocolConfig:
     """training budget in updates of n_envs x n_steps; overrides frames when given."""
     n_envs: int = 16
     """parallel training environments (the paper: 64)."""
-    n_steps: int = 20
+    n_steps: int = PAPER_A3C.n_steps
     """rollout length t_max."""
     learning_rate: float = 2e-3
     """Adam learning rate (the paper: 5e-4)."""
-    gamma: float = 0.95
+    gamma: float = PAPER_A3C.gamma
     """discount."""
-    gae_lambda: float = 1.0
+    gae_lambda: float = PAPER_A3C.gae_lambda
     """GAE tau."""
-    ent_coef: float = 0.01
+    ent_coef: float = PAPER_A3C.ent_coef
     """entropy weight."""
-    vf_coef: float = 5.0
+    vf_coef: float = PAPER_A3C.vf_coef
     """value weight of the recurrent models, the paper's (policy + 5 value) / T (feed-forward models keep SB3 A2C's)."""
-    max_grad_norm: float = 40.0
+    max_grad_norm: float = PAPER_A3C.max_grad_norm
     """gradient-norm clip of the recurrent models (feed-forward models keep SB3 A2C's)."""
     clip_reward: float | None = None
     """clip training rewards to [-c, c] (the paper: 1 on Atari); none for off."""
@@ -113,25 +115,14 @@ PRESETS: dict[str, dict[str, Any]] = {
     "demo": dict(runs=2),
     "paper": dict(
         models=["A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C"], envs=["saac/Seaquest-v0"], env_kwargs={},
-        runs=3, updates=150_000, n_envs=64, n_steps=20, learning_rate=5e-4, clip_reward=1.0,
-        lstm_hidden_size=512, head_dim=1024, net_arch=None, val_every=100, val_episodes=1, test_episodes=1,
+        runs=3, updates=PAPER_A3C.updates, n_envs=PAPER_A3C.n_envs, n_steps=PAPER_A3C.n_steps,
+        learning_rate=PAPER_A3C.learning_rate, gamma=PAPER_A3C.gamma, gae_lambda=PAPER_A3C.gae_lambda,
+        ent_coef=PAPER_A3C.ent_coef, vf_coef=PAPER_A3C.vf_coef, max_grad_norm=PAPER_A3C.max_grad_norm,
+        clip_reward=PAPER_A3C.clip_reward, lstm_hidden_size=PAPER_A3C.lstm_hidden_size, head_dim=PAPER_A3C.head_dim,
+        net_arch=None, val_every=PAPER_A3C.val_every, val_episodes=1, test_episodes=1,
     ),  # fmt: skip
 }
 """Named starting points; flags given on the command line override them."""
-
-
-def _check_int(cfg: ProtocolConfig, name: str, low: int) -> None:
-    v = getattr(cfg, name)
-    if isinstance(v, bool) or not isinstance(v, int) or v < low:
-        raise ValueError(f"{name} must be an int >= {low}, got {v!r}")
-
-
-def _check_number(cfg: ProtocolConfig, name: str, low: float, high: float = math.inf, low_open: bool = False) -> None:
-    v = getattr(cfg, name)
-    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and (v > low if low_open else v >= low) and v <= high
-    if not ok:
-        bounds = f"{'(' if low_open else '['}{low}, {high}]"
-        raise ValueError(f"{name} must be a number in {bounds}, got {v!r}")
 
 
 def check_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
@@ -154,43 +145,44 @@ def check_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
 
 def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
     """Every check that can fail, before anything is trained or written."""
-    for name in ("models", "envs", "schemes"):
-        v = getattr(cfg, name)
-        if not isinstance(v, list) or not v or len(set(v)) != len(v):
-            raise ValueError(f"{name} must be a non-empty list without repeats, got {v!r}")
-    for m in cfg.models:
-        model_spec(m)
+    if not isinstance(cfg.models, list) or not cfg.models or len(set(cfg.models)) != len(cfg.models):
+        raise ValueError(f"models must be a non-empty list of model names without repeats, got {cfg.models!r}")
+    for name in cfg.models:
+        model_spec(name)
+    if not isinstance(cfg.envs, list) or not cfg.envs or len(set(cfg.envs)) != len(cfg.envs):
+        raise ValueError(f"envs must be a non-empty list of Gymnasium ids without repeats, got {cfg.envs!r}")
+    if not isinstance(cfg.schemes, list) or not cfg.schemes or len(set(cfg.schemes)) != len(cfg.schemes):
+        raise ValueError(f"schemes must be a non-empty list without repeats, got {cfg.schemes!r}")
     if not isinstance(cfg.env_kwargs, dict):
         raise ValueError(f"env_kwargs must be a dict (JSON object), got {cfg.env_kwargs!r}")
     if cfg.updates is not None:
-        if isinstance(cfg.updates, bool) or not isinstance(cfg.updates, int) or cfg.updates <= 0:
-            raise ValueError(f"updates (the training budget) must be an int > 0, got {cfg.updates!r}")
-    elif isinstance(cfg.frames, bool) or not isinstance(cfg.frames, int) or cfg.frames <= 0:
-        raise ValueError(f"frames (the training budget) must be an int > 0, got {cfg.frames!r}")
+        validation.integer("updates (the training budget)", cfg.updates, low=1)
+    else:
+        validation.integer("frames (the training budget)", cfg.frames, low=1)
     for name in ("runs", "n_envs", "n_steps", "val_every", "val_episodes", "test_seeds", "test_episodes", "variance_steps"):
-        _check_int(cfg, name, 1)
+        validation.integer(name, getattr(cfg, name), low=1)
     for name in ("seed", "variance_checkpoints", "vote_states"):
-        _check_int(cfg, name, 0)
-    _check_int(cfg, "variance_samples", 2)
-    _check_int(cfg, "lstm_hidden_size", 2)
-    _check_int(cfg, "head_dim", 2)
-    if cfg.max_eval_steps is not None:
-        _check_int(cfg, "max_eval_steps", 1)
-    if cfg.vote_steps is not None and (not isinstance(cfg.vote_steps, list) or not cfg.vote_steps
-                                       or not all(isinstance(t, int) and not isinstance(t, bool) and t >= 0 for t in cfg.vote_steps)):
-        raise ValueError(f"vote_steps must be none or a non-empty list of ints >= 0, got {cfg.vote_steps!r}")
-    if cfg.net_arch is not None and (not isinstance(cfg.net_arch, list) or not all(isinstance(w, int) and w >= 1 for w in cfg.net_arch)):
-        raise ValueError(f"net_arch must be none or a list of ints >= 1, got {cfg.net_arch!r}")
-    _check_number(cfg, "learning_rate", 0.0, low_open=True)
-    _check_number(cfg, "gamma", 0.0, 1.0)
-    _check_number(cfg, "gae_lambda", 0.0, 1.0)
-    _check_number(cfg, "ent_coef", 0.0)
-    _check_number(cfg, "vf_coef", 0.0)
-    _check_number(cfg, "max_grad_norm", 0.0, low_open=True)
+        validation.integer(name, getattr(cfg, name), low=0)
+    validation.integer("variance_samples", cfg.variance_samples, low=2)
+    validation.integer("lstm_hidden_size", cfg.lstm_hidden_size, low=2)
+    validation.integer("head_dim", cfg.head_dim, low=2)
+    validation.optional_integer("max_eval_steps", cfg.max_eval_steps, low=1)
+    if cfg.vote_steps is not None:
+        if not cfg.vote_steps or not isinstance(cfg.vote_steps, list):
+            raise ValueError(f"vote_steps must be none or a non-empty list of ints >= 0, got {cfg.vote_steps!r}")
+        validation.int_list("vote_steps", cfg.vote_steps, low=0)
+    if cfg.net_arch is not None:
+        validation.int_list("net_arch", cfg.net_arch, low=1)
+    validation.number("learning_rate", cfg.learning_rate, low=0.0, low_open=True)
+    validation.number("gamma", cfg.gamma, low=0.0, high=1.0)
+    validation.number("gae_lambda", cfg.gae_lambda, low=0.0, high=1.0)
+    validation.number("ent_coef", cfg.ent_coef, low=0.0)
+    validation.number("vf_coef", cfg.vf_coef, low=0.0)
+    validation.number("max_grad_norm", cfg.max_grad_norm, low=0.0, low_open=True)
     if cfg.clip_reward is not None:
-        _check_number(cfg, "clip_reward", 0.0, low_open=True)
+        validation.number("clip_reward", cfg.clip_reward, low=0.0, low_open=True)
     if cfg.neg_log_var is not None:
-        _check_number(cfg, "neg_log_var", -math.inf)
+        validation.number("neg_log_var", cfg.neg_log_var)
     for s in cfg.schemes:
         parse_scheme(s)
     if cfg.table_scheme not in cfg.schemes:
@@ -201,8 +193,7 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
 
 
 def from_preset(preset: str = "short", **overrides: Any) -> ProtocolConfig:
-    if preset not in PRESETS:
-        raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {preset!r}")
+    validation.choice("preset", preset, sorted(PRESETS))
     unknown = set(overrides) - {f.name for f in dataclasses.fields(ProtocolConfig)}
     if unknown:
         raise ValueError(f"unknown protocol settings {sorted(unknown)}; known: {[f.name for f in dataclasses.fields(ProtocolConfig)]}")

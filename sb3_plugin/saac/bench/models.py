@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from saac import validation
+
 
 @dataclass(frozen=True)
 class ModelSpec:
@@ -44,7 +46,4 @@ MODELS: dict[str, ModelSpec] = {
 
 
 def model_spec(name: str) -> ModelSpec:
-    try:
-        return MODELS[name]
-    except KeyError:
-        raise ValueError(f"model must be one of {sorted(MODELS)}, got {name!r}") from None
+    return MODELS[validation.choice("model", name, sorted(MODELS))]

@@ -13,6 +13,7 @@ from typing import Any
 
 from filelock import FileLock
 
+from saac import validation
 from saac.bench.config import ProtocolConfig, validate
 from saac.bench.runner import execute_run, read_json, run_dir, write_json
 
@@ -123,14 +124,10 @@ def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = N
     already done are skipped, interrupted ones resume from their last checkpoint. Returns one
     summary per run; raises ``RuntimeError`` after the others finish if a run failed."""
     opts = options or RunOptions()
-    if opts.executor not in EXECUTORS:
-        raise ValueError(f"executor must be one of {EXECUTORS}, got {opts.executor!r}")
-    if opts.vec_env not in VEC_ENVS:
-        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {opts.vec_env!r}")
-    if not isinstance(opts.cpus_per_run, (int, float)) or opts.cpus_per_run <= 0:
-        raise ValueError(f"cpus_per_run must be a number > 0, got {opts.cpus_per_run!r}")
-    if not isinstance(opts.gpus_per_run, (int, float)) or opts.gpus_per_run < 0:
-        raise ValueError(f"gpus_per_run must be a number >= 0, got {opts.gpus_per_run!r}")
+    validation.choice("executor", opts.executor, EXECUTORS)
+    validation.choice("vec_env", opts.vec_env, VEC_ENVS)
+    validation.number("cpus_per_run", opts.cpus_per_run, low=0.0, low_open=True)
+    validation.number("gpus_per_run", opts.gpus_per_run, low=0.0)
     validate(cfg)
     results = Path(results)
     claim_results(cfg, results)

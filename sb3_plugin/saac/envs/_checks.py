@@ -1,5 +1,6 @@
-"""Argument checks shared by the environments and wrappers: each error names the parameter and
-the values it allows."""
+"""Checks of the environments' own settings (frame skip, crop, size, colour, actions) and their
+seed split, on the package-wide checks of ``saac.validation``: each error names the parameter
+and the values it allows."""
 
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from saac import validation
 
 COLORS = ("rgb", "gray")
 NORMALIZE_MODES = ("fixed", "running", "none")
@@ -66,21 +69,37 @@ def check_size_fits(size: tuple[int, int], window: tuple[int, int, int, int]) ->
 
 
 def color_mode(color: Any) -> str:
-    if color not in COLORS:
-        raise ValueError(f"color must be one of {COLORS}, got {color!r}")
-    return str(color)
+    return validation.choice("color", color, COLORS)
 
 
 def normalize_mode(normalize: Any) -> str:
-    if normalize not in NORMALIZE_MODES:
-        raise ValueError(f"normalize must be one of {NORMALIZE_MODES}, got {normalize!r}")
-    return str(normalize)
+    return validation.choice("normalize", normalize, NORMALIZE_MODES)
 
 
-def probability(name: str, p: Any) -> float:
-    if isinstance(p, bool) or not isinstance(p, numbers.Real) or not 0.0 <= float(p) <= 1.0:
-        raise ValueError(f"{name} must be a probability in [0, 1], got {p!r}")
-    return float(p)
+def channels(color: str) -> int:
+    """Channels of a frame in ``color`` mode: 3 for ``"rgb"``, 1 for ``"gray"``."""
+    return {"rgb": 3, "gray": 1}[color_mode(color)]
+
+
+def seed_split(seed: int | None) -> tuple[int, int]:
+    """One seed -> (frame-skip seed, seed of the emulator or wrapped env), the split ale-py's
+    ``AtariEnv`` does (``SeedSequence(seed).generate_state(2)``); None draws fresh entropy."""
+    skip_seed, inner_seed = np.random.SeedSequence(seed).generate_state(n_words=2)
+    return int(skip_seed), int(inner_seed)
+
+
+def rgb_image_shape(space: gym.Space) -> tuple[int, int]:
+    """``(H, W)`` of a Box of ``(H, W, 3)`` uint8 images."""
+    if not (isinstance(space, gym.spaces.Box) and space.dtype == np.uint8 and len(space.shape) == 3 and space.shape[2] == 3):
+        raise ValueError(f"env.observation_space must be a Box of (H, W, 3) uint8 images, got {space}")
+    return int(space.shape[0]), int(space.shape[1])
+
+
+def channel_first_float(space: gym.Space) -> gym.spaces.Box:
+    """A channel-first float32 Box."""
+    if not (isinstance(space, gym.spaces.Box) and space.dtype == np.float32 and len(space.shape) >= 1):
+        raise ValueError(f"env.observation_space must be a channel-first float32 Box, got {space}")
+    return space
 
 
 def discrete_action(action: Any, space: gym.spaces.Discrete) -> int:

@@ -10,20 +10,15 @@ from ale_py import ALEInterface, LoggerMode, roms
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from saac import _core
+from saac import _core, validation
 from saac.envs import _checks
+from saac.envs._checks import seed_split
 from saac.envs.games import SCREEN_SHAPE, facts
 
 
 def rom_ids() -> list[str]:
     """Every ALE ROM id shipped with ale-py (``"seaquest"``, ``"ms_pacman"``, ...)."""
     return list(roms.get_all_rom_ids())
-
-
-def seed_split(seed: int | None) -> tuple[int, int]:
-    """One seed -> (frame-skip seed, ALE seed), the split ale-py's ``AtariEnv`` does."""
-    skip_seed, ale_seed = np.random.SeedSequence(seed).generate_state(n_words=2)
-    return int(skip_seed), int(ale_seed)
 
 
 class SaacAtariEnv(gym.Env[np.ndarray, int]):
@@ -73,7 +68,10 @@ class SaacAtariEnv(gym.Env[np.ndarray, int]):
     ) -> None:
         self.game = self._rom_id(game)
         self.frame_skip = _checks.frame_skip_bounds(frame_skip)
-        self.sticky_prob = _checks.probability("sticky_prob", sticky_prob)
+        self.sticky_prob = validation.probability("sticky_prob", sticky_prob)
+        self.max_pool = validation.boolean("max_pool", max_pool)
+        full_action_space = validation.boolean("full_action_space", full_action_space)
+        validation.integer("max_num_frames_per_episode", max_num_frames_per_episode, low=1)
         game_facts = facts(self.game)
         self.crop = _checks.crop_window(game_facts.rows if crop is None else crop, SCREEN_SHAPE)
         self.size = _checks.size_pair(size)
@@ -91,11 +89,7 @@ class SaacAtariEnv(gym.Env[np.ndarray, int]):
             mean, std = list(game_facts.mean), list(game_facts.std)  # type: ignore[arg-type]
             if self.color == "gray":
                 mean, std = _checks.gray_stats(mean, std)
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if not isinstance(max_num_frames_per_episode, int) or max_num_frames_per_episode < 1:
-            raise ValueError(f"max_num_frames_per_episode must be an int >= 1, got {max_num_frames_per_episode!r}")
-        self.max_pool = bool(max_pool)
+        validation.choice("render_mode", render_mode, (None, "rgb_array"))
         self.render_mode = render_mode
 
         self.ale = ALEInterface()
@@ -106,7 +100,7 @@ class SaacAtariEnv(gym.Env[np.ndarray, int]):
         self._load(ale_seed)
         action_set = self.ale.getLegalActionSet() if full_action_space else self.ale.getMinimalActionSet()
         self._actions = list(action_set)
-        channels = 3 if self.color == "rgb" else 1
+        channels = _checks.channels(self.color)
         self._core = _core.AtariCore(
             self.ale,
             self._actions,

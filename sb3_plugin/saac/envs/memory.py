@@ -8,6 +8,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from saac import validation
+
 
 class CueRecall(gym.Env[np.ndarray, int]):
     """Cue recall: a cue in {0, .., n_cues - 1} is shown (one-hot) at the first step, then
@@ -22,10 +24,8 @@ class CueRecall(gym.Env[np.ndarray, int]):
     metadata = {"render_modes": []}
 
     def __init__(self, n_cues: int = 2, delay: int = 4) -> None:
-        if not isinstance(n_cues, int) or n_cues < 2:
-            raise ValueError(f"n_cues must be an int >= 2, got {n_cues!r}")
-        if not isinstance(delay, int) or delay < 0:
-            raise ValueError(f"delay must be an int >= 0, got {delay!r}")
+        validation.integer("n_cues", n_cues, low=2)
+        validation.integer("delay", delay, low=0)
         self.n_cues, self.delay = n_cues, delay
         self.observation_space = spaces.Box(0.0, 1.0, (n_cues + 1,), np.float32)
         self.action_space = spaces.Discrete(n_cues)

@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from saac import _core
+from saac import _core, validation
 from saac.envs import _checks
 
 
@@ -31,15 +31,14 @@ class StochasticFrameSkip(gym.Wrapper):
     def __init__(self, env: gym.Env, frame_skip: int | tuple[int, int] = (2, 4), max_pool: bool = False) -> None:
         super().__init__(env)
         low, high = _checks.frame_skip_bounds(frame_skip)
-        self._sampler = _core.SkipSampler(low, high, int(np.random.SeedSequence().generate_state(1)[0]))
-        self.max_pool = bool(max_pool)
+        self._sampler = _core.SkipSampler(low, high, _checks.seed_split(None)[0])
+        self.max_pool = validation.boolean("max_pool", max_pool)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
         inner_seed = None
         if seed is not None:
-            skip_seed, inner = np.random.SeedSequence(seed).generate_state(2)
-            self._sampler.reseed(int(skip_seed))
-            inner_seed = int(inner)
+            skip_seed, inner_seed = _checks.seed_split(seed)
+            self._sampler.reseed(skip_seed)
         return self.env.reset(seed=inner_seed, options=options)
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -62,7 +61,23 @@ class StochasticFrameSkip(gym.Wrapper):
         return obs, total, terminated, truncated, info
 
 
-class CropResize(gym.ObservationWrapper):
+class _NativeObservation(gym.ObservationWrapper):
+    """An observation wrapper over a native processor (``_native``) whose running statistics a
+    seeded reset clears, so one seed reproduces the whole stream."""
+
+    _native: Any
+    _input_dtype: type = np.float32
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        if seed is not None:
+            self._native.reset_stats()
+        return super().reset(seed=seed, options=options)
+
+    def observation(self, observation: np.ndarray) -> np.ndarray:
+        return self._native(np.asarray(observation, dtype=self._input_dtype))
+
+
+class CropResize(_NativeObservation):
     """Crop to the play region, area-average to ``size`` (``cv2.INTER_AREA``), scale to [0, 1]
     and normalise (paper section 5.1), in one native pass with the GIL released.
 
@@ -71,6 +86,8 @@ class CropResize(gym.ObservationWrapper):
     (``(x - mean) / std`` per channel, ``mean``/``std`` given) or ``"running"`` (EMA of the
     frame mean and std, weight ``alpha``, bias-corrected: ``(x - m) / (s + 1e-8)``).
     """
+
+    _input_dtype = np.uint8
 
     def __init__(
         self,
@@ -84,16 +101,13 @@ class CropResize(gym.ObservationWrapper):
         alpha: float = 0.9999,
     ) -> None:
         super().__init__(env)
-        space = env.observation_space
-        if not (isinstance(space, spaces.Box) and space.dtype == np.uint8 and len(space.shape) == 3 and space.shape[2] == 3):
-            raise ValueError(f"env.observation_space must be a Box of (H, W, 3) uint8 images, got {space}")
-        h, w = int(space.shape[0]), int(space.shape[1])
+        h, w = _checks.rgb_image_shape(env.observation_space)
         window = _checks.crop_window((0, h) if crop is None else crop, (h, w))
         self.size = _checks.size_pair(size)
         _checks.check_size_fits(self.size, window)
         self.color = _checks.color_mode(color)
         self.normalize = _checks.normalize_mode(normalize)
-        channels = 3 if self.color == "rgb" else 1
+        channels = _checks.channels(self.color)
         m = s = None
         if self.normalize == "fixed":
             if mean is None or std is None:
@@ -102,20 +116,12 @@ class CropResize(gym.ObservationWrapper):
             if self.color == "gray" and len(m) == 3:
                 m, s = _checks.gray_stats(m, s)
         self.crop = window
-        self._pre = _core.FramePreprocessor((h, w), window, self.size, self.color, self.normalize, m, s, float(alpha))
+        self._native = _core.FramePreprocessor((h, w), window, self.size, self.color, self.normalize, m, s, float(alpha))
         low, high = _checks.unit_bounds(self.normalize, m, s, channels, self.size)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
-        if seed is not None:
-            self._pre.reset_stats()
-        return super().reset(seed=seed, options=options)
 
-    def observation(self, observation: np.ndarray) -> np.ndarray:
-        return self._pre(np.asarray(observation, dtype=np.uint8))
-
-
-class ObservationNormalizer(gym.ObservationWrapper):
+class ObservationNormalizer(_NativeObservation):
     """The paper code's observation normaliser alone (section 5.1), for channel-first float
     observations already in [0, 1]: ``fixed`` per-channel ``(x - mean) / std``, or ``running``
     EMA statistics (weight ``alpha``, bias-corrected by ``1 - alpha^n``): ``(x - m) / (s + 1e-8)``.
@@ -125,32 +131,23 @@ class ObservationNormalizer(gym.ObservationWrapper):
         self,
         env: gym.Env,
         normalize: str = "running",
+        *,
+        alpha: float = 0.9999,
         mean: tuple[float, ...] | None = None,
         std: tuple[float, ...] | None = None,
-        alpha: float = 0.9999,
     ) -> None:
         super().__init__(env)
-        space = env.observation_space
-        if not (isinstance(space, spaces.Box) and space.dtype == np.float32 and len(space.shape) >= 1):
-            raise ValueError(f"env.observation_space must be a channel-first float32 Box, got {space}")
+        space = _checks.channel_first_float(env.observation_space)
         self.normalize = _checks.normalize_mode(normalize)
         channels = int(space.shape[0])
         if self.normalize == "fixed" and (mean is None or std is None):
             raise ValueError("mean and std must be given with normalize='fixed' (allowed: one value per channel)")
-        self._norm = _core.Normalizer(self.normalize, channels, None if mean is None else list(mean), None if std is None else list(std), float(alpha))
+        self._native = _core.Normalizer(self.normalize, channels, None if mean is None else list(mean), None if std is None else list(std), float(alpha))
         if len(space.shape) == 3:
             low, high = _checks.unit_bounds(self.normalize, mean, std, channels, space.shape[1:])
             self.observation_space = spaces.Box(low, high, dtype=np.float32)
         else:
             self.observation_space = spaces.Box(-np.inf, np.inf, space.shape, np.float32)
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
-        if seed is not None:
-            self._norm.reset_stats()
-        return super().reset(seed=seed, options=options)
-
-    def observation(self, observation: np.ndarray) -> np.ndarray:
-        return self._norm(np.asarray(observation, dtype=np.float32))
 
 
 class DiscretizeActions(gym.ActionWrapper):

@@ -7,15 +7,15 @@ import re
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
 import torch
 from gymnasium import spaces
 
-from saac.policies.feedforward import StochasticActPolicy
-from saac.policies.recurrent import RecurrentState, RecurrentStochasticPolicy
+from saac import validation
+from saac.eval.inference import SamplingPolicy, mean_weights, sampled_values
 
 
 @dataclass(frozen=True)
@@ -44,11 +44,26 @@ def parse_scheme(name: str) -> Scheme:
     raise ValueError(f"inference scheme must be 'map', 'sample' or 'vote<N>' with N >= 2 (e.g. 'vote5'), got {name!r}")
 
 
-def _policy(model: Any) -> StochasticActPolicy | RecurrentStochasticPolicy:
+class _Selectable(SamplingPolicy, Protocol):
+    """A saac policy whose ``predict(deterministic=True)`` follows ``inference`` / ``n_votes``."""
+
+    inference: str
+    n_votes: int
+
+
+@runtime_checkable
+class RecurrentSamplingPolicy(SamplingPolicy, Protocol):
+    """A sampling policy with a recurrent state (``initial_state(n)``), predicted as
+    sb3-contrib's RecurrentPPO: ``predict(obs, state, episode_start, deterministic)``."""
+
+    def initial_state(self, n_envs: int) -> Any: ...
+
+
+def _policy(model: Any) -> _Selectable:
     policy = getattr(model, "policy", model)
-    if not isinstance(policy, (StochasticActPolicy, RecurrentStochasticPolicy)):
+    if not isinstance(policy, SamplingPolicy):
         raise TypeError(f"needs a saac policy (StochasticActPolicy or RecurrentStochasticPolicy), got {type(policy).__name__}")
-    return policy
+    return policy  # type: ignore[return-value]
 
 
 @contextmanager
@@ -73,8 +88,7 @@ def play(model: Any, env: gym.Env, seed: int, n_episodes: int = 1, scheme: Schem
     continue its stream, so the same seed always plays the same episodes for the same policy.
     NoisyNet models act with their mean weights (the NoisyNet protocol). ``max_steps`` cuts
     an episode (its return so far counts)."""
-    if isinstance(n_episodes, bool) or not isinstance(n_episodes, int) or n_episodes < 1:
-        raise ValueError(f"n_episodes must be an int >= 1, got {n_episodes!r}")
+    validation.integer("n_episodes", n_episodes, low=1)
     returns = []
     with inference_scheme(model, scheme):
         for ep in range(n_episodes):
@@ -116,47 +130,36 @@ def probe(model: Any, env: gym.Env, seed: int, n_samples: int = 5, max_steps: in
     """Plays one episode from ``seed`` greedily under ``scheme`` (mean weights for NoisyNet) and
     draws ``n_samples`` activations at each of its first ``max_steps`` steps. ``keep_obs(t)``
     says which observations to keep (default: all), so long image episodes stay small."""
-    if isinstance(n_samples, bool) or not isinstance(n_samples, int) or n_samples < 2:
-        raise ValueError(f"n_samples must be an int >= 2 (a variance needs two samples), got {n_samples!r}")
+    validation.integer("n_samples (a variance needs two samples)", n_samples, low=2)
     policy = _policy(model)
-    policy.set_training_mode(False)
+    policy.set_training_mode(False)  # type: ignore[attr-defined]
+    recurrent = isinstance(policy, RecurrentSamplingPolicy)
     discrete = isinstance(env.action_space, spaces.Discrete)
     values, votes, actions, rewards, observations = [], [], [], [], []
-    noisy = policy.noisy_layers() if hasattr(policy, "noisy_layers") else []
-    for m in noisy:
-        m.noise_enabled = False
-    try:
-        with inference_scheme(model, scheme), torch.no_grad():
-            obs, _ = env.reset(seed=seed)
-            state = policy.initial_state(1) if isinstance(policy, RecurrentStochasticPolicy) else None
-            start = torch.ones(1)
-            for _ in range(max_steps):
-                obs_t, _ = policy.obs_to_tensor(obs)
-                if isinstance(policy, RecurrentStochasticPolicy):
-                    assert isinstance(state, RecurrentState)
-                    rec = policy.recur(policy.features(obs_t), state, start)
-                    latents = policy.head_step(rec, n_samples=n_samples).latent
-                    action, state = policy._decide(rec, True)
-                else:
-                    latents = policy._latent(obs_t, n_samples=n_samples)
-                    action = policy._predict(obs_t, deterministic=True)
-                start = torch.zeros(1)
-                values.append(policy.value_net(latents).reshape(n_samples).cpu().numpy())
-                if discrete:
-                    votes.append(policy.action_net(latents).reshape(n_samples, -1).argmax(-1).cpu().numpy())
-                act = action.cpu().numpy().reshape(env.action_space.shape or ())
-                if isinstance(env.action_space, spaces.Box):
-                    act = np.clip(act, env.action_space.low, env.action_space.high)
-                if keep_obs is None or keep_obs(len(actions)):
-                    observations.append(np.asarray(obs))
-                obs, reward, terminated, truncated, _ = env.step(_env_action(act, env.action_space))
-                actions.append(act)
-                rewards.append(float(reward))
-                if terminated or truncated:
-                    break
-    finally:
-        for m in noisy:
-            m.noise_enabled = True
+    with inference_scheme(model, scheme), mean_weights(policy), torch.no_grad():  # type: ignore[arg-type]
+        obs, _ = env.reset(seed=seed)
+        state: Any = None
+        start = np.ones(1, dtype=bool)
+        for _ in range(max_steps):
+            obs_t, _ = policy.obs_to_tensor(obs)  # type: ignore[attr-defined]
+            if recurrent:
+                latents = policy.sample_latents(obs_t, n_samples, state, start)
+                action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)  # type: ignore[attr-defined]
+            else:
+                latents = policy.sample_latents(obs_t, n_samples)
+                action, _ = policy.predict(obs, deterministic=True)  # type: ignore[attr-defined]
+            start = np.zeros(1, dtype=bool)
+            values.append(sampled_values(policy, latents).reshape(n_samples).cpu().numpy())
+            if discrete:
+                votes.append(policy.action_net(latents).reshape(n_samples, -1).argmax(-1).cpu().numpy())
+            act = np.asarray(action).reshape(env.action_space.shape or ())
+            if keep_obs is None or keep_obs(len(actions)):
+                observations.append(np.asarray(obs))
+            obs, reward, terminated, truncated, _ = env.step(_env_action(act, env.action_space))
+            actions.append(act)
+            rewards.append(float(reward))
+            if terminated or truncated:
+                break
     return Probe(
         np.asarray(values, np.float64), np.asarray(votes, np.int64) if discrete else None,
         np.asarray(actions), np.asarray(rewards, np.float64), np.asarray(observations),

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from saac import validation
+
 
 @dataclass(frozen=True)
 class SeedPlan:
@@ -20,10 +22,9 @@ class SeedPlan:
     n_test: int = 10
 
     def __post_init__(self) -> None:
-        for name in ("base", "n_envs", "n_test"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < (0 if name == "base" else 1):
-                raise ValueError(f"{name} must be an int >= {0 if name == 'base' else 1}, got {v!r}")
+        validation.integer("base", self.base, low=0)
+        validation.integer("n_envs", self.n_envs, low=1)
+        validation.integer("n_test", self.n_test, low=1)
 
     @property
     def block(self) -> int:
@@ -38,8 +39,7 @@ class SeedPlan:
         return [self.base + 1 + i for i in range(self.n_test)]
 
     def train_seed(self, run: int) -> int:
-        if isinstance(run, bool) or not isinstance(run, int) or run < 0:
-            raise ValueError(f"run must be an int >= 0, got {run!r}")
+        validation.integer("run", run, low=0)
         return self.base + self.block * (run + 1)
 
     def training(self, run: int) -> list[int]:

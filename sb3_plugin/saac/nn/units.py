@@ -7,7 +7,7 @@ import math
 import torch
 from torch import nn
 
-from saac import _core
+from saac import _core, validation
 
 STOCHASTIC_MODES = ("half", "full", "none")
 ACTIVATIONS = ("leaky_relu", "relu", "tanh", "identity", "crelu")
@@ -19,19 +19,9 @@ def sigma_from(sigma: float | None = None, neg_log_var: float | None = None) -> 
     if sigma is not None and neg_log_var is not None:
         raise ValueError("give sigma or neg_log_var, not both")
     if sigma is None:
-        s = 6.0 if neg_log_var is None else neg_log_var
-        if not isinstance(s, (int, float)) or not math.isfinite(s):
-            raise ValueError(f"neg_log_var must be a finite number, got {neg_log_var!r}")
-        sigma = math.exp(-float(s) / 2.0)
-    if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not (math.isfinite(sigma) and sigma > 0):
-        raise ValueError(f"sigma must be a finite number > 0, got {sigma!r}")
-    return float(sigma)
-
-
-def _check_choice(name: str, value: object, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
-    return str(value)
+        s = 6.0 if neg_log_var is None else validation.number("neg_log_var", neg_log_var)
+        return math.exp(-s / 2.0)
+    return validation.number("sigma", sigma, low=0.0, low_open=True)
 
 
 def _glorot(layer: nn.Linear) -> nn.Linear:
@@ -65,10 +55,9 @@ class StochasticActivation(nn.Module):
         activation: str = "leaky_relu",
     ) -> None:
         super().__init__()
-        if not isinstance(out_features, int) or out_features < 2:
-            raise ValueError(f"out_features must be an int >= 2, got {out_features!r}")
-        self.stochastic = _check_choice("stochastic", stochastic, STOCHASTIC_MODES)
-        self.activation = _check_choice("activation", activation, ACTIVATIONS)
+        validation.integer("out_features", out_features, low=2)
+        self.stochastic = validation.choice("stochastic", stochastic, STOCHASTIC_MODES)
+        self.activation = validation.choice("activation", activation, ACTIVATIONS)
         self.sigma = sigma_from(sigma, neg_log_var)
         self.z_features = out_features // 2
         self.x_features = out_features - self.z_features
@@ -103,8 +92,7 @@ class StochasticActivation(nn.Module):
         n_samples: int | None = None,
         deterministic: bool = False,
     ) -> torch.Tensor:
-        if n_samples is not None and (isinstance(n_samples, bool) or not isinstance(n_samples, int) or n_samples < 1):
-            raise ValueError(f"n_samples must be an int >= 1, got {n_samples!r}")
+        validation.optional_integer("n_samples", n_samples, low=1)
         mode = self.stochastic
         if deterministic or not self.noise_enabled:
             mode, eps = "none", None
@@ -140,12 +128,11 @@ class HierarchicalPriorActivation(nn.Module):
         activation: str = "leaky_relu",
     ) -> None:
         super().__init__()
-        if not isinstance(out_features, int) or out_features < 2:
-            raise ValueError(f"out_features must be an int >= 2, got {out_features!r}")
+        validation.integer("out_features", out_features, low=2)
         lo, hi = logvar_range
         if not lo < hi:
             raise ValueError(f"logvar_range must be (low, high) with low < high, got {logvar_range!r}")
-        self.activation = _check_choice("activation", activation, ACTIVATIONS)
+        self.activation = validation.choice("activation", activation, ACTIVATIONS)
         self.prior_logvar = 2.0 * math.log(sigma_from(sigma, neg_log_var))
         self.logvar_range = (float(lo), float(hi))
         self.crelu_prior = bool(crelu_prior)
@@ -165,9 +152,10 @@ class HierarchicalPriorActivation(nn.Module):
         if deterministic or not self.noise_enabled:
             eps = torch.zeros(h.shape[:-1] + (self.z_features,), dtype=h.dtype, device=h.device)
         out, z, kl, used = _core.hierarchical_prior(
-            h, self.x.weight, self.x.bias, self.mu.weight, self.mu.bias, self.logvar.weight, self.logvar.bias,
-            z_prev, self.prior.weight, self.prior.bias, self.prior_logvar, self.logvar_range, self.crelu_prior,
-            self.activation, eps,
+            h,
+            (self.x.weight, self.x.bias, self.mu.weight, self.mu.bias,
+             self.logvar.weight, self.logvar.bias, self.prior.weight, self.prior.bias),
+            z_prev, self.prior_logvar, self.logvar_range, self.crelu_prior, self.activation, eps,
         )  # fmt: skip
         self.last_eps = used
         return out, z, kl
@@ -231,9 +219,9 @@ class BernoulliDropout(nn.Module):
 
     def __init__(self, p: float = 0.1) -> None:
         super().__init__()
-        if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0 <= p < 1:
+        self.p = validation.number("p", p, low=0.0)
+        if not self.p < 1:
             raise ValueError(f"p must be a probability in [0, 1), got {p!r}")
-        self.p = float(p)
         self.noise_enabled = True
         self.last_mask: torch.Tensor | None = None
 

@@ -1,15 +1,15 @@
-"""SB3 policies: feed-forward actor-critic with stochastic activations, NoisyNet heads."""
+"""SB3 policies: feed-forward actor-critic with stochastic activations, NoisyNet heads, and the
+A3C-LSTM family; each family's name aliases sit beside it (``POLICY_ALIASES``)."""
 
 from saac.policies.feedforward import (
-    INFERENCE_MODES,
+    POLICY_ALIASES,
     FullyStochasticActPolicy,
     NoisyNetPolicy,
     StochasticActPolicy,
     StochasticLatent,
-    value_variance,
 )
 from saac.policies.recurrent import (
-    POLICIES as RECURRENT_POLICIES,
+    POLICY_ALIASES as RECURRENT_POLICY_ALIASES,
     VARIANTS,
     A3CLSTMPolicy,
     FSA3CPolicy,
@@ -19,10 +19,29 @@ from saac.policies.recurrent import (
     RecurrentStochasticPolicy,
     SA3CPolicy,
 )
+from saac.policies.ddpg import (
+    DDPG_POLICY_ALIASES,
+    DDPG_VARIANTS,
+    TD3_POLICY_ALIASES,
+    TD3_VARIANTS,
+    DeterministicActorPolicy,
+    ParamNoisePolicy,
+    StochasticActor,
+    StochasticActorPolicy,
+)
 from saac.policies.trunks import PaperConvTrunk
 
 __all__ = [
-    "RECURRENT_POLICIES",
+    "DDPG_POLICY_ALIASES",
+    "DDPG_VARIANTS",
+    "TD3_POLICY_ALIASES",
+    "TD3_VARIANTS",
+    "DeterministicActorPolicy",
+    "ParamNoisePolicy",
+    "StochasticActor",
+    "StochasticActorPolicy",
+    "POLICY_ALIASES",
+    "RECURRENT_POLICY_ALIASES",
     "VARIANTS",
     "A3CLSTMPolicy",
     "FSA3CPolicy",
@@ -31,11 +50,9 @@ __all__ = [
     "RecurrentState",
     "RecurrentStochasticPolicy",
     "SA3CPolicy",
-    "INFERENCE_MODES",
     "FullyStochasticActPolicy",
     "NoisyNetPolicy",
     "PaperConvTrunk",
     "StochasticActPolicy",
     "StochasticLatent",
-    "value_variance",
 ]

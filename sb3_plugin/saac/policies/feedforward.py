@@ -12,34 +12,21 @@ import weakref
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 import torch
 from gymnasium import spaces
-from stable_baselines3.common.distributions import CategoricalDistribution, DiagGaussianDistribution, Distribution
+from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.torch_layers import FlattenExtractor, NatureCNN
 from torch import nn
 
+from saac import validation
+from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, HierarchicalPriorActivation, NoisyLinear, StochasticActivation, sigma_from
+from saac.noise_replay import with_auxiliary_loss
 from saac.policies.trunks import PAPER_FRAME_SHAPE, PaperConvTrunk
 
-INFERENCE_MODES = ("map", "sample", "vote")
 POLICY_STOCHASTIC = (*STOCHASTIC_MODES, "hp")
-
-
-class _WithAuxGrad(torch.autograd.Function):
-    """Identity on ``values`` whose backward also sends gradient 1 into the scalar ``aux``: the
-    value loss reads ``values`` once, so ``loss.backward()`` adds ``d aux`` exactly once, before
-    SB3 clips the gradient, without a copy of SB3's ``train()``."""
-
-    @staticmethod
-    def forward(ctx: Any, values: torch.Tensor, aux: torch.Tensor) -> torch.Tensor:
-        return values.clone()
-
-    @staticmethod
-    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return grad, torch.ones((), dtype=grad.dtype, device=grad.device)
 
 
 class StochasticLatent(nn.Module):
@@ -149,20 +136,14 @@ class StochasticActPolicy(ActorCriticPolicy):
         features_extractor_class: type | None = None,
         **kwargs: Any,
     ) -> None:
-        if stochastic not in POLICY_STOCHASTIC:
-            raise ValueError(f"stochastic must be one of {POLICY_STOCHASTIC}, got {stochastic!r}")
-        if isinstance(kl_coef, bool) or not isinstance(kl_coef, (int, float)) or not kl_coef >= 0:
-            raise ValueError(f"kl_coef must be a number >= 0, got {kl_coef!r}")
-        if inference not in INFERENCE_MODES:
-            raise ValueError(f"inference must be one of {INFERENCE_MODES}, got {inference!r}")
-        if isinstance(n_votes, bool) or not isinstance(n_votes, int) or n_votes < 1:
-            raise ValueError(f"n_votes must be an int >= 1, got {n_votes!r}")
-        if activation not in ACTIVATIONS:
-            raise ValueError(f"activation must be one of {ACTIVATIONS}, got {activation!r}")
-        if isinstance(latent_dim, bool) or not isinstance(latent_dim, int) or latent_dim < 2:
-            raise ValueError(f"latent_dim must be an int >= 2, got {latent_dim!r}")
-        if net_arch is not None and (not isinstance(net_arch, (list, tuple)) or not all(isinstance(u, int) for u in net_arch)):
-            raise ValueError(f"net_arch must be a list of layer widths shared by both heads, got {net_arch!r}")
+        validation.choice("stochastic", stochastic, POLICY_STOCHASTIC)
+        validation.number("kl_coef", kl_coef, low=0.0)
+        validation.choice("inference", inference, INFERENCE_MODES)
+        validation.integer("n_votes", n_votes, low=1)
+        validation.choice("activation", activation, ACTIVATIONS)
+        validation.integer("latent_dim", latent_dim, low=2)
+        if net_arch is not None:
+            net_arch = validation.int_list("net_arch (hidden widths shared by both heads)", net_arch)
         sigma_from(sigma, neg_log_var)  # validate early, naming the parameter
         if kwargs.get("share_features_extractor") is False:
             raise ValueError("share_features_extractor must be True: both heads read one stochastic layer")
@@ -265,7 +246,7 @@ class StochasticActPolicy(ActorCriticPolicy):
         if kl is not None and self.kl_coef > 0:
             aux = self.kl_coef * kl.mean()
             self.last_aux_loss = aux.detach()
-            values = _WithAuxGrad.apply(values, aux)
+            values = with_auxiliary_loss(values, aux)
         return values, distribution.log_prob(actions), distribution.entropy()
 
     def get_distribution(self, obs: torch.Tensor) -> Distribution:
@@ -274,28 +255,19 @@ class StochasticActPolicy(ActorCriticPolicy):
     def predict_values(self, obs: torch.Tensor) -> torch.Tensor:
         return self.value_net(self._shared_latent(obs))
 
+    def sample_latents(self, obs: torch.Tensor, n_samples: int) -> torch.Tensor:
+        """``n_samples`` activations ``act(cat[x, z])`` per observation, ``(n, B, latent)``, the
+        features extractor and trunk computed once (the input of MAP / vote / value variance)."""
+        validation.integer("n_samples", n_samples, low=1)
+        return self._latent(obs, n_samples=n_samples)
+
     def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
         if not deterministic:
             return self._get_action_dist_from_latent(self._latent(observation)).get_actions(deterministic=False)
-        if self.inference == "map":
-            return self._get_action_dist_from_latent(self._latent(observation, deterministic=True)).get_actions(True)
-        if self.inference == "sample":
-            return self._get_action_dist_from_latent(self._latent(observation)).get_actions(True)
-        return self.vote(observation, self.n_votes)
-
-    def vote(self, observation: torch.Tensor, n_votes: int) -> torch.Tensor:
-        """Majority action over ``n_votes`` sampled activations (trunk computed once); ties go
-        to the highest mean probability. Box spaces: the mean of the sampled mean actions."""
-        latents = self._latent(observation, n_samples=n_votes)  # (n, B, D)
-        out = self.action_net(latents)
-        if isinstance(self.action_dist, CategoricalDistribution):
-            n_actions = out.shape[-1]
-            votes = torch.nn.functional.one_hot(out.argmax(-1), n_actions).sum(0).to(out.dtype)
-            mean_prob = torch.softmax(out, -1).mean(0)
-            return (votes + 0.5 * mean_prob).argmax(-1)
-        if isinstance(self.action_dist, DiagGaussianDistribution):
-            return out.mean(0)
-        raise ValueError(f"inference='vote' supports Discrete and Box action spaces, not {self.action_space}")
+        if self.inference == "vote":
+            return vote(self.action_net(self.sample_latents(observation, self.n_votes)), self.action_dist)
+        latent = self._latent(observation, deterministic=self.inference == "map")
+        return self._get_action_dist_from_latent(latent).get_actions(deterministic=True)
 
 
 class FullyStochasticActPolicy(StochasticActPolicy):
@@ -337,7 +309,8 @@ class NoisyNetPolicy(NoisePerUpdate, StochasticActPolicy):
 
     def __init__(self, *args: Any, factorised: bool = False, sigma0: float | None = None, **kwargs: Any) -> None:
         kwargs["stochastic"] = "none"
-        self.factorised, self.sigma0 = bool(factorised), sigma0
+        self.factorised = validation.boolean("factorised", factorised)
+        self.sigma0 = None if sigma0 is None else validation.number("sigma0", sigma0, low=0.0, low_open=True)
         super().__init__(*args, **kwargs)
 
     def _build(self, lr_schedule: Any) -> None:
@@ -356,26 +329,13 @@ class NoisyNetPolicy(NoisePerUpdate, StochasticActPolicy):
     def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
         if not deterministic:
             return super()._predict(observation, False)
-        layers = self.noisy_layers()
-        for m in layers:
-            m.noise_enabled = False
-        try:
+        with mean_weights(self):
             return self._get_action_dist_from_latent(self._latent(observation, deterministic=True)).get_actions(True)
-        finally:
-            for m in layers:
-                m.noise_enabled = True
 
 
-def value_variance(model: Any, obs: np.ndarray, n: int = 5) -> np.ndarray:
-    """Sample variance of V(s) over ``n`` activation samples per observation (section 5.4's
-    uncertainty signal); the trunk is computed once. Returns one value per observation."""
-    policy = model.policy if hasattr(model, "policy") else model
-    if not isinstance(policy, StochasticActPolicy):
-        raise TypeError(f"value_variance needs a StochasticActPolicy, got {type(policy).__name__}")
-    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
-        raise ValueError(f"n must be an int >= 2 (a variance needs two samples), got {n!r}")
-    obs_t, vectorized = policy.obs_to_tensor(obs)
-    with torch.no_grad():
-        values = policy.value_net(policy._latent(obs_t, n_samples=n)).squeeze(-1)  # (n, B)
-        var = values.var(dim=0, unbiased=True).cpu().numpy()
-    return var if vectorized else var[0]
+POLICY_ALIASES: dict[str, type[StochasticActPolicy]] = {
+    "StochasticActPolicy": StochasticActPolicy,
+    "FullyStochasticActPolicy": FullyStochasticActPolicy,
+    "NoisyNetPolicy": NoisyNetPolicy,
+}
+"""The names ``saac.A2C`` / ``saac.PPO`` accept besides SB3's (as SB3's ``policies.py`` aliases)."""

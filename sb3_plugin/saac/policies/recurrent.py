@@ -8,6 +8,7 @@ the recurrent state), ``NN-A3C`` (NoisyNet policy and value heads).
 
 from __future__ import annotations
 
+import contextlib
 from typing import Any, NamedTuple
 
 import gymnasium as gym
@@ -19,8 +20,11 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
+from saac import validation
+from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import HierarchicalPriorActivation, NoisyLinear, StochasticActivation
-from saac.policies.feedforward import INFERENCE_MODES, NoisePerUpdate, default_extractor
+from saac.paper import PAPER_A3C
+from saac.policies.feedforward import NoisePerUpdate, default_extractor
 
 VARIANTS = ("A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C")
 
@@ -83,12 +87,12 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         action_space: gym.Space,
         lr_schedule: Any,
         variant: str = "SA3C",
-        lstm_hidden_size: int = 512,
-        head_dim: int = 1024,
+        lstm_hidden_size: int = PAPER_A3C.lstm_hidden_size,
+        head_dim: int = PAPER_A3C.head_dim,
         sigma: float | None = None,
         neg_log_var: float | None = None,
         crelu: bool = False,
-        kl_coef: float = 1e-5,
+        kl_coef: float = PAPER_A3C.kl_coef,
         inference: str = "map",
         n_votes: int = 5,
         net_arch: list[int] | None = None,
@@ -102,17 +106,16 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         optimizer_kwargs: dict[str, Any] | None = None,
         use_sde: bool = False,
     ) -> None:
-        if variant not in VARIANTS:
-            raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
-        if inference not in INFERENCE_MODES:
-            raise ValueError(f"inference must be one of {INFERENCE_MODES}, got {inference!r}")
-        if isinstance(n_votes, bool) or not isinstance(n_votes, int) or n_votes < 1:
-            raise ValueError(f"n_votes must be an int >= 1, got {n_votes!r}")
-        for name, v in (("lstm_hidden_size", lstm_hidden_size), ("head_dim", head_dim)):
-            if isinstance(v, bool) or not isinstance(v, int) or v < 2:
-                raise ValueError(f"{name} must be an int >= 2, got {v!r}")
-        if not isinstance(kl_coef, (int, float)) or kl_coef < 0:
-            raise ValueError(f"kl_coef must be a number >= 0, got {kl_coef!r}")
+        validation.choice("variant", variant, VARIANTS)
+        validation.choice("inference", inference, INFERENCE_MODES)
+        validation.integer("n_votes", n_votes, low=1)
+        validation.integer("lstm_hidden_size", lstm_hidden_size, low=2)
+        validation.integer("head_dim", head_dim, low=2)
+        validation.number("kl_coef", kl_coef, low=0.0)
+        crelu = validation.boolean("crelu", crelu)
+        factorised = validation.boolean("factorised", factorised)
+        if net_arch is not None:
+            net_arch = validation.int_list("net_arch", net_arch)
         if use_sde:
             raise ValueError("use_sde must be False: the recurrent family explores through its activations")
         if features_extractor_class is None:
@@ -120,7 +123,7 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
             features_extractor_kwargs = features_extractor_kwargs or defaults
         super().__init__(
             observation_space, action_space, features_extractor_class, features_extractor_kwargs,
-            optimizer_class=optimizer_class, optimizer_kwargs=optimizer_kwargs or {"eps": 1e-3},
+            optimizer_class=optimizer_class, optimizer_kwargs=optimizer_kwargs or {"eps": PAPER_A3C.adam_eps},
             normalize_images=normalize_images,
         )  # fmt: skip
         self.variant, self.lstm_hidden_size, self.head_dim = variant, lstm_hidden_size, head_dim
@@ -254,17 +257,41 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
     def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
         raise NotImplementedError("use predict(obs, state, episode_start, deterministic)")
 
+    def _state_in(self, state: RecurrentState | tuple[np.ndarray, ...] | None, n: int) -> RecurrentState:
+        if state is None:
+            return self.initial_state(n)
+        return RecurrentState(*(torch.as_tensor(s, dtype=torch.float32, device=self.device) for s in state))
+
+    def _starts_in(self, episode_start: np.ndarray | torch.Tensor | None, n: int) -> torch.Tensor:
+        if episode_start is None:
+            return torch.zeros(n, device=self.device)
+        return torch.as_tensor(np.asarray(episode_start, dtype=np.float32).reshape(n), device=self.device)
+
+    def sample_latents(
+        self,
+        obs: torch.Tensor,
+        n_samples: int,
+        state: RecurrentState | tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """``n_samples`` head activations ``act(cat[x, z])`` per observation, ``(n, B, head_dim)``,
+        after one LSTM step from ``state`` (as ``predict`` takes it; zeros if None) with
+        ``episode_start`` zeroing it per env; trunk and LSTM run once. The state is not advanced
+        (``predict`` does that)."""
+        validation.integer("n_samples", n_samples, low=1)
+        n = obs.shape[0]
+        rec = self.recur(self.features(obs), self._state_in(state, n), self._starts_in(episode_start, n))
+        return self.head_step(rec, n_samples=n_samples).latent
+
     def _decide(self, rec: RecurrentState, deterministic: bool) -> tuple[torch.Tensor, RecurrentState]:
+        """The action after the LSTM step ``rec`` and the state that continues the recurrence."""
         if not deterministic:
             out = self.head_step(rec)
             return self.distribution(out.latent).get_actions(False), out.state
         if self.inference == "vote":
+            votes = self.action_net(self.head_step(rec, n_samples=self.n_votes).latent)  # as sample_latents draws them
             out = self.head_step(rec)  # the sample that continues the recurrence (HPA3C)
-            votes = self.action_net(self.head_step(rec, n_samples=self.n_votes).latent)
-            if isinstance(self.action_dist, CategoricalDistribution):
-                counts = nn.functional.one_hot(votes.argmax(-1), votes.shape[-1]).sum(0).to(votes.dtype)
-                return (counts + 0.5 * torch.softmax(votes, -1).mean(0)).argmax(-1), out.state
-            return votes.mean(0), out.state
+            return vote(votes, self.action_dist), out.state
         out = self.head_step(rec, deterministic=self.inference == "map")
         return self.distribution(out.latent).get_actions(True), out.state
 
@@ -281,18 +308,10 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         self.set_training_mode(False)
         obs_t, vectorized = self.obs_to_tensor(observation)
         n = obs_t.shape[0]
-        rec_state = self.initial_state(n) if state is None else RecurrentState(*(torch.as_tensor(s, device=self.device) for s in state))
-        starts = torch.zeros(n, device=self.device) if episode_start is None else torch.as_tensor(np.asarray(episode_start, dtype=np.float32).reshape(n), device=self.device)
-        layers = self.noisy_layers() if deterministic else []
-        for m in layers:
-            m.noise_enabled = False
-        try:
-            with torch.no_grad():
-                rec = self.recur(self.features(obs_t), rec_state, starts)
-                actions, new_state = self._decide(rec, deterministic)
-        finally:
-            for m in layers:
-                m.noise_enabled = True
+        rec_state, starts = self._state_in(state, n), self._starts_in(episode_start, n)
+        with torch.no_grad(), mean_weights(self) if deterministic else contextlib.nullcontext():
+            rec = self.recur(self.features(obs_t), rec_state, starts)
+            actions, new_state = self._decide(rec, deterministic)
         acts = actions.cpu().numpy()
         if isinstance(self.action_space, spaces.Box):
             acts = np.clip(acts.reshape((-1, *self.action_space.shape)), self.action_space.low, self.action_space.high)
@@ -318,10 +337,11 @@ FSA3CPolicy = _variant("FSA3C", "FSA3C: both channels of the head layer carry fi
 HPA3CPolicy = _variant("HPA3C", "HPA3C: learned variance, KL to the prior N(f_p(z_{t-1}), sigma^2), weight psi.")
 NNA3CPolicy = _variant("NN-A3C", "NoisyNet-A3C: NoisyLinear policy and value heads, noise resampled once per update.")
 
-POLICIES: dict[str, type[RecurrentStochasticPolicy]] = {
+POLICY_ALIASES: dict[str, type[RecurrentStochasticPolicy]] = {
     "A3C-LSTM": A3CLSTMPolicy,
     "SA3C": SA3CPolicy,
     "FSA3C": FSA3CPolicy,
     "HPA3C": HPA3CPolicy,
     "NN-A3C": NNA3CPolicy,
 }
+"""The variant names ``saac.RecurrentA2C`` accepts as its ``policy``."""

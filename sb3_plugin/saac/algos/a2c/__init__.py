@@ -1,32 +1,5 @@
-"""``saac.A2C``: SB3's A2C with the rollout's activation noise replayed in the update."""
+"""``saac.A2C``: SB3's A2C with noise replay."""
 
-from __future__ import annotations
-
-from typing import Any, ClassVar
-
-from stable_baselines3 import A2C as SB3A2C
-from stable_baselines3.common.policies import BasePolicy
-
-from saac.algos.mixin import POLICY_ALIASES, NoiseReplayMixin
-
-
-class A2C(NoiseReplayMixin, SB3A2C):
-    """Advantage actor-critic (SB3's A2C, synchronous A3C) for stochastic activation policies.
-
-    Same arguments as ``stable_baselines3.A2C`` and every SB3 policy works. What differs: the
-    noise sampled while acting is stored with each transition (``NoiseRolloutBuffer``) and
-    replayed in ``train()``, so the recomputed log-probability is that of the action taken and
-    the value is that of the same activation. With plain SB3's A2C a stochastic policy samples
-    fresh noise in the update instead (it still learns; the gradient is noisier).
-
-    Policy aliases: ``"StochasticActPolicy"``, ``"FullyStochasticActPolicy"``, ``"NoisyNetPolicy"``
-    next to SB3's ``"MlpPolicy"``, ``"CnnPolicy"``, ``"MultiInputPolicy"``.
-    """
-
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {**SB3A2C.policy_aliases, **POLICY_ALIASES}
-
-    def __init__(self, policy: Any, env: Any, *args: Any, rollout_buffer_class: type | None = None, **kwargs: Any) -> None:
-        super().__init__(policy, env, *args, rollout_buffer_class=self._buffer_class(rollout_buffer_class), **kwargs)
-
+from saac.algos.a2c.a2c import A2C
 
 __all__ = ["A2C"]

@@ -1,28 +1,5 @@
-"""``saac.PPO``: SB3's PPO with the rollout's activation noise replayed in every epoch."""
+"""``saac.PPO``: SB3's PPO with noise replay."""
 
-from __future__ import annotations
-
-from typing import Any, ClassVar
-
-from stable_baselines3 import PPO as SB3PPO
-from stable_baselines3.common.policies import BasePolicy
-
-from saac.algos.mixin import POLICY_ALIASES, NoiseReplayMixin
-
-
-class PPO(NoiseReplayMixin, SB3PPO):
-    """Proximal policy optimisation (SB3's PPO) for stochastic activation policies.
-
-    Same arguments as ``stable_baselines3.PPO``. The noise behind each stored action is
-    replayed in every epoch, so the first epoch's probability ratio is 1 (the clipped
-    objective then measures the change of the policy, not of the noise). NoisyNet noise is
-    fixed for the whole update.
-    """
-
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {**SB3PPO.policy_aliases, **POLICY_ALIASES}
-
-    def __init__(self, policy: Any, env: Any, *args: Any, rollout_buffer_class: type | None = None, **kwargs: Any) -> None:
-        super().__init__(policy, env, *args, rollout_buffer_class=self._buffer_class(rollout_buffer_class), **kwargs)
-
+from saac.algos.ppo.ppo import PPO
 
 __all__ = ["PPO"]

@@ -1,309 +1,9 @@
-//! The paper's input pipeline (section 5.1): crop to the play region, area-average down to
-//! 80x80, scale to [0, 1], normalise, write float32 CHW. One fused, row-wise pass.
+//! The fused crop + area resize + normalise kernel ([`Preprocessor`]).
 
+use super::area::Taps;
+use super::lanes::{fma4, max4, max_lanes, pack_rgb, rgb_px, sum_cells, Px};
+use super::{luma, Color, Normalizer, Palette};
 use crate::error::{CoreError, Result};
-
-/// RGB (3 channels, the paper's code) or grayscale (1 channel, OpenCV's luma weights).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Color {
-    Rgb,
-    Gray,
-}
-
-impl Color {
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "rgb" => Ok(Color::Rgb),
-            "gray" | "grey" | "grayscale" => Ok(Color::Gray),
-            _ => Err(CoreError::invalid("color", format!("{s:?}"), "'rgb' or 'gray'")),
-        }
-    }
-    pub fn channels(self) -> usize {
-        match self {
-            Color::Rgb => 3,
-            Color::Gray => 1,
-        }
-    }
-}
-
-/// OpenCV's fixed-point RGB -> gray (`cv2.COLOR_RGB2GRAY` on uint8), so gray frames match it exactly.
-#[inline]
-pub fn luma(r: u8, g: u8, b: u8) -> u8 {
-    ((r as u32 * 4899 + g as u32 * 9617 + b as u32 * 1868 + 8192) >> 14) as u8
-}
-
-/// Observation normalisation after the resize (values first scaled to [0, 1]).
-#[derive(Clone, Debug, PartialEq)]
-pub enum Normalizer {
-    /// x / 255.
-    None,
-    /// Per channel (x / 255 - mean) / std, with fixed statistics (the paper's per-game values).
-    Fixed { mean: Vec<f32>, std: Vec<f32> },
-    /// The paper code's running normaliser: EMA (weight `alpha`) of the frame mean and std,
-    /// bias-corrected by 1 - alpha^n, output (x - mean) / (std + 1e-8).
-    Running { alpha: f64, mean: f64, std: f64, count: u64 },
-}
-
-impl Normalizer {
-    pub fn fixed(mean: Vec<f32>, std: Vec<f32>, channels: usize) -> Result<Self> {
-        if mean.len() != channels || std.len() != channels {
-            return Err(CoreError::invalid(
-                "normalize stats",
-                format!("mean of length {}, std of length {}", mean.len(), std.len()),
-                format!("{channels} values each"),
-            ));
-        }
-        if std.iter().any(|&s| !(s > 0.0) || !s.is_finite()) || mean.iter().any(|m| !m.is_finite()) {
-            return Err(CoreError::invalid("normalize stats", format!("std {std:?}"), "finite mean, std > 0"));
-        }
-        Ok(Normalizer::Fixed { mean, std })
-    }
-
-    pub fn running(alpha: f64) -> Result<Self> {
-        if !(alpha > 0.0 && alpha < 1.0) {
-            return Err(CoreError::invalid("alpha", alpha, "a number in (0, 1)"));
-        }
-        Ok(Normalizer::Running { alpha, mean: 0.0, std: 0.0, count: 0 })
-    }
-
-    /// Per-channel affine (scale, offset) applied to raw 0..255 values, for `None` and `Fixed`.
-    fn affine(&self, channels: usize) -> Option<Vec<(f32, f32)>> {
-        match self {
-            Normalizer::None => Some(vec![(1.0 / 255.0, 0.0); channels]),
-            Normalizer::Fixed { mean, std } => {
-                Some(mean.iter().zip(std).map(|(&m, &s)| (1.0 / (255.0 * s), -m / s)).collect())
-            }
-            Normalizer::Running { .. } => None,
-        }
-    }
-
-    /// Normalise a whole frame of values already in [0, 1] (CHW, `channels` planes).
-    pub fn apply_unit(&mut self, frame: &mut [f32], channels: usize) {
-        match self {
-            Normalizer::None => {}
-            Normalizer::Fixed { mean, std } => {
-                let plane = frame.len() / channels.max(1);
-                for (c, chunk) in frame.chunks_mut(plane).enumerate() {
-                    let (m, s) = (mean[c], std[c]);
-                    chunk.iter_mut().for_each(|v| *v = (*v - m) / s);
-                }
-            }
-            Normalizer::Running { alpha, mean, std, count } => {
-                let n = frame.len().max(1) as f64;
-                let fm = frame.iter().map(|&v| v as f64).sum::<f64>() / n;
-                let fv = frame.iter().map(|&v| (v as f64 - fm).powi(2)).sum::<f64>() / n;
-                *mean = *mean * *alpha + fm * (1.0 - *alpha);
-                *std = *std * *alpha + fv.sqrt() * (1.0 - *alpha);
-                *count += 1;
-                let corr = 1.0 - alpha.powi((*count).min(i32::MAX as u64) as i32);
-                let (um, us) = (*mean / corr, *std / corr);
-                let (m, inv) = (um as f32, (1.0 / (us + 1e-8)) as f32);
-                frame.iter_mut().for_each(|v| *v = (*v - m) * inv);
-            }
-        }
-    }
-
-    /// Forget the running statistics.
-    pub fn reset(&mut self) {
-        if let Normalizer::Running { mean, std, count, .. } = self {
-            *mean = 0.0;
-            *std = 0.0;
-            *count = 0;
-        }
-    }
-}
-
-/// The source pixels each output pixel averages over, on one axis, as in OpenCV's INTER_AREA
-/// (`computeResizeAreaTab`): fractional coverage at the ends of each cell.
-#[derive(Clone, Debug, PartialEq)]
-pub struct AreaAxis {
-    /// For output i: taps[offsets[i]..offsets[i + 1]].
-    pub offsets: Vec<usize>,
-    /// (source index, weight), weights of one output summing to 1.
-    pub taps: Vec<(usize, f32)>,
-}
-
-impl AreaAxis {
-    pub fn new(src: usize, dst: usize) -> Self {
-        assert!(dst >= 1 && src >= dst, "area resize only reduces: {src} -> {dst}");
-        let scale = src as f64 / dst as f64;
-        let mut offsets = Vec::with_capacity(dst + 1);
-        let mut taps = Vec::new();
-        offsets.push(0);
-        for d in 0..dst {
-            let f1 = d as f64 * scale;
-            let f2 = f1 + scale;
-            let cell = scale.min(src as f64 - f1);
-            let s2 = (f2.floor() as usize).min(src - 1);
-            let s1 = (f1.ceil() as usize).min(s2);
-            if s1 as f64 - f1 > 1e-3 {
-                taps.push((s1 - 1, ((s1 as f64 - f1) / cell) as f32));
-            }
-            for s in s1..s2 {
-                taps.push((s, (1.0 / cell) as f32));
-            }
-            if f2 - s2 as f64 > 1e-3 {
-                taps.push((s2, ((f2 - s2 as f64).min(1.0).min(cell) / cell) as f32));
-            }
-            offsets.push(taps.len());
-        }
-        AreaAxis { offsets, taps }
-    }
-
-    /// Fixed-width layout for the hot loop: (starts, weights, width) with
-    /// `out[i] = sum_k weights[i * width + k] * src[starts[i] + k]`; zero weights pad short cells.
-    pub fn padded(&self, src: usize) -> (Vec<usize>, Vec<f32>, usize) {
-        let width = (0..self.len()).map(|i| self.taps_of(i).len()).max().unwrap_or(1).max(1);
-        let mut starts = Vec::with_capacity(self.len());
-        let mut weights = vec![0.0f32; self.len() * width];
-        for i in 0..self.len() {
-            let taps = self.taps_of(i);
-            let start = taps[0].0.min(src - width);
-            starts.push(start);
-            for &(s, w) in taps {
-                weights[i * width + (s - start)] += w;
-            }
-        }
-        (starts, weights, width)
-    }
-
-    pub fn taps_of(&self, i: usize) -> &[(usize, f32)] {
-        &self.taps[self.offsets[i]..self.offsets[i + 1]]
-    }
-
-    pub fn len(&self) -> usize {
-        self.offsets.len() - 1
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-}
-
-const UNKNOWN_LANE: u64 = 1 << 48;
-
-#[inline(always)]
-fn pack_rgb(r: u8, g: u8, b: u8) -> u64 {
-    r as u64 | (g as u64) << 16 | (b as u64) << 32
-}
-
-/// Per-lane max of two packed pixels.
-#[inline(always)]
-fn max_lanes(a: u64, b: u64) -> u64 {
-    let mut out = 0;
-    for shift in [0, 16, 32, 48] {
-        out |= ((a >> shift) & 0xffff).max((b >> shift) & 0xffff) << shift;
-    }
-    out
-}
-
-/// `cells[i] = sum of acc[i * fx .. (i + 1) * fx]`; returns the OR of all cells.
-#[inline]
-fn sum_cells(cells: &mut [u64], acc: &[u64], fx: usize) -> u64 {
-    #[inline(always)]
-    fn fixed<const K: usize>(cells: &mut [u64], acc: &[u64]) -> u64 {
-        let mut any = 0;
-        for (d, c) in cells.iter_mut().zip(acc.chunks_exact(K)) {
-            let mut v = 0;
-            for &x in c {
-                v += x;
-            }
-            *d = v;
-            any |= v;
-        }
-        any
-    }
-    match fx {
-        1 => fixed::<1>(cells, acc),
-        2 => fixed::<2>(cells, acc),
-        3 => fixed::<3>(cells, acc),
-        4 => fixed::<4>(cells, acc),
-        _ => {
-            let mut any = 0;
-            for (d, c) in cells.iter_mut().zip(acc.chunks_exact(fx)) {
-                *d = c.iter().sum();
-                any |= *d;
-            }
-            any
-        }
-    }
-}
-
-/// Colour lookup for indexed (palette) frames, learned from the emulator's own RGB screens,
-/// so it is right for NTSC, PAL and SECAM ROMs alike.
-#[derive(Clone, Debug)]
-pub struct Palette {
-    rgb: [[u8; 3]; 256],
-    known: [bool; 256],
-    /// Per index, 16-bit lanes packed in a u64: [R, G, B, unknown] and [Y, 0, 0, unknown].
-    /// Sums of up to 257 pixels stay within their lanes (the integer box path).
-    packed_rgb: [u64; 256],
-    packed_gray: [u64; 256],
-    /// Per index, float [R, G, B, unknown] and [Y, Y, Y, unknown] (the fractional path).
-    float_rgb: Box<[Px; 256]>,
-    float_gray: Box<[Px; 256]>,
-}
-
-impl Default for Palette {
-    fn default() -> Self {
-        Palette {
-            rgb: [[0; 3]; 256],
-            known: [false; 256],
-            packed_rgb: [UNKNOWN_LANE; 256],
-            packed_gray: [UNKNOWN_LANE; 256],
-            float_rgb: Box::new([[0.0, 0.0, 0.0, 1.0]; 256]),
-            float_gray: Box::new([[0.0, 0.0, 0.0, 1.0]; 256]),
-        }
-    }
-}
-
-impl Palette {
-    /// Learn index -> RGB from an indexed frame and the RGB frame of the same screen.
-    /// Fails if the two disagree (one index seen with two colours).
-    pub fn learn(&mut self, indexed: &[u8], rgb: &[u8]) -> Result<()> {
-        if rgb.len() != indexed.len() * 3 {
-            return Err(CoreError::Shape { what: "rgb screen", got: rgb.len(), expected: indexed.len() * 3 });
-        }
-        for (&i, px) in indexed.iter().zip(rgb.chunks_exact(3)) {
-            let c = [px[0], px[1], px[2]];
-            let k = i as usize;
-            if self.known[k] {
-                if self.rgb[k] != c {
-                    return Err(CoreError::invalid(
-                        "palette",
-                        format!("index {i} seen as {:?} and {:?}", self.rgb[k], c),
-                        "one colour per index",
-                    ));
-                }
-            } else {
-                self.rgb[k] = c;
-                self.known[k] = true;
-                self.packed_rgb[k] = pack_rgb(c[0], c[1], c[2]);
-                self.packed_gray[k] = luma(c[0], c[1], c[2]) as u64;
-                self.float_rgb[k] = rgb_px(px, false);
-                self.float_gray[k] = rgb_px(px, true);
-            }
-        }
-        Ok(())
-    }
-
-    pub fn is_known(&self, i: u8) -> bool {
-        self.known[i as usize]
-    }
-
-    /// Whether every index in `indexed` has a known colour.
-    pub fn covers(&self, indexed: &[u8]) -> bool {
-        let mut ok = true;
-        for &i in indexed {
-            ok &= self.known[i as usize];
-        }
-        ok
-    }
-
-    pub fn clear(&mut self) {
-        *self = Palette::default();
-    }
-}
 
 /// A frame handed to the kernel: row-major, `height x width`.
 #[derive(Clone, Copy, Debug)]
@@ -334,48 +34,13 @@ pub struct PreprocessConfig {
     pub color: Color,
 }
 
-/// One axis of the resize in the hot loop's fixed-width layout (see [`AreaAxis::padded`]).
-#[derive(Clone, Debug)]
-struct Taps {
-    starts: Vec<usize>,
-    weights: Vec<f32>,
-    width: usize,
-}
-
-impl Taps {
-    fn new(src: usize, dst: usize) -> Self {
-        let (starts, weights, width) = AreaAxis::new(src, dst).padded(src);
-        Taps { starts, weights, width }
-    }
-
-    fn of(&self, i: usize) -> (usize, &[f32]) {
-        (self.starts[i], &self.weights[i * self.width..(i + 1) * self.width])
-    }
-}
-
-fn packed_table(pal: &Palette, gray: bool) -> &[u64; 256] {
-    if gray {
-        &pal.packed_gray
-    } else {
-        &pal.packed_rgb
-    }
-}
-
-fn float_table(pal: &Palette, gray: bool) -> &[Px; 256] {
-    if gray {
-        &pal.float_gray
-    } else {
-        &pal.float_rgb
-    }
-}
-
 /// Pixels `span` of a frame (max-pooled with `prev`) as packed lanes into `row` (`+=` if `add`).
 #[inline(always)]
 fn load_packed_row(row: &mut [u64], frame: &Frame, prev: Option<&Frame>, span: (usize, usize), add: bool, gray: bool, pack: impl Fn(&[u8]) -> u64) {
     let (a, b) = span;
     match (frame, prev) {
         (Frame::Indexed(f, pal), None) => {
-            let t = packed_table(pal, gray);
+            let t = pal.packed(gray);
             if add {
                 for (d, &i) in row.iter_mut().zip(&f[a..b]) {
                     *d += t[i as usize];
@@ -401,7 +66,7 @@ fn load_packed_row(row: &mut [u64], frame: &Frame, prev: Option<&Frame>, span: (
         (f, Some(g)) => {
             let px = |fr: &Frame, x: usize| -> u64 {
                 match fr {
-                    Frame::Indexed(buf, pal) => packed_table(pal, gray)[buf[a + x] as usize],
+                    Frame::Indexed(buf, pal) => pal.packed(gray)[buf[a + x] as usize],
                     Frame::Rgb(buf) => pack(&buf[(a + x) * 3..(a + x) * 3 + 3]),
                 }
             };
@@ -410,31 +75,6 @@ fn load_packed_row(row: &mut [u64], frame: &Frame, prev: Option<&Frame>, span: (
                 *d = if add { *d + v } else { v };
             }
         }
-    }
-}
-
-/// A pixel as four float lanes: [R, G, B, unknown] (or [Y, Y, Y, unknown]).
-type Px = [f32; 4];
-
-#[inline(always)]
-fn fma4(acc: &mut Px, w: f32, p: &Px) {
-    for l in 0..4 {
-        acc[l] += w * p[l];
-    }
-}
-
-#[inline(always)]
-fn max4(a: &Px, b: &Px) -> Px {
-    [a[0].max(b[0]), a[1].max(b[1]), a[2].max(b[2]), a[3].max(b[3])]
-}
-
-#[inline(always)]
-fn rgb_px(p: &[u8], gray: bool) -> Px {
-    if gray {
-        let y = luma(p[0], p[1], p[2]) as f32;
-        [y, y, y, 0.0]
-    } else {
-        [p[0] as f32, p[1] as f32, p[2] as f32, 0.0]
     }
 }
 
@@ -677,7 +317,7 @@ impl Preprocessor {
             let row = &mut self.row;
             match (frame, prev) {
                 (Frame::Indexed(f, pal), None) => {
-                    let t = float_table(pal, gray);
+                    let t = pal.floats(gray);
                     for (d, &i) in row.iter_mut().zip(&f[a..b]) {
                         *d = t[i as usize];
                     }
@@ -690,7 +330,7 @@ impl Preprocessor {
                 (f, Some(g)) => {
                     let px = |fr: &Frame, x: usize| -> Px {
                         match fr {
-                            Frame::Indexed(buf, pal) => float_table(pal, gray)[buf[a + x] as usize],
+                            Frame::Indexed(buf, pal) => pal.floats(gray)[buf[a + x] as usize],
                             Frame::Rgb(buf) => rgb_px(&buf[(a + x) * 3..(a + x) * 3 + 3], gray),
                         }
                     };
@@ -760,35 +400,8 @@ impl Preprocessor {
 
 #[cfg(test)]
 mod tests {
+    use super::super::{test_config as cfg, AreaAxis};
     use super::*;
-
-    fn cfg(h: usize, w: usize, crop: Crop, oh: usize, ow: usize, color: Color) -> PreprocessConfig {
-        PreprocessConfig { in_height: h, in_width: w, crop, out_height: oh, out_width: ow, color }
-    }
-
-    #[test]
-    fn area_axis_integer_scale_is_plain_average() {
-        let a = AreaAxis::new(160, 80);
-        assert_eq!(a.len(), 80);
-        for i in 0..80 {
-            assert_eq!(a.taps_of(i), &[(2 * i, 0.5), (2 * i + 1, 0.5)]);
-        }
-    }
-
-    #[test]
-    fn area_axis_fractional_weights_cover_each_cell() {
-        // 5 -> 2: cells [0, 2.5) and [2.5, 5).
-        let a = AreaAxis::new(5, 2);
-        assert_eq!(a.taps_of(0), &[(0, 0.4), (1, 0.4), (2, 0.2)]);
-        assert_eq!(a.taps_of(1), &[(2, 0.2), (3, 0.4), (4, 0.4)]);
-        for src in [84usize, 96, 160, 188, 210] {
-            let a = AreaAxis::new(src, 80);
-            for i in 0..80 {
-                let s: f32 = a.taps_of(i).iter().map(|t| t.1).sum();
-                assert!((s - 1.0).abs() < 1e-5, "{src}: {s}");
-            }
-        }
-    }
 
     #[test]
     fn resize_of_known_image_gives_known_answer() {
@@ -830,26 +443,6 @@ mod tests {
     }
 
     #[test]
-    fn indexed_frames_need_known_colours_and_match_rgb() {
-        let idx: Vec<u8> = (0..16).map(|i| (i % 4) as u8 * 2).collect();
-        let rgb: Vec<u8> = idx.iter().flat_map(|&i| [i * 30, 255 - i * 30, i]).collect();
-        let mut pal = Palette::default();
-        let crop = Crop { top: 0, bottom: 4, left: 0, right: 4 };
-        let mut p = Preprocessor::new(cfg(4, 4, crop, 2, 2, Color::Rgb), Normalizer::None).unwrap();
-        let mut out = vec![0.0; 12];
-        assert!(matches!(p.process(Frame::Indexed(&idx, &pal), None, &mut out), Err(CoreError::UnknownColour)));
-        pal.learn(&idx, &rgb).unwrap();
-        assert!(pal.covers(&idx));
-        p.process(Frame::Indexed(&idx, &pal), None, &mut out).unwrap();
-        let mut want = vec![0.0; 12];
-        p.process(Frame::Rgb(&rgb), None, &mut want).unwrap();
-        assert_eq!(out, want);
-        let mut wrong = rgb.clone();
-        wrong[0] = 1;
-        assert!(pal.learn(&idx, &wrong).is_err());
-    }
-
-    #[test]
     fn max_pool_takes_the_brighter_frame() {
         let a = vec![10u8; 4 * 3];
         let mut b = vec![0u8; 4 * 3];
@@ -860,48 +453,6 @@ mod tests {
         p.process(Frame::Rgb(&a), Some(Frame::Rgb(&b)), &mut out).unwrap();
         assert!((out[0] - (200.0 + 30.0) / 4.0 / 255.0).abs() < 1e-6);
         assert!((out[1] - 10.0 / 255.0).abs() < 1e-6);
-    }
-
-    #[test]
-    fn fixed_normaliser_uses_channel_stats() {
-        let img = vec![51u8; 4 * 3]; // 0.2
-        let crop = Crop { top: 0, bottom: 2, left: 0, right: 2 };
-        let norm = Normalizer::fixed(vec![0.1, 0.2, 0.3], vec![0.5, 0.25, 0.1], 3).unwrap();
-        let mut p = Preprocessor::new(cfg(2, 2, crop, 1, 1, Color::Rgb), norm).unwrap();
-        let mut out = vec![0.0; 3];
-        p.process(Frame::Rgb(&img), None, &mut out).unwrap();
-        for (o, e) in out.iter().zip([0.2, 0.0, -1.0]) {
-            assert!((o - e).abs() < 1e-5, "{out:?}");
-        }
-        assert!(Normalizer::fixed(vec![0.0; 3], vec![0.0, 1.0, 1.0], 3).is_err());
-        assert!(Normalizer::fixed(vec![0.0; 2], vec![1.0; 2], 3).is_err());
-    }
-
-    #[test]
-    fn running_normaliser_statistics_are_bias_corrected_emas() {
-        let mut n = Normalizer::running(0.9).unwrap();
-        let mut f1 = vec![0.0, 1.0, 0.0, 1.0]; // mean 0.5, std 0.5
-        n.apply_unit(&mut f1, 1);
-        // after one frame the corrected stats equal the frame's own
-        for (v, e) in f1.iter().zip([-1.0, 1.0, -1.0, 1.0]) {
-            assert!((v - e).abs() < 1e-5);
-        }
-        let mut f2 = vec![1.0, 1.0, 1.0, 1.0]; // mean 1, std 0
-        n.apply_unit(&mut f2, 1);
-        let (m, s) = match &n {
-            Normalizer::Running { mean, std, count, .. } => {
-                assert_eq!(*count, 2);
-                (*mean / (1.0 - 0.81), *std / (1.0 - 0.81))
-            }
-            _ => unreachable!(),
-        };
-        let em = (0.5 * 0.1 * 0.9 + 1.0 * 0.1) / 0.19;
-        let es = (0.5 * 0.1 * 0.9) / 0.19;
-        assert!((m - em).abs() < 1e-12 && (s - es).abs() < 1e-12);
-        assert!(((f2[0] as f64) - (1.0 - em) / (es + 1e-8)).abs() < 1e-5);
-        assert!(Normalizer::running(1.0).is_err());
-        n.reset();
-        assert!(matches!(n, Normalizer::Running { count: 0, .. }));
     }
 
     /// Straightforward 2-D area resize with the same taps, as the test's reference.

@@ -1,0 +1,45 @@
+"""``saac.TD3``: SB3's TD3 with the stochastic activation actor (SA-TD3), which no library offers."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+from stable_baselines3 import TD3 as SB3TD3
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
+from stable_baselines3.common.policies import BasePolicy
+
+from saac.algos.ddpg.ddpg import BehaviourActorMixin
+from saac.policies.ddpg import TD3_POLICY_ALIASES, TD3_VARIANTS
+
+
+class TD3(BehaviourActorMixin, SB3TD3):
+    """Twin delayed DDPG (Fujimoto et al.; SB3's TD3) with the actors of ``saac.DDPG``:
+
+    ============  =============================================  ===============================
+    variant       behaviour actor                                exploration by default
+    ============  =============================================  ===============================
+    ``"SA-TD3"``  SA actor, ``z`` sampled per behaviour action   the activations only
+    ``"TD3"``     the same shapes with ``z = mu``                Gaussian action noise
+                                                                 ``N(0, 0.1^2)`` (the TD3 paper)
+    ``"PN-TD3"``  a perturbed copy of the LayerNorm actor        the parameter noise only
+    ============  =============================================  ===============================
+
+    The twin critics, the delayed actor update and the target policy smoothing are SB3's; the
+    target actor and the actor loss read the MAP actor (``z = mu``), as in ``saac.DDPG``.
+
+    :param policy: a variant name (``TD3.VARIANTS``) or a ``TD3Policy`` subclass.
+    :param action_noise: an SB3 ``ActionNoise``, None, or ``"variant"`` (the table's default).
+    Other arguments as ``stable_baselines3.TD3``; ``policy_kwargs`` as for ``saac.DDPG``.
+    """
+
+    VARIANTS: ClassVar[tuple[str, ...]] = TD3_VARIANTS
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = dict(TD3_POLICY_ALIASES)
+
+    @staticmethod
+    def default_action_noise(n_actions: int) -> ActionNoise:
+        """TD3's exploration noise: Gaussian, mean 0, std 0.1 per action."""
+        return NormalActionNoise(mean=np.zeros(n_actions), sigma=0.1 * np.ones(n_actions))
+
+
+__all__ = ["TD3"]

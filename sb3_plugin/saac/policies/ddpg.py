@@ -1,0 +1,467 @@
+"""The DDPG / TD3 actor with stochastic activations (paper section 4.2) and its parameter-noise rival.
+
+One actor serves DDPG and TD3: the features extractor (its own, not the critic's: "DDPG keeps
+separate encoders for actor and critic"), an MLP trunk, the SA layer as the last hidden layer
+(``cat[x, z]``, ``z = mu + sigma * eps``), then SB3's tanh action head. The paper uses stochastic
+activations "to the behavior actor network and not to off-policy training": the actor's
+``forward`` is always the MAP path (``z = mu``), which is what SB3's ``TD3.train()`` calls for the
+critic target, the actor loss and nothing else; activations are sampled only when the policy is
+asked for behaviour actions (``predict(deterministic=False)``, which SB3's ``_sample_action``
+calls). The switch is that call path, not ``train()`` / ``eval()`` (SB3 runs rollouts in eval mode).
+
+Variants (``DDPG_VARIANTS`` for ``saac.DDPG``, ``TD3_VARIANTS`` for ``saac.TD3``):
+
+- ``"SDDPG"`` / ``"SA-TD3"``: :class:`StochasticActorPolicy`, half the SA layer's units noisy.
+- ``"DDPG"`` / ``"TD3"``: :class:`DeterministicActorPolicy`, the same shapes with ``z = mu``.
+- ``"PN-DDPG"`` / ``"PN-TD3"``: :class:`ParamNoisePolicy`, the deterministic actor with LayerNorm,
+  acting through a perturbed copy of its weights (Plappert et al., adaptive sigma).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.distributions import DiagGaussianDistribution
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, FlattenExtractor, get_actor_critic_arch
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from stable_baselines3.td3.policies import TD3Policy
+from torch import nn
+
+from saac import validation
+from saac.eval.inference import INFERENCE_MODES, vote
+from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, CReLU, StochasticActivation, sigma_from
+from saac.policies.feedforward import default_extractor
+
+DDPG_VARIANTS = ("DDPG", "SDDPG", "PN-DDPG")
+"""The variant names ``saac.DDPG`` takes as its ``policy``."""
+TD3_VARIANTS = ("TD3", "SA-TD3", "PN-TD3")
+"""The variant names ``saac.TD3`` takes as its ``policy``."""
+
+_ACTIVATION_MODULES: dict[str, type[nn.Module]] = {
+    "leaky_relu": nn.LeakyReLU,
+    "relu": nn.ReLU,
+    "tanh": nn.Tanh,
+    "identity": nn.Identity,
+    "crelu": CReLU,
+}
+
+
+class StochasticActor(BasePolicy):
+    """The DDPG actor with a stochastic activation layer (paper section 4.2 with section 4.1's layer).
+
+    ``h = trunk(phi(s))`` (``net_arch[:-1]``), ``x = W_x h + b_x``, ``z = W_mu h + b_mu + sigma * eps``
+    (SA layer of width ``net_arch[-1]``, half of it ``z``), ``a = tanh(W_a act(cat[x, z]) + b_a)``.
+    With ``layer_norm`` a LayerNorm follows every hidden layer before its non-linearity (the
+    parameter-noise actor of Plappert et al.).
+
+    ``forward(obs)`` is the MAP action (``z = mu``) and is what every update uses;
+    ``behaviour(obs)`` samples ``z`` (one ``eps`` per observation) unless ``sa.noise_enabled`` is
+    False; ``sample_actions(obs, n)`` gives ``(n, B, action_dim)`` actions from ``n`` sampled
+    activations with the features extractor and trunk run once.
+
+    :param net_arch: hidden widths; the last one is the SA layer's (``cat[x, z]``).
+    :param stochastic: ``"half"`` (SA: z noisy), ``"full"`` (FSA: x and z noisy) or ``"none"`` (z = mu).
+    :param sigma: the activation noise std, or ``neg_log_var`` = -log(variance) (default 6: sigma 0.0498).
+    :param activation: the SA layer's non-linearity on ``cat[x, z]``.
+    :param activation_fn: the trunk's non-linearity.
+    :param layer_norm: LayerNorm after each hidden layer (before its non-linearity).
+    Other arguments as SB3's TD3 ``Actor``.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        net_arch: list[int],
+        features_extractor: BaseFeaturesExtractor,
+        features_dim: int,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        normalize_images: bool = True,
+        stochastic: str = "half",
+        sigma: float | None = None,
+        neg_log_var: float | None = None,
+        activation: str = "relu",
+        layer_norm: bool = False,
+    ) -> None:
+        super().__init__(
+            observation_space, action_space, features_extractor=features_extractor,
+            normalize_images=normalize_images, squash_output=True,
+        )  # fmt: skip
+        net_arch = validation.int_list("net_arch (the actor's hidden widths)", net_arch)
+        if not net_arch or net_arch[-1] < 2:
+            raise ValueError(f"net_arch for the actor must end with a hidden layer of width >= 2 (the SA layer), got {net_arch!r}")
+        self.net_arch, self.features_dim, self.activation_fn = net_arch, features_dim, activation_fn
+        self.stochastic, self.sigma, self.neg_log_var = stochastic, sigma, neg_log_var
+        self.activation, self.layer_norm = activation, bool(layer_norm)
+
+        layers: list[nn.Module] = []
+        width = features_dim
+        for units in net_arch[:-1]:
+            layers += [nn.Linear(width, units), *([nn.LayerNorm(units)] if layer_norm else []), activation_fn()]
+            width = units
+        self.trunk = nn.Sequential(*layers)
+        # with LayerNorm the non-linearity moves behind it: SA layer (identity) -> LayerNorm -> act
+        self.sa = StochasticActivation(width, net_arch[-1], stochastic, sigma, neg_log_var, "identity" if layer_norm else activation)
+        self.post: nn.Module = nn.Sequential(nn.LayerNorm(net_arch[-1]), _ACTIVATION_MODULES[activation]()) if layer_norm else nn.Identity()
+        head_in = net_arch[-1] * (2 if activation == "crelu" else 1)
+        self.head = nn.Sequential(nn.Linear(head_in, get_action_dim(action_space)), nn.Tanh())
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            net_arch=self.net_arch, features_dim=self.features_dim, activation_fn=self.activation_fn,
+            features_extractor=self.features_extractor, stochastic=self.stochastic, sigma=self.sigma,
+            neg_log_var=self.neg_log_var, activation=self.activation, layer_norm=self.layer_norm,
+        )  # fmt: skip
+        return data
+
+    def latent(self, obs: PyTorchObs, sample: bool = False, n_samples: int | None = None) -> torch.Tensor:
+        """What the head reads, ``act(cat[x, z])``: MAP unless ``sample``; ``n_samples`` adds a leading axis."""
+        h = self.trunk(self.extract_features(obs, self.features_extractor))
+        return self.post(self.sa(h, n_samples=n_samples, deterministic=not sample))
+
+    def forward(self, obs: PyTorchObs) -> torch.Tensor:
+        return self.head(self.latent(obs))
+
+    def behaviour(self, obs: PyTorchObs) -> torch.Tensor:
+        """The behaviour action: one sampled activation per observation."""
+        return self.head(self.latent(obs, sample=True))
+
+    def sample_latents(self, obs: PyTorchObs, n_samples: int) -> torch.Tensor:
+        """``n_samples`` sampled activations per observation, ``(n, B, width)``."""
+        validation.integer("n_samples", n_samples, low=1)
+        return self.latent(obs, sample=True, n_samples=n_samples)
+
+    def sample_actions(self, obs: PyTorchObs, n_samples: int) -> torch.Tensor:
+        """The actions of ``n_samples`` sampled activations, ``(n, B, action_dim)`` in [-1, 1]."""
+        return self.head(self.sample_latents(obs, n_samples))
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> torch.Tensor:
+        return self(observation) if deterministic else self.behaviour(observation)
+
+
+class StochasticActorPolicy(TD3Policy):
+    """SDDPG's policy (paper section 4.2): SB3's TD3 policy with a :class:`StochasticActor`;
+    the critics are SB3's. Behaviour actions sample the SA layer, updates use ``z = mu``.
+
+    :param stochastic: ``"half"`` (SDDPG: x deterministic, z noisy), ``"full"`` (both noisy) or
+        ``"none"`` (the deterministic twin, as ``"DDPG"``).
+    :param sigma: activation noise std; or ``neg_log_var`` = -log(variance) (default 6: sigma 0.0498).
+    :param activation: the SA layer's non-linearity (default ReLU, SB3's DDPG/TD3 choice).
+    :param layer_norm: LayerNorm after each of the actor's hidden layers.
+    :param inference: ``predict(deterministic=True)``: ``"map"`` (z = mu), ``"sample"`` (one
+        sampled z) or ``"vote"`` (the mean action over ``n_votes`` sampled z, ``saac.eval.vote``).
+    :param n_votes: samples for ``inference="vote"``.
+    :param net_arch: SB3's (a list, or ``dict(pi=..., qf=...)``); the actor's last hidden layer is
+        the SA layer. Default ``[400, 300]``, ``[256, 256]`` after a CNN (SB3's).
+    :param features_extractor_class: default ``FlattenExtractor`` for vectors, ``NatureCNN`` for
+        images (the paper's conv trunk for 3x80x80 frames), ``CombinedExtractor`` for dicts.
+    :param share_features_extractor: default False: actor and critic keep separate encoders (paper).
+    Other arguments as SB3's ``TD3Policy``.
+    """
+
+    actor: StochasticActor
+    actor_target: StochasticActor
+    inference_modes: ClassVar[tuple[str, ...]] = INFERENCE_MODES
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        features_extractor_class: type[BaseFeaturesExtractor] | None = None,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        normalize_images: bool = True,
+        optimizer_class: type[torch.optim.Optimizer] = torch.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+        n_critics: int = 2,
+        share_features_extractor: bool = False,
+        stochastic: str = "half",
+        sigma: float | None = None,
+        neg_log_var: float | None = None,
+        activation: str = "relu",
+        layer_norm: bool = False,
+        inference: str = "map",
+        n_votes: int = 5,
+    ) -> None:
+        if not isinstance(action_space, spaces.Box):
+            raise ValueError(f"action_space must be a gymnasium.spaces.Box (continuous actions) for a DDPG/TD3 actor, got {action_space}")
+        self.stochastic = validation.choice("stochastic", stochastic, STOCHASTIC_MODES)
+        sigma_from(sigma, neg_log_var)  # validate early, naming the parameter
+        self.sigma, self.neg_log_var = sigma, neg_log_var
+        self.activation = validation.choice("activation", activation, ACTIVATIONS)
+        self.layer_norm = validation.boolean("layer_norm", layer_norm)
+        self.inference = validation.choice("inference", inference, self.inference_modes)
+        self.n_votes = validation.integer("n_votes", n_votes, low=1)
+        validation.integer("n_critics", n_critics, low=1)
+        if features_extractor_class is None:
+            features_extractor_class, defaults = _default_extractor(observation_space)
+            if features_extractor_kwargs is None:
+                features_extractor_kwargs = dict(defaults)
+        if net_arch is None:
+            net_arch = [400, 300] if features_extractor_class in (FlattenExtractor, CombinedExtractor) else [256, 256]
+        if not isinstance(net_arch, (list, dict)) or isinstance(net_arch, dict) and set(net_arch) != {"pi", "qf"}:
+            raise ValueError(f"net_arch must be a list of ints or dict(pi=[...], qf=[...]), got {net_arch!r}")
+        actor_arch, critic_arch = get_actor_critic_arch(net_arch)
+        if not actor_arch or validation.int_list("net_arch (the actor's hidden widths)", actor_arch)[-1] < 2:
+            raise ValueError(f"net_arch for the actor must end with a hidden layer of width >= 2 (the SA layer), got {actor_arch!r}")
+        validation.int_list("net_arch (the critic's hidden widths)", critic_arch)
+        self._vote_dist = DiagGaussianDistribution(get_action_dim(action_space))
+        super().__init__(
+            observation_space, action_space, lr_schedule, net_arch, activation_fn, features_extractor_class,
+            features_extractor_kwargs, normalize_images, optimizer_class, optimizer_kwargs, n_critics,
+            share_features_extractor,
+        )  # fmt: skip
+
+    @property
+    def explores(self) -> bool:
+        """Whether behaviour actions carry the policy's own noise (then no action noise by default)."""
+        return self.stochastic != "none"
+
+    def _actor_options(self) -> dict[str, Any]:
+        return dict(stochastic=self.stochastic, sigma=self.sigma, neg_log_var=self.neg_log_var,
+                    activation=self.activation, layer_norm=self.layer_norm)  # fmt: skip
+
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> StochasticActor:
+        kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
+        return StochasticActor(**kwargs, **self._actor_options()).to(self.device)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(self._actor_options(), inference=self.inference, n_votes=self.n_votes)
+        return data
+
+    # --- the noise switch ---------------------------------------------------------------
+    @property
+    def noise_enabled(self) -> bool:
+        """Whether behaviour actions sample (independent of ``train()`` / ``eval()``); off, they are MAP."""
+        return self.actor.sa.noise_enabled
+
+    @noise_enabled.setter
+    def noise_enabled(self, on: bool) -> None:
+        self.actor.sa.noise_enabled = self.actor_target.sa.noise_enabled = validation.boolean("noise_enabled", on)
+
+    # --- acting -------------------------------------------------------------------------
+    def behaviour_actions(self, obs: PyTorchObs) -> torch.Tensor:
+        """The exploring actions SB3's rollout collects (scaled to [-1, 1])."""
+        return self.actor.behaviour(obs)
+
+    def sample_latents(self, obs: PyTorchObs, n_samples: int) -> torch.Tensor:
+        """The actor's ``n_samples`` sampled activations per observation, ``(n, B, width)``."""
+        return self.actor.sample_latents(obs, n_samples)
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> torch.Tensor:
+        if not deterministic:
+            return self.behaviour_actions(observation)
+        if self.inference == "sample":
+            return self.actor.behaviour(observation)
+        if self.inference == "vote":
+            return vote(self.actor.sample_actions(observation, self.n_votes), self._vote_dist)
+        return self.actor(observation)
+
+    def q_variance(self, observation: np.ndarray | dict[str, np.ndarray], n: int = 5) -> np.ndarray:
+        """Sample variance (ddof 1) of ``Q_1(s, pi(s))`` over ``n`` sampled actor activations: the
+        off-policy analogue of section 5.4's value variance (DDPG has no V head). One value per
+        observation (a scalar for one unbatched observation)."""
+        validation.integer("n", n, low=2)
+        self.set_training_mode(False)
+        obs_t, vectorized = self.obs_to_tensor(observation)
+        with torch.no_grad():
+            actions = self.actor.sample_actions(obs_t, n)  # (n, B, A)
+            batch = actions.shape[1]
+            if isinstance(obs_t, dict):
+                repeated: PyTorchObs = {k: v.repeat(n, *([1] * (v.dim() - 1))) for k, v in obs_t.items()}
+            else:
+                repeated = obs_t.repeat(n, *([1] * (obs_t.dim() - 1)))
+            q = self.critic.q1_forward(repeated, actions.reshape(n * batch, -1)).reshape(n, batch)
+            var = q.var(dim=0, unbiased=True).cpu().numpy()
+        return var if vectorized else var[0]
+
+
+class DeterministicActorPolicy(StochasticActorPolicy):
+    """The DDPG / TD3 baseline (Lillicrap et al.; paper section 4.2): the :class:`StochasticActor`'s
+    shapes with ``z = mu`` everywhere, exploring only through the algorithm's action noise. The
+    activation-noise settings (``stochastic``, ``sigma``, ``neg_log_var``) are refused, and
+    ``inference`` can only be ``"map"``."""
+
+    inference_modes: ClassVar[tuple[str, ...]] = ("map",)
+    variant_name: ClassVar[str] = "DDPG / TD3"
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        for key in ("stochastic", "sigma", "neg_log_var"):
+            if key in kwargs:
+                raise ValueError(
+                    f"{key} must not be set for {self.variant_name}: its actor has no activation noise "
+                    f"(stochastic is fixed to 'none'); use SDDPG / SA-TD3 for stochastic activations"
+                )
+        super().__init__(*args, stochastic="none", **kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        for key in ("stochastic", "sigma", "neg_log_var"):
+            data.pop(key, None)
+        return data
+
+
+def perturbable_parameters(actor: StochasticActor) -> list[str]:
+    """Names of the actor parameters parameter noise perturbs: all but LayerNorm's and the features
+    extractor's ("without randomizing the convolutional layers", paper section 4.2)."""
+    frozen = {f"{name}.{p}" for name, m in actor.named_modules() if isinstance(m, nn.LayerNorm) for p, _ in m.named_parameters(recurse=False)}
+    return [n for n, _ in actor.named_parameters() if n not in frozen and not n.startswith("features_extractor.")]
+
+
+@torch.no_grad()
+def perturb(source: StochasticActor, target: StochasticActor, sigma: float) -> None:
+    """``target = source + N(0, sigma^2)`` on :func:`perturbable_parameters`, a plain copy elsewhere."""
+    target.load_state_dict(source.state_dict())
+    names = set(perturbable_parameters(source))
+    for name, p in target.named_parameters():
+        if name in names:
+            p.add_(torch.randn_like(p), alpha=sigma)
+
+
+class ParamNoisePolicy(DeterministicActorPolicy):
+    """PN-DDPG's policy: parameter-space noise (Plappert et al., "Parameter Space Noise for
+    Exploration"; SB2's ``AdaptiveParamNoiseSpec``) on the deterministic actor with LayerNorm.
+
+    A perturbed copy of the actor, ``theta~ = theta + N(0, sigma^2 I)``, chooses the behaviour
+    actions; it is re-drawn from the current actor at every episode end (the algorithm calls
+    :meth:`perturb_behaviour_actor`). Every ``adapt_every`` gradient steps an adaptive copy is
+    perturbed with the current sigma and the action-space distance
+    ``d = sqrt(mean((pi(s) - pi~(s))^2))`` on a replay batch moves sigma: ``sigma / adapt_coef`` if
+    ``d > delta``, else ``sigma * adapt_coef`` (:meth:`adapt`). LayerNorm parameters and the
+    features extractor are never perturbed. The copies and sigma (a buffer) are part of the
+    policy's state, so ``save`` / ``load`` restore them.
+
+    :param sigma0: the initial parameter noise std (default 0.2, a choice: SB2's default is 0.1).
+    :param delta: the target action-space distance (default 0.2, as sigma0).
+    :param adapt_every: gradient steps between adaptations (50, as SB2's train steps per cycle).
+    :param adapt_coef: sigma's multiplicative step (1.01).
+    :param layer_norm: must stay True (the method normalises the actor so one sigma fits all layers).
+    """
+
+    variant_name: ClassVar[str] = "PN-DDPG / PN-TD3"
+    perturbed_actor: StochasticActor
+    adaptive_actor: StochasticActor
+
+    def __init__(
+        self,
+        *args: Any,
+        sigma0: float = 0.2,
+        delta: float = 0.2,
+        adapt_every: int = 50,
+        adapt_coef: float = 1.01,
+        layer_norm: bool = True,
+        **kwargs: Any,
+    ) -> None:
+        if not validation.boolean("layer_norm", layer_norm):
+            raise ValueError("layer_norm must be True for PN-DDPG / PN-TD3: parameter noise needs LayerNorm in the actor")
+        self.sigma0 = validation.number("sigma0", sigma0, low=0.0, low_open=True)
+        self.delta = validation.number("delta", delta, low=0.0, low_open=True)
+        self.adapt_every = validation.integer("adapt_every", adapt_every, low=1)
+        self.adapt_coef = validation.number("adapt_coef", adapt_coef, low=1.0, low_open=True)
+        self._acting_perturbed = True
+        super().__init__(*args, layer_norm=True, **kwargs)
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        super()._build(lr_schedule)
+        self.perturbed_actor = self._frozen_copy()
+        self.adaptive_actor = self._frozen_copy()
+        self.register_buffer("_sigma", torch.tensor(self.sigma0, dtype=torch.float64))
+        self.perturb_behaviour_actor()
+
+    def _frozen_copy(self) -> StochasticActor:
+        copy = self.make_actor(features_extractor=None)
+        copy.load_state_dict(self.actor.state_dict())
+        copy.requires_grad_(False)
+        copy.set_training_mode(False)
+        return copy
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(sigma0=self.sigma0, delta=self.delta, adapt_every=self.adapt_every, adapt_coef=self.adapt_coef)
+        return data
+
+    @property
+    def explores(self) -> bool:
+        return True
+
+    @property
+    def param_noise_std(self) -> float:
+        """The current parameter noise std sigma."""
+        return float(self._sigma)
+
+    @property
+    def noise_enabled(self) -> bool:
+        """Whether behaviour actions come from the perturbed actor (off: the actor itself)."""
+        return self._acting_perturbed
+
+    @noise_enabled.setter
+    def noise_enabled(self, on: bool) -> None:
+        self._acting_perturbed = validation.boolean("noise_enabled", on)
+
+    def perturb_behaviour_actor(self) -> None:
+        """Re-draw the acting copy from the current actor with the current sigma."""
+        perturb(self.actor, self.perturbed_actor, self.param_noise_std)
+
+    def adapt(self, distance: float) -> float:
+        """Move sigma by the action-space ``distance`` of a perturbed copy; returns the new sigma."""
+        d = validation.number("distance", distance, low=0.0)
+        self._sigma.fill_(self.param_noise_std / self.adapt_coef if d > self.delta else self.param_noise_std * self.adapt_coef)
+        return self.param_noise_std
+
+    def param_noise_distance(self, obs: PyTorchObs) -> float:
+        """Perturb the adaptive copy with the current sigma; ``sqrt(mean((pi(s) - pi~(s))^2))`` on ``obs``."""
+        perturb(self.actor, self.adaptive_actor, self.param_noise_std)
+        with torch.no_grad():
+            return float(torch.sqrt(torch.mean((self.actor(obs) - self.adaptive_actor(obs)) ** 2)))
+
+    def adapt_param_noise(self, obs: PyTorchObs) -> float:
+        """One adaptation step on a batch of observations; returns the distance it measured."""
+        distance = self.param_noise_distance(obs)
+        self.adapt(distance)
+        return distance
+
+    def behaviour_actions(self, obs: PyTorchObs) -> torch.Tensor:
+        return self.perturbed_actor(obs) if self._acting_perturbed else self.actor(obs)
+
+
+def _default_extractor(observation_space: gym.Space) -> tuple[type[BaseFeaturesExtractor], dict[str, Any]]:
+    if isinstance(observation_space, spaces.Dict):
+        return CombinedExtractor, {}
+    return default_extractor(observation_space)
+
+
+DDPG_POLICY_ALIASES: dict[str, type[StochasticActorPolicy]] = {
+    "DDPG": DeterministicActorPolicy,
+    "SDDPG": StochasticActorPolicy,
+    "PN-DDPG": ParamNoisePolicy,
+}
+"""``saac.DDPG``'s variant names and their policies."""
+TD3_POLICY_ALIASES: dict[str, type[StochasticActorPolicy]] = {
+    "TD3": DeterministicActorPolicy,
+    "SA-TD3": StochasticActorPolicy,
+    "PN-TD3": ParamNoisePolicy,
+}
+"""``saac.TD3``'s variant names and their policies."""
+
+__all__ = [
+    "DDPG_POLICY_ALIASES",
+    "DDPG_VARIANTS",
+    "TD3_POLICY_ALIASES",
+    "TD3_VARIANTS",
+    "DeterministicActorPolicy",
+    "ParamNoisePolicy",
+    "StochasticActor",
+    "StochasticActorPolicy",
+    "perturb",
+    "perturbable_parameters",
+]
