@@ -49,6 +49,8 @@ def _report(results: Path, out: str | None = None, plots: bool = True) -> None:
     rep = report(results, out, plots)
     print("\nTable 2\n\n" + rep.table2)
     print("Table 3\n\n" + rep.table3)
+    if rep.table4:
+        print("Table 4\n\n" + rep.table4)
     print("Written:")
     for f in rep.files:
         print(f"  {f}")
@@ -59,9 +61,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if ns.command == "models":
             for name, spec in MODELS.items():
-                kind = "recurrent" if spec.recurrent else "feed-forward"
-                noise = "stochastic activations" if spec.stochastic_activation else ("noisy weights (NoisyNet)" if name.startswith("NN-") else "deterministic")
-                print(f"{name:<10} {kind:<12} {noise}")
+                noise = ("stochastic activations" if spec.stochastic_activation else "noisy weights (NoisyNet)" if name.startswith("NN-")
+                         else "parameter noise" if name.startswith("PN-") else "deterministic")  # fmt: skip
+                print(f"{name:<10} saac.{spec.algo:<13} {noise}")
             return 0
         if ns.command == "report":
             _report(Path(ns.results), ns.out, ns.plots)

@@ -23,7 +23,12 @@ class ProtocolConfig:
 
     The defaults (``PRESETS["short"]``) are a short protocol on a memory task with the MLP trunk;
     ``"demo"`` is the same with 2 runs per model; ``"paper"`` holds the paper's Atari settings
-    (64 envs x 20 steps, 150k updates, LSTM 512).
+    (64 envs x 20 steps, 150k updates, LSTM 512); ``"ddpg"`` the DDPG family on BipedalWalker
+    (Table 4's left half).
+
+    One *iteration* ("update" in the files) is ``n_envs x n_steps`` env steps: for the on-policy
+    models one rollout and its update; for the off-policy models the env steps collected between
+    two training phases (each of ``gradient_steps`` gradient steps).
     """
 
     models: list[str] = field(default_factory=lambda: ["A3C-LSTM", "SA3C", "NN-A3C"])
@@ -90,6 +95,20 @@ class ProtocolConfig:
     """the steps Fig. 3 shows instead (those past the episode's end are dropped); none for vote_states."""
     max_eval_steps: int | None = None
     """cut validation and test episodes after this many steps; none for no cut."""
+    solve_at: float | None = None
+    """validation mean that counts as solving the env (Table 4: the iteration of solving); none for no Table 4."""
+    stop_when_solved: bool = False
+    """stop a run's training once its validation mean reaches solve_at (then test its best checkpoint)."""
+    buffer_size: int = 1_000_000
+    """replay buffer size of the off-policy (DDPG family) models."""
+    batch_size: int = 256
+    """replay batch of the off-policy models."""
+    learning_starts: int = 10_000
+    """env steps of uniform random actions before the off-policy models train."""
+    tau: float = 0.005
+    """target-network soft-update rate of the off-policy models."""
+    gradient_steps: int = -1
+    """gradient steps per iteration of the off-policy models (-1: as many as env steps collected)."""
 
     @property
     def total_updates(self) -> int:
@@ -121,8 +140,20 @@ PRESETS: dict[str, dict[str, Any]] = {
         clip_reward=PAPER_A3C.clip_reward, lstm_hidden_size=PAPER_A3C.lstm_hidden_size, head_dim=PAPER_A3C.head_dim,
         net_arch=None, val_every=PAPER_A3C.val_every, val_episodes=1, test_episodes=1,
     ),  # fmt: skip
+    "ddpg": dict(
+        models=["DDPG", "SDDPG", "PN-DDPG"], envs=["saac/BipedalWalker-v0"], env_kwargs={},
+        runs=3, updates=10_000, n_envs=1, n_steps=100, learning_rate=1e-3, gamma=0.99, tau=0.005,
+        buffer_size=1_000_000, batch_size=256, learning_starts=10_000, gradient_steps=-1,
+        net_arch=[400, 300], val_every=10, val_episodes=1, test_episodes=1, solve_at=300.0,
+        schemes=["map", "sample", "vote5"], table_scheme="map", variance_checkpoints=0, vote_states=0,
+    ),  # fmt: skip
 }
-"""Named starting points; flags given on the command line override them."""
+"""Named starting points; flags given on the command line override them. The ``ddpg`` preset's
+choices (the paper does not give them): an iteration of 100 env steps followed by 100 gradient
+steps (SB2's DDPG collected 100 steps per cycle), SB3's DDPG defaults for the learning rate (one
+for actor and critic), tau and batch, the DDPG paper's [400, 300] actor and critic, 10k random
+steps first, a greedy validation episode every 10 iterations, 10k iterations (1M frames) as the
+budget within which Table 4 reports the median iteration of solving (validation >= 300)."""
 
 
 def check_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
@@ -166,6 +197,17 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
     validation.integer("variance_samples", cfg.variance_samples, low=2)
     validation.integer("lstm_hidden_size", cfg.lstm_hidden_size, low=2)
     validation.integer("head_dim", cfg.head_dim, low=2)
+    validation.integer("buffer_size", cfg.buffer_size, low=1)
+    validation.integer("batch_size", cfg.batch_size, low=1)
+    validation.integer("learning_starts", cfg.learning_starts, low=0)
+    validation.number("tau", cfg.tau, low=0.0, low_open=True, high=1.0)
+    if cfg.gradient_steps != -1:
+        validation.integer("gradient_steps (-1, or an int >= 1)", cfg.gradient_steps, low=1)
+    if cfg.solve_at is not None:
+        validation.number("solve_at", cfg.solve_at)
+    validation.boolean("stop_when_solved", cfg.stop_when_solved)
+    if cfg.stop_when_solved and cfg.solve_at is None:
+        raise ValueError("stop_when_solved needs solve_at (the validation mean that counts as solved)")
     validation.optional_integer("max_eval_steps", cfg.max_eval_steps, low=1)
     if cfg.vote_steps is not None:
         if not cfg.vote_steps or not isinstance(cfg.vote_steps, list):
@@ -188,8 +230,15 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
     if cfg.table_scheme not in cfg.schemes:
         raise ValueError(f"table_scheme must be one of schemes {cfg.schemes}, got {cfg.table_scheme!r}")
     if make_envs:
+        specs = [model_spec(m) for m in cfg.models]
         for env_id in cfg.envs:
-            check_env(env_id, cfg.env_kwargs).close()
+            env = check_env(env_id, cfg.env_kwargs)
+            try:
+                for spec in specs:
+                    if spec.off_policy and not isinstance(env.action_space, spaces.Box):
+                        raise ValueError(f"model {spec.name!r} needs a Box (continuous) action space; env {env_id!r} has {env.action_space}")
+            finally:
+                env.close()
 
 
 def from_preset(preset: str = "short", **overrides: Any) -> ProtocolConfig:

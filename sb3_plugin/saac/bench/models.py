@@ -1,5 +1,6 @@
 """The models the protocol compares (paper sections 4-5): the recurrent A3C-LSTM family on
-``saac.RecurrentA2C`` and the feed-forward policies on ``saac.A2C``."""
+``saac.RecurrentA2C``, the feed-forward policies on ``saac.A2C``, and the DDPG family
+(DDPG, SDDPG, PN-DDPG) on ``saac.DDPG`` with its TD3 twins on ``saac.TD3``."""
 
 from __future__ import annotations
 
@@ -9,37 +10,63 @@ from typing import Any
 from saac import validation
 
 
+ALGOS = ("RecurrentA2C", "A2C", "DDPG", "TD3")
+"""The saac algorithms a model can be trained by."""
+ON_POLICY = ("RecurrentA2C", "A2C")
+OFF_POLICY = ("DDPG", "TD3")
+
+
 @dataclass(frozen=True)
 class ModelSpec:
     """One model of the comparison.
 
-    :param recurrent: trained by ``RecurrentA2C`` (else ``saac.A2C``).
-    :param policy: the policy name or alias the algorithm takes.
+    :param algo: the ``saac`` algorithm that trains it (one of ``ALGOS``).
+    :param policy: the policy name or variant the algorithm takes.
     :param policy_kwargs: fixed keyword arguments that make the variant.
-    :param stochastic_activation: it samples activations (value variance, votes and the sampled
-        schemes of Table 3 are meaningful).
+    :param stochastic_activation: it samples activations (the sampled schemes of Table 3 are
+        meaningful; on-policy models also get the value variance and votes of Fig. 3-5).
     """
 
     name: str
-    recurrent: bool
+    algo: str
     policy: str
     policy_kwargs: dict[str, Any] = field(default_factory=dict)
     stochastic_activation: bool = False
+
+    @property
+    def recurrent(self) -> bool:
+        return self.algo == "RecurrentA2C"
+
+    @property
+    def off_policy(self) -> bool:
+        """Trained from a replay buffer on a Box action space (the DDPG family, Table 4's left half)."""
+        return self.algo in OFF_POLICY
+
+    @property
+    def probes(self) -> bool:
+        """Fig. 3-5's probes apply: sampled activations read by a value head (on-policy models)."""
+        return self.stochastic_activation and not self.off_policy
 
 
 MODELS: dict[str, ModelSpec] = {
     s.name: s
     for s in (
-        ModelSpec("A3C-LSTM", True, "A3C-LSTM"),
-        ModelSpec("SA3C", True, "SA3C", stochastic_activation=True),
-        ModelSpec("FSA3C", True, "FSA3C", stochastic_activation=True),
-        ModelSpec("HPA3C", True, "HPA3C", stochastic_activation=True),
-        ModelSpec("NN-A3C", True, "NN-A3C"),
-        ModelSpec("A2C", False, "StochasticActPolicy", {"stochastic": "none"}),
-        ModelSpec("SA-A2C", False, "StochasticActPolicy", {"stochastic": "half"}, True),
-        ModelSpec("FSA-A2C", False, "StochasticActPolicy", {"stochastic": "full"}, True),
-        ModelSpec("HP-A2C", False, "StochasticActPolicy", {"stochastic": "hp"}, True),
-        ModelSpec("NN-A2C", False, "NoisyNetPolicy"),
+        ModelSpec("A3C-LSTM", "RecurrentA2C", "A3C-LSTM"),
+        ModelSpec("SA3C", "RecurrentA2C", "SA3C", stochastic_activation=True),
+        ModelSpec("FSA3C", "RecurrentA2C", "FSA3C", stochastic_activation=True),
+        ModelSpec("HPA3C", "RecurrentA2C", "HPA3C", stochastic_activation=True),
+        ModelSpec("NN-A3C", "RecurrentA2C", "NN-A3C"),
+        ModelSpec("A2C", "A2C", "StochasticActPolicy", {"stochastic": "none"}),
+        ModelSpec("SA-A2C", "A2C", "StochasticActPolicy", {"stochastic": "half"}, True),
+        ModelSpec("FSA-A2C", "A2C", "StochasticActPolicy", {"stochastic": "full"}, True),
+        ModelSpec("HP-A2C", "A2C", "StochasticActPolicy", {"stochastic": "hp"}, True),
+        ModelSpec("NN-A2C", "A2C", "NoisyNetPolicy"),
+        ModelSpec("DDPG", "DDPG", "DDPG"),
+        ModelSpec("SDDPG", "DDPG", "SDDPG", stochastic_activation=True),
+        ModelSpec("PN-DDPG", "DDPG", "PN-DDPG"),
+        ModelSpec("TD3", "TD3", "TD3"),
+        ModelSpec("SA-TD3", "TD3", "SA-TD3", stochastic_activation=True),
+        ModelSpec("PN-TD3", "TD3", "PN-TD3"),
     )
 }
 """Every model name ``saac.bench`` accepts."""

@@ -1,6 +1,7 @@
 """``saac.bench report``: the paper's tables and figures from a results folder.
 
 Table 2 (Best and Avg, protocol steps 4-5), Table 3 (MAP / 1 / 5 / 50 sampled activations),
+Table 4's left half (median iteration of solving, when the config has ``solve_at``),
 Fig. 2 (validation curves, median and interquartile range over runs), Fig. 3 (actions of 5
 sampled policies at chosen states), Fig. 4 and 5 (value variance over 5 activation samples
 along an episode at several training checkpoints, and at the last one).
@@ -11,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -45,11 +47,12 @@ class RunRecord:
 
 @dataclass
 class Report:
-    """The tables as Markdown, and every file written."""
+    """The tables as Markdown, and every file written (``table4`` is empty without ``solve_at``)."""
 
     table2: str
     table3: str
     files: list[Path] = field(default_factory=list)
+    table4: str = ""
 
 
 def collect(results: Path) -> tuple[Any, list[RunRecord]]:
@@ -139,6 +142,42 @@ def table3(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
             out.append("")
     legend = "Rows: MAP (z = mu), 1 sampled activation, majority vote over N sampled activations (paper Table 3)."
     return "\n".join(out) + legend + "\n", rows
+
+
+def table4(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]]]:
+    """Table 4's left half: per model, the median over runs of the first iteration whose
+    validation mean reached ``solve_at`` (an unsolved run counts as never: if half the runs or
+    more did not solve, the median is "not solved"), with the runs solved and the median best
+    validation score."""
+    if cfg.solve_at is None:
+        return "", []
+    envs, models = _ordered([r.env for r in records]), _ordered([r.model for r in records])
+    per_iteration = cfg.n_envs * cfg.n_steps
+    lines = ["| env | model | median iteration of solving | runs solved | median best validation | iterations run |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
+    rows = []
+    for env_id in envs:
+        for m in models:
+            runs = [r for r in records if r.env == env_id and r.model == m and r.history]
+            if not runs:
+                continue
+            solved_at = [next((h["update"] for h in r.history if h["val_mean"] >= cfg.solve_at), None) for r in runs]
+            keyed = sorted(math.inf if u is None else float(u) for u in solved_at)
+            median = float(np.median(keyed)) if keyed else math.inf
+            best = float(np.median([max(h["val_mean"] for h in r.history) for r in runs]))
+            ran = int(np.median([r.history[-1]["update"] for r in runs]))
+            n_solved = sum(u is not None for u in solved_at)
+            cell = "not solved" if not math.isfinite(median) else f"{median:g}"
+            lines.append(f"| {env_id} | {m} | {cell} | {n_solved}/{len(runs)} | {best:.1f} | {ran} |")
+            rows.append({"env": env_id, "model": m, "median_iteration_solved": median if math.isfinite(median) else "",
+                         "runs_solved": n_solved, "runs": len(runs), "median_best_validation": best, "median_iterations_run": ran,
+                         "solved_iterations": ";".join("" if u is None else str(u) for u in solved_at)})  # fmt: skip
+    legend = (
+        f"Solved: the validation mean reached {cfg.solve_at:g}. One iteration is {cfg.n_envs} env(s) x {cfg.n_steps} steps = "
+        f"{per_iteration} env steps (for the off-policy models, followed by their gradient steps); validation every "
+        f"{cfg.val_every} iterations over {cfg.val_episodes} greedy episode(s) (paper Table 4, left half)."
+    )
+    return "\n".join(lines) + "\n\n" + legend + "\n", rows
 
 
 def _csv(rows: list[dict[str, Any]]) -> str:
@@ -275,8 +314,12 @@ def report(results: str | Path, out: str | Path | None = None, plots: bool = Tru
     out = Path(out) if out is not None else results / "report"
     t2, rows2 = table2(cfg, records)
     t3, rows3 = table3(cfg, records)
+    t4, rows4 = table4(cfg, records)
     files = []
-    for name, text in (("table2.md", "# Table 2\n\n" + t2), ("table2.csv", _csv(rows2)), ("table3.md", "# Table 3\n\n" + t3), ("table3.csv", _csv(rows3))):
+    outputs = [("table2.md", "# Table 2\n\n" + t2), ("table2.csv", _csv(rows2)), ("table3.md", "# Table 3\n\n" + t3), ("table3.csv", _csv(rows3))]
+    if t4:
+        outputs += [("table4.md", "# Table 4\n\n" + t4), ("table4.csv", _csv(rows4))]
+    for name, text in outputs:
         write_atomic(out / name, text)
         files.append(out / name)
     if plots:
@@ -285,7 +328,7 @@ def report(results: str | Path, out: str | Path | None = None, plots: bool = Tru
             if plot_training_curves(cfg, records, env_id, out / f"fig2_training_{slug}.png"):
                 files.append(out / f"fig2_training_{slug}.png")
             for m in _ordered([r.model for r in records if r.env == env_id]):
-                if not model_spec(m).stochastic_activation:
+                if not model_spec(m).probes:
                     continue
                 best = _best_run(cfg, records, env_id, m)
                 if best is None:
@@ -297,7 +340,7 @@ def report(results: str | Path, out: str | Path | None = None, plots: bool = Tru
                 ):
                     if fn(out / fig_name):
                         files.append(out / fig_name)
-    return Report(t2, t3, files)
+    return Report(t2, t3, files, t4)
 
 
-__all__ = ["Report", "collect", "report", "table2", "table3"]
+__all__ = ["Report", "collect", "report", "table2", "table3", "table4"]

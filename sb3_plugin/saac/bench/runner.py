@@ -103,7 +103,7 @@ class ProtocolCallback(BaseCallback):
         if now - self._last_progress > 1.0:
             self._last_progress = now
             self.run.write_progress(self.model.num_timesteps)
-        return True
+        return not self.run.solved_and_stopping
 
 
 class ProtocolRun:
@@ -134,7 +134,7 @@ class ProtocolRun:
             "train_seeds": self.seeds.training(self.run), "validation_seed": self.seeds.validation,
             "test_seeds": self.seeds.test, "total_updates": self.cfg.total_updates, "total_frames": self.cfg.total_frames,
             "updates": 0, "frames": 0, "wall_s": 0.0, "checkpoint": None, "best": None, "history": [],
-            "probed": [], "tests": {}, "resumes": 0,
+            "probed": [], "tests": {}, "resumes": 0, "solved": None,
         }  # fmt: skip
 
     def save_state(self) -> None:
@@ -165,7 +165,19 @@ class ProtocolRun:
     def algo_class(self) -> type:
         import saac
 
-        return saac.RecurrentA2C if self.spec.recurrent else saac.A2C
+        return {"RecurrentA2C": saac.RecurrentA2C, "A2C": saac.A2C, "DDPG": saac.DDPG, "TD3": saac.TD3}[self.spec.algo]
+
+    @property
+    def frames_per_update(self) -> int:
+        """Env steps of one iteration: one rollout (on-policy) or one collection phase (off-policy)."""
+        return self.cfg.n_envs * self.cfg.n_steps
+
+    def updates_of(self, model: Any) -> int:
+        return int(model.num_timesteps) // self.frames_per_update
+
+    @property
+    def solved_and_stopping(self) -> bool:
+        return bool(self.cfg.stop_when_solved and self.state.get("solved") is not None)
 
     def policy_kwargs(self) -> dict[str, Any]:
         c = self.cfg
@@ -174,7 +186,7 @@ class ProtocolRun:
             kw["neg_log_var"] = c.neg_log_var
         if self.spec.recurrent:
             kw.update(lstm_hidden_size=c.lstm_hidden_size, head_dim=c.head_dim)
-        else:
+        elif not self.spec.off_policy:  # the DDPG actor's SA layer is its last hidden layer (net_arch)
             kw.update(latent_dim=c.head_dim)
         if c.net_arch is not None:
             kw["net_arch"] = list(c.net_arch)
@@ -195,6 +207,13 @@ class ProtocolRun:
 
     def new_model(self, env: VecEnv) -> Any:
         c = self.cfg
+        if self.spec.off_policy:
+            return self.algo_class()(
+                self.spec.policy, env, learning_rate=c.learning_rate, buffer_size=c.buffer_size, learning_starts=c.learning_starts,
+                batch_size=c.batch_size, tau=c.tau, gamma=c.gamma, train_freq=(c.n_steps, "step"), gradient_steps=c.gradient_steps,
+                policy_kwargs=self.policy_kwargs(), tensorboard_log=str(self.dir / "tb"), seed=self.seeds.train_seed(self.run),
+                device=self.device,
+            )  # fmt: skip
         common = dict(
             learning_rate=c.learning_rate, n_steps=c.n_steps, gamma=c.gamma, gae_lambda=c.gae_lambda, ent_coef=c.ent_coef,
             policy_kwargs=self.policy_kwargs(), tensorboard_log=str(self.dir / "tb"), seed=self.seeds.train_seed(self.run),
@@ -222,6 +241,8 @@ class ProtocolRun:
         row = {"update": updates, "frames": int(model.num_timesteps), "val_mean": float(np.mean(scores)),
                "val_std": float(np.std(scores)), "wall_s": round(self._wall0 + time.monotonic() - self._t0, 2)}  # fmt: skip
         self.state["history"].append(row)
+        if c.solve_at is not None and self.state.get("solved") is None and row["val_mean"] >= c.solve_at:
+            self.state["solved"] = {"update": updates, "frames": row["frames"], "val_mean": row["val_mean"]}
         model.logger.record("eval/validation_score", row["val_mean"])
         model.logger.dump(model.num_timesteps)
         # new files under new names first, then the state that names them, then the old files go
@@ -247,7 +268,7 @@ class ProtocolRun:
         self.state["probed"].append(updates)
 
     def at_update(self, model: Any) -> None:
-        updates = int(model._n_updates)
+        updates = self.updates_of(model)
         if updates in self._probe_at and updates not in self.state["probed"]:
             self.probe_variance(model, updates)
         history = self.state["history"]  # in update order: validated up to its last entry
@@ -263,9 +284,9 @@ class ProtocolRun:
                 self.state["resumes"] += 1
             else:
                 model = self.new_model(env)
-            self._probe_at = set(variance_points(c.total_updates, c.variance_checkpoints)) if self.spec.stochastic_activation else set()
+            self._probe_at = set(variance_points(c.total_updates, c.variance_checkpoints)) if self.spec.probes else set()
             remaining = c.total_frames - int(model.num_timesteps)
-            if remaining > 0:
+            if remaining > 0 and not self.solved_and_stopping:
                 model.learn(remaining, callback=ProtocolCallback(self), tb_log_name="train", reset_num_timesteps=False)
             self.at_update(model)  # the final model is validated (and probed) too
         finally:
@@ -290,7 +311,7 @@ class ProtocolRun:
             self.state["tests"][name] = scores
             self.save_state()
         wanted = c.vote_steps is not None or c.vote_states > 0
-        if self.spec.stochastic_activation and wanted and not (self.dir / "probes" / "votes.npz").exists():
+        if self.spec.probes and wanted and not (self.dir / "probes" / "votes.npz").exists():
             if c.vote_steps is not None:
                 chosen = set(c.vote_steps)
                 p = probe(model, self.eval_env, self.seeds.test[0], c.variance_samples, 1 + max(chosen), "map", keep_obs=chosen.__contains__)
@@ -324,7 +345,7 @@ class ProtocolRun:
                 self.train()
             if self.state["status"] == "testing":
                 self.test()
-            return {k: self.state[k] for k in ("env", "model", "run", "status", "best", "updates", "frames", "resumes")}
+            return {k: self.state.get(k) for k in ("env", "model", "run", "status", "best", "updates", "frames", "resumes", "solved")}
         finally:
             if self._eval_env is not None:
                 self._eval_env.close()

@@ -44,8 +44,10 @@ def parse_scheme(name: str) -> Scheme:
     raise ValueError(f"inference scheme must be 'map', 'sample' or 'vote<N>' with N >= 2 (e.g. 'vote5'), got {name!r}")
 
 
-class _Selectable(SamplingPolicy, Protocol):
-    """A saac policy whose ``predict(deterministic=True)`` follows ``inference`` / ``n_votes``."""
+@runtime_checkable
+class SelectablePolicy(Protocol):
+    """A saac policy whose ``predict(deterministic=True)`` follows ``inference`` / ``n_votes``
+    (every saac policy family, the DDPG actors included)."""
 
     inference: str
     n_votes: int
@@ -59,18 +61,24 @@ class RecurrentSamplingPolicy(SamplingPolicy, Protocol):
     def initial_state(self, n_envs: int) -> Any: ...
 
 
-def _policy(model: Any) -> _Selectable:
+def _policy(model: Any) -> SamplingPolicy:
     policy = getattr(model, "policy", model)
     if not isinstance(policy, SamplingPolicy):
-        raise TypeError(f"needs a saac policy (StochasticActPolicy or RecurrentStochasticPolicy), got {type(policy).__name__}")
-    return policy  # type: ignore[return-value]
+        raise TypeError(f"needs a saac policy with a value head (StochasticActPolicy or RecurrentStochasticPolicy), got {type(policy).__name__}")
+    return policy
 
 
 @contextmanager
 def inference_scheme(model: Any, scheme: Scheme | str) -> Iterator[None]:
-    """Temporarily make ``predict(deterministic=True)`` follow ``scheme``."""
+    """Temporarily make ``predict(deterministic=True)`` follow ``scheme``; any SB3 model plays
+    ``"map"`` (its own greedy action)."""
     s = parse_scheme(scheme) if isinstance(scheme, str) else scheme
-    policy = _policy(model)
+    policy = getattr(model, "policy", model)
+    if not isinstance(policy, SelectablePolicy):
+        if s.inference != "map":
+            raise TypeError(f"scheme {s.name!r} needs a saac policy with sampled activations, got {type(policy).__name__}")
+        yield
+        return
     old = policy.inference, policy.n_votes
     policy.inference, policy.n_votes = s.inference, max(s.n_votes, 1)
     try:
