@@ -10,7 +10,7 @@ adaptation every 50th step. The env is a BipedalWalker-sized stand-in (24 observ
 Rows are timed in interleaved rounds; each keeps its best round, the spread over rounds is
 printed. Goals: SDDPG / DDPG <= 1.05, PN-DDPG / DDPG <= 1.15.
 
-    python benchmarks/ddpg_overhead.py --rounds 7
+    python benchmarks/ddpg_overhead.py --rounds 15 --train-steps 200
 """
 
 from __future__ import annotations
@@ -43,10 +43,10 @@ class Args:
     """episode length of the stand-in env (PN-DDPG re-perturbs at each end)."""
     warmup: int = 1_000
     """random steps that fill the replay buffer before timing (learning_starts)."""
-    train_steps: int = 500
+    train_steps: int = 200
     """training steps per timed round (a multiple of 50 includes PN-DDPG's adaptations evenly)."""
-    rounds: int = 7
-    """interleaved timing rounds; each row keeps its best."""
+    rounds: int = 15
+    """interleaved timing rounds; each row keeps its best (many short rounds ride out a busy machine)."""
     threads: int = 1
     """torch threads (1 gives stable timings on shared machines)."""
     seed: int = 0

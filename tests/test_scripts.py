@@ -13,6 +13,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = [
     (["benchmarks/env_throughput.py", "--steps", "30", "--rounds", "1", "--kernel-frames", "10", "--vec-steps", "16"], "ratio"),
     (["benchmarks/overhead.py", "--n-envs", "2", "--n-steps", "2", "--rounds", "1", "--fast-reps", "1"], "Rust SA layer"),
+    (["benchmarks/ddpg_overhead.py", "--net-arch", "16,16", "--batch-size", "8", "--warmup", "60", "--train-steps", "50",
+      "--rounds", "1"], "PN-DDPG / DDPG"),
     (["benchmarks/atari_throughput.py", "--n-envs", "2", "--n-workers", "1", "--n-steps", "2", "--updates", "1"], "of floor"),
     (["-m", "saac.demo", "--frames", "640", "--runs", "1", "--n-envs", "4", "--val-every", "4", "--test-seeds", "2",
       "--test-episodes", "1", "--schemes", "map,vote5", "--variance-steps", "10", "--results", "{tmp}"], "Best"),

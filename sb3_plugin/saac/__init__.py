@@ -38,9 +38,9 @@ from saac.policies import (
     ParamNoisePolicy,
     RecurrentStochasticPolicy,
     SA3CPolicy,
-    StochasticActPolicy,
     StochasticActor,
     StochasticActorPolicy,
+    StochasticActPolicy,
 )
 
 CAR_RACING_ACTIONS = _core.ActionTable.car_racing().values

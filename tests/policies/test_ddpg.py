@@ -4,6 +4,7 @@ actions only, parameter noise with SB2's semantics, and the SB3 features all var
 from __future__ import annotations
 
 import math
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -24,6 +25,15 @@ SMALL = dict(net_arch=[32, 32])
 FAST = dict(buffer_size=2_000, batch_size=32)
 VARIANTS = [(saac.DDPG, v) for v in saac.DDPG.VARIANTS] + [(saac.TD3, v) for v in saac.TD3.VARIANTS]
 IDS = [v for _, v in VARIANTS]
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """Small nets on a shared 2-core machine run several times faster on one thread."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
 
 
 def pendulum_obs(n: int, seed: int = 0) -> np.ndarray:
@@ -90,7 +100,9 @@ def test_update_paths_are_map_in_train_and_eval_mode():
 # --- behaviour vs MAP actions ----------------------------------------------------------------
 @pytest.mark.parametrize("algo,variant", [(saac.DDPG, "SDDPG"), (saac.TD3, "SA-TD3")])
 def test_rollout_actions_vary_with_the_noise_and_map_ones_do_not(algo, variant):
-    model = algo(variant, make_vec_env("Pendulum-v1", n_envs=4, seed=0), seed=0, learning_starts=0, policy_kwargs=dict(SMALL, sigma=0.5))
+    model = algo(
+        variant, make_vec_env("Pendulum-v1", n_envs=4, seed=0), seed=0, learning_starts=0, policy_kwargs=dict(SMALL, sigma=0.5)
+    )
     obs = model.env.reset()
     model._last_obs = obs
     model.policy.set_training_mode(False)  # as SB3's collect_rollouts
@@ -214,7 +226,9 @@ def test_training_adapts_sigma_every_50_gradient_steps_and_logs_it(tmp_path):
 
 @pytest.mark.parametrize("n_envs", [1, 2])
 def test_perturbed_actor_is_fixed_within_an_episode_and_redrawn_when_one_ends(n_envs):
-    model = saac.DDPG("PN-DDPG", make_vec_env("Pendulum-v1", n_envs=n_envs, seed=0), seed=0, learning_starts=10_000, policy_kwargs=SMALL, **FAST)
+    model = saac.DDPG(
+        "PN-DDPG", make_vec_env("Pendulum-v1", n_envs=n_envs, seed=0), seed=0, learning_starts=10_000, policy_kwargs=SMALL, **FAST
+    )
     weights = lambda: model.policy.perturbed_actor.head[0].weight.clone()  # noqa: E731
     model.learn(150 * n_envs)  # Pendulum episodes last 200 steps
     start = weights()
@@ -270,7 +284,9 @@ def test_image_observations_use_nature_cnn_with_separate_encoders_and_train():
     assert model.actor.features_extractor is not model.critic.features_extractor
     model.learn(64)
     assert model._n_updates == 32
-    pn = saac.DDPG("PN-DDPG", TinyImageEnv(), seed=0, learning_starts=8, buffer_size=200, batch_size=8, policy_kwargs=dict(net_arch=[16, 16]))
+    pn = saac.DDPG(
+        "PN-DDPG", TinyImageEnv(), seed=0, learning_starts=8, buffer_size=200, batch_size=8, policy_kwargs=dict(net_arch=[16, 16])
+    )
     pn.learn(60)  # crosses an adaptation (50 steps) on image batches
     assert pn.policy.param_noise_std != 0.2
 
@@ -305,11 +321,11 @@ BAD = [
 
 @pytest.mark.parametrize("algo,variant,policy_kwargs,kwargs,message", BAD, ids=[b[-1][:40] for b in BAD])
 def test_bad_settings_name_the_setting(algo, variant, policy_kwargs, kwargs, message):
-    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(ValueError, match=re.escape(message)):
         algo(variant, "Pendulum-v1", policy_kwargs=policy_kwargs, **kwargs)
 
 
 @pytest.mark.parametrize("algo,variant", [(saac.DDPG, "SDDPG"), (saac.TD3, "TD3")])
 def test_discrete_action_spaces_are_refused(algo, variant):
-    with pytest.raises(ValueError, match="action_space must be a gymnasium.spaces.Box"):
+    with pytest.raises(ValueError, match=re.escape("action_space must be a gymnasium.spaces.Box")):
         algo(variant, "CartPole-v1")

@@ -1,6 +1,16 @@
 """SB3 policies: feed-forward actor-critic with stochastic activations, NoisyNet heads, and the
 A3C-LSTM family; each family's name aliases sit beside it (``POLICY_ALIASES``)."""
 
+from saac.policies.ddpg import (
+    DDPG_POLICY_ALIASES,
+    DDPG_VARIANTS,
+    TD3_POLICY_ALIASES,
+    TD3_VARIANTS,
+    DeterministicActorPolicy,
+    ParamNoisePolicy,
+    StochasticActor,
+    StochasticActorPolicy,
+)
 from saac.policies.feedforward import (
     POLICY_ALIASES,
     FullyStochasticActPolicy,
@@ -18,16 +28,6 @@ from saac.policies.recurrent import (
     RecurrentState,
     RecurrentStochasticPolicy,
     SA3CPolicy,
-)
-from saac.policies.ddpg import (
-    DDPG_POLICY_ALIASES,
-    DDPG_VARIANTS,
-    TD3_POLICY_ALIASES,
-    TD3_VARIANTS,
-    DeterministicActorPolicy,
-    ParamNoisePolicy,
-    StochasticActor,
-    StochasticActorPolicy,
 )
 from saac.policies.trunks import PaperConvTrunk
 

@@ -28,7 +28,12 @@ from gymnasium import spaces
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.preprocessing import get_action_dim
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, FlattenExtractor, get_actor_critic_arch
+from stable_baselines3.common.torch_layers import (
+    BaseFeaturesExtractor,
+    CombinedExtractor,
+    FlattenExtractor,
+    get_actor_critic_arch,
+)
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
@@ -95,7 +100,9 @@ class StochasticActor(BasePolicy):
         )  # fmt: skip
         net_arch = validation.int_list("net_arch (the actor's hidden widths)", net_arch)
         if not net_arch or net_arch[-1] < 2:
-            raise ValueError(f"net_arch for the actor must end with a hidden layer of width >= 2 (the SA layer), got {net_arch!r}")
+            raise ValueError(
+                f"net_arch for the actor must end with a hidden layer of width >= 2 (the SA layer), got {net_arch!r}"
+            )
         self.net_arch, self.features_dim, self.activation_fn = net_arch, features_dim, activation_fn
         self.stochastic, self.sigma, self.neg_log_var = stochastic, sigma, neg_log_var
         self.activation, self.layer_norm = activation, bool(layer_norm)
@@ -107,8 +114,12 @@ class StochasticActor(BasePolicy):
             width = units
         self.trunk = nn.Sequential(*layers)
         # with LayerNorm the non-linearity moves behind it: SA layer (identity) -> LayerNorm -> act
-        self.sa = StochasticActivation(width, net_arch[-1], stochastic, sigma, neg_log_var, "identity" if layer_norm else activation)
-        self.post: nn.Module = nn.Sequential(nn.LayerNorm(net_arch[-1]), _ACTIVATION_MODULES[activation]()) if layer_norm else nn.Identity()
+        self.sa = StochasticActivation(
+            width, net_arch[-1], stochastic, sigma, neg_log_var, "identity" if layer_norm else activation
+        )
+        self.post: nn.Module = (
+            nn.Sequential(nn.LayerNorm(net_arch[-1]), _ACTIVATION_MODULES[activation]()) if layer_norm else nn.Identity()
+        )
         head_in = net_arch[-1] * (2 if activation == "crelu" else 1)
         self.head = nn.Sequential(nn.Linear(head_in, get_action_dim(action_space)), nn.Tanh())
 
@@ -166,8 +177,8 @@ class StochasticActorPolicy(TD3Policy):
     Other arguments as SB3's ``TD3Policy``.
     """
 
-    actor: StochasticActor
-    actor_target: StochasticActor
+    actor: StochasticActor  # type: ignore[assignment]
+    actor_target: StochasticActor  # type: ignore[assignment]
     inference_modes: ClassVar[tuple[str, ...]] = INFERENCE_MODES
 
     def __init__(
@@ -193,7 +204,9 @@ class StochasticActorPolicy(TD3Policy):
         n_votes: int = 5,
     ) -> None:
         if not isinstance(action_space, spaces.Box):
-            raise ValueError(f"action_space must be a gymnasium.spaces.Box (continuous actions) for a DDPG/TD3 actor, got {action_space}")
+            raise ValueError(
+                f"action_space must be a gymnasium.spaces.Box (continuous actions) for a DDPG/TD3 actor, got {action_space}"
+            )
         self.stochastic = validation.choice("stochastic", stochastic, STOCHASTIC_MODES)
         sigma_from(sigma, neg_log_var)  # validate early, naming the parameter
         self.sigma, self.neg_log_var = sigma, neg_log_var
@@ -208,11 +221,13 @@ class StochasticActorPolicy(TD3Policy):
                 features_extractor_kwargs = dict(defaults)
         if net_arch is None:
             net_arch = [400, 300] if features_extractor_class in (FlattenExtractor, CombinedExtractor) else [256, 256]
-        if not isinstance(net_arch, (list, dict)) or isinstance(net_arch, dict) and set(net_arch) != {"pi", "qf"}:
+        if not isinstance(net_arch, (list, dict)) or (isinstance(net_arch, dict) and set(net_arch) != {"pi", "qf"}):
             raise ValueError(f"net_arch must be a list of ints or dict(pi=[...], qf=[...]), got {net_arch!r}")
         actor_arch, critic_arch = get_actor_critic_arch(net_arch)
         if not actor_arch or validation.int_list("net_arch (the actor's hidden widths)", actor_arch)[-1] < 2:
-            raise ValueError(f"net_arch for the actor must end with a hidden layer of width >= 2 (the SA layer), got {actor_arch!r}")
+            raise ValueError(
+                f"net_arch for the actor must end with a hidden layer of width >= 2 (the SA layer), got {actor_arch!r}"
+            )
         validation.int_list("net_arch (the critic's hidden widths)", critic_arch)
         self._vote_dist = DiagGaussianDistribution(get_action_dim(action_space))
         super().__init__(
@@ -230,7 +245,7 @@ class StochasticActorPolicy(TD3Policy):
         return dict(stochastic=self.stochastic, sigma=self.sigma, neg_log_var=self.neg_log_var,
                     activation=self.activation, layer_norm=self.layer_norm)  # fmt: skip
 
-    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> StochasticActor:
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> StochasticActor:  # type: ignore[override]
         kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
         return StochasticActor(**kwargs, **self._actor_options()).to(self.device)
 
@@ -281,7 +296,7 @@ class StochasticActorPolicy(TD3Policy):
                 repeated: PyTorchObs = {k: v.repeat(n, *([1] * (v.dim() - 1))) for k, v in obs_t.items()}
             else:
                 repeated = obs_t.repeat(n, *([1] * (obs_t.dim() - 1)))
-            q = self.critic.q1_forward(repeated, actions.reshape(n * batch, -1)).reshape(n, batch)
+            q = self.critic.q1_forward(repeated, actions.reshape(n * batch, -1)).reshape(n, batch)  # type: ignore[arg-type]
             var = q.var(dim=0, unbiased=True).cpu().numpy()
         return var if vectorized else var[0]
 
@@ -302,7 +317,7 @@ class DeterministicActorPolicy(StochasticActorPolicy):
                     f"{key} must not be set for {self.variant_name}: its actor has no activation noise "
                     f"(stochastic is fixed to 'none'); use SDDPG / SA-TD3 for stochastic activations"
                 )
-        super().__init__(*args, stochastic="none", **kwargs)
+        super().__init__(*args, stochastic="none", **kwargs)  # type: ignore[misc]
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -314,7 +329,12 @@ class DeterministicActorPolicy(StochasticActorPolicy):
 def perturbable_parameters(actor: StochasticActor) -> list[str]:
     """Names of the actor parameters parameter noise perturbs: all but LayerNorm's and the features
     extractor's ("without randomizing the convolutional layers", paper section 4.2)."""
-    frozen = {f"{name}.{p}" for name, m in actor.named_modules() if isinstance(m, nn.LayerNorm) for p, _ in m.named_parameters(recurse=False)}
+    frozen = {
+        f"{name}.{p}"
+        for name, m in actor.named_modules()
+        if isinstance(m, nn.LayerNorm)
+        for p, _ in m.named_parameters(recurse=False)
+    }
     return [n for n, _ in actor.named_parameters() if n not in frozen and not n.startswith("features_extractor.")]
 
 
@@ -351,6 +371,7 @@ class ParamNoisePolicy(DeterministicActorPolicy):
     variant_name: ClassVar[str] = "PN-DDPG / PN-TD3"
     perturbed_actor: StochasticActor
     adaptive_actor: StochasticActor
+    _sigma: torch.Tensor
 
     def __init__(
         self,

@@ -37,17 +37,29 @@ class BehaviourActorMixin(ParamNoiseMixin):
     def default_action_noise(n_actions: int) -> ActionNoise:
         raise NotImplementedError
 
-    def __init__(self, policy: str | type[TD3Policy], env: Any, *args: Any, action_noise: ActionNoise | str | None = VARIANT_DEFAULT, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        policy: str | type[TD3Policy],
+        env: Any,
+        *args: Any,
+        action_noise: ActionNoise | str | None = VARIANT_DEFAULT,
+        **kwargs: Any,
+    ) -> None:
         validation.policy_class(policy, self.policy_aliases, TD3Policy)
-        if isinstance(action_noise, str) and action_noise != VARIANT_DEFAULT or not isinstance(action_noise, (str, ActionNoise, type(None))):
-            raise ValueError(f"action_noise must be an SB3 ActionNoise, None or {VARIANT_DEFAULT!r} (the variant's default), got {action_noise!r}")
+        variant_noise = isinstance(action_noise, str) and action_noise == VARIANT_DEFAULT
+        if not variant_noise and not isinstance(action_noise, (ActionNoise, type(None))):
+            raise ValueError(
+                f"action_noise must be an SB3 ActionNoise, None or {VARIANT_DEFAULT!r} (the variant's default), got {action_noise!r}"
+            )
         if env is not None:
             env = maybe_make_env(env, kwargs.get("verbose", 0))
             if not isinstance(env.action_space, spaces.Box):
-                raise ValueError(f"the env's action_space must be a gymnasium.spaces.Box (continuous actions) for {type(self).__name__}, got {env.action_space}")
+                raise ValueError(
+                    f"the env's action_space must be a gymnasium.spaces.Box (continuous actions) for {type(self).__name__}, got {env.action_space}"
+                )
         if kwargs.get("policy_kwargs") is not None:
             kwargs["policy_kwargs"] = dict(kwargs["policy_kwargs"])
-        self._variant_action_noise = action_noise == VARIANT_DEFAULT
+        self._variant_action_noise = variant_noise
         super().__init__(policy, env, *args, action_noise=None if self._variant_action_noise else action_noise, **kwargs)  # type: ignore[call-arg]
 
     def _setup_model(self) -> None:
