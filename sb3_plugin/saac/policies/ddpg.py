@@ -390,6 +390,7 @@ class ParamNoisePolicy(DeterministicActorPolicy):
         self.adapt_every = validation.integer("adapt_every", adapt_every, low=1)
         self.adapt_coef = validation.number("adapt_coef", adapt_coef, low=1.0, low_open=True)
         self._acting_perturbed = True
+        self.last_distance: float | None = None
         super().__init__(*args, layer_norm=True, **kwargs)
 
     def _build(self, lr_schedule: Schedule) -> None:
@@ -446,9 +447,11 @@ class ParamNoisePolicy(DeterministicActorPolicy):
             return float(torch.sqrt(torch.mean((self.actor(obs) - self.adaptive_actor(obs)) ** 2)))
 
     def adapt_param_noise(self, obs: PyTorchObs) -> float:
-        """One adaptation step on a batch of observations; returns the distance it measured."""
+        """One adaptation step on a batch of observations; returns the distance it measured (also
+        kept as ``last_distance``)."""
         distance = self.param_noise_distance(obs)
         self.adapt(distance)
+        self.last_distance = distance
         return distance
 
     def behaviour_actions(self, obs: PyTorchObs) -> torch.Tensor:

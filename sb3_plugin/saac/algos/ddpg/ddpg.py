@@ -14,7 +14,7 @@ from stable_baselines3.td3.policies import TD3Policy
 
 from saac import validation
 from saac.algos.ddpg.param_noise import ParamNoiseMixin
-from saac.policies.ddpg import DDPG_POLICY_ALIASES, DDPG_VARIANTS
+from saac.policies.ddpg import DDPG_POLICY_ALIASES, DDPG_VARIANTS, StochasticActorPolicy
 
 VARIANT_DEFAULT = "variant"
 """``action_noise``'s default: the variant's own choice (see each algorithm's docstring)."""
@@ -65,7 +65,7 @@ class BehaviourActorMixin(ParamNoiseMixin):
     def _setup_model(self) -> None:
         super()._setup_model()  # type: ignore[misc]
         if self._variant_action_noise:  # resolved once; a loaded model keeps the noise it saved
-            explores = bool(getattr(self.policy, "explores", False))
+            explores = isinstance(self.policy, StochasticActorPolicy) and self.policy.explores
             self.action_noise = None if explores else self.default_action_noise(int(np.prod(self.action_space.shape)))
             self._variant_action_noise = False
 

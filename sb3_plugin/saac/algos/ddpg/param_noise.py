@@ -63,10 +63,10 @@ class ParamNoiseMixin:
         every = self.policy.adapt_every
         for _ in range(self._n_updates // every - before // every):
             obs = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env).observations
-            self._param_noise_distance = self.policy.adapt_param_noise(obs)
+            self.policy.adapt_param_noise(obs)
         self.logger.record("train/param_noise_std", self.policy.param_noise_std)
-        if getattr(self, "_param_noise_distance", None) is not None:
-            self.logger.record("train/param_noise_distance", self._param_noise_distance)
+        if self.policy.last_distance is not None:
+            self.logger.record("train/param_noise_distance", self.policy.last_distance)
 
 
 __all__ = ["ParamNoiseMixin"]
