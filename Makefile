@@ -37,7 +37,9 @@ test-python: setup
 bench: setup
 	python benchmarks/env_throughput.py
 	python benchmarks/overhead.py
+	python benchmarks/ddpg_overhead.py
 	python benchmarks/atari_throughput.py
+	python benchmarks/minatar_throughput.py
 
 # Every check runs, so that one report shows all findings; the target fails if any did.
 lint: setup

@@ -137,8 +137,12 @@ def main() -> None:
     flops = trunk_flops()
     rate = conv_throughput(args.n_envs * args.n_steps)
     floor = rate / (4 * flops)  # a rollout forward + the update's forward and backward (2x)
-    print(f"\nTraining throughput, saac/Seaquest-v0, {args.n_envs} envs on {args.n_workers} workers, t_max {args.n_steps}, torch threads {torch.get_num_threads()}")
-    print(f"trunk: {flops / 1e6:.1f} MFLOP per frame forward; measured conv throughput {rate / 1e9:.1f} GFLOP/s; floor {floor:.0f} steps/s")
+    print(
+        f"\nTraining throughput, saac/Seaquest-v0, {args.n_envs} envs on {args.n_workers} workers, t_max {args.n_steps}, torch threads {torch.get_num_threads()}"
+    )
+    print(
+        f"trunk: {flops / 1e6:.1f} MFLOP per frame forward; measured conv throughput {rate / 1e9:.1f} GFLOP/s; floor {floor:.0f} steps/s"
+    )
     print(f"{'row':<36} {'steps/s':>9} {'frames/s':>9} {'of floor':>9}")
     skip = {"SB3 A2C CnnPolicy, AtariWrapper": 4}
     for k, v in rows.items():

@@ -28,8 +28,8 @@ from ale_py.env import AtariEnv
 from ale_py.registration import rom_id_to_name
 
 import saac
-from saac.cli import parse_dataclass_args
 from saac import _core
+from saac.cli import parse_dataclass_args
 from saac.envs import facts
 
 
@@ -212,7 +212,11 @@ def subproc_rows(args: Args, grouped: bool = False) -> tuple[float, float]:
     out = []
     for workers in (1, 2):
         n_envs = 8 * workers if grouped else workers
-        kw = {"vec_env_cls": saac.GroupedSubprocVecEnv, "vec_env_kwargs": {"n_workers": workers}} if grouped else {"vec_env_cls": SubprocVecEnv}
+        kw = (
+            {"vec_env_cls": saac.GroupedSubprocVecEnv, "vec_env_kwargs": {"n_workers": workers}}
+            if grouped
+            else {"vec_env_cls": SubprocVecEnv}
+        )
         venv = make_vec_env(f"saac:saac/{rom_id_to_name(args.game)}-v0", n_envs=n_envs, seed=args.seed, **kw)
         venv.reset()
         rng = np.random.default_rng(args.seed)

@@ -26,7 +26,6 @@ import torch.nn.functional as F
 
 import saac
 from saac.cli import parse_dataclass_args
-from saac import _core
 
 
 @dataclass
@@ -54,7 +53,9 @@ def make_policy(policy: type, **kw) -> saac.StochasticActPolicy:
     return policy(obs_space, gym.spaces.Discrete(18), lambda _: 5e-4, latent_dim=1024, **kw)
 
 
-def update_step(policy: saac.StochasticActPolicy, obs: torch.Tensor, actions: torch.Tensor, returns: torch.Tensor) -> Callable[[], None]:
+def update_step(
+    policy: saac.StochasticActPolicy, obs: torch.Tensor, actions: torch.Tensor, returns: torch.Tensor
+) -> Callable[[], None]:
     def step() -> None:
         values, log_prob, entropy = policy.evaluate_actions(obs, actions)
         adv = (returns - values.flatten()).detach()
@@ -136,7 +137,9 @@ def main() -> None:
             times[k].append((time.perf_counter() - t) / reps)
     med = {k: statistics.median(v) for k, v in times.items()}
 
-    print(f"\nOverhead on the paper's Atari architecture, batch {args.n_envs} x {args.n_steps}, torch threads {torch.get_num_threads()}")
+    print(
+        f"\nOverhead on the paper's Atari architecture, batch {args.n_envs} x {args.n_steps}, torch threads {torch.get_num_threads()}"
+    )
     print(f"{'row':<30} {'ms':>9}")
     for k, v in med.items():
         print(f"{k:<30} {v * 1e3:>9.2f}")

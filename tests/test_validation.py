@@ -60,7 +60,7 @@ def test_recurrent_a2c_names_its_variants_for_a_missing_or_unknown_policy():
 @pytest.mark.parametrize("algo", [saac.A2C, saac.PPO])
 def test_feed_forward_algorithms_name_their_policies(algo):
     env = make_vec_env("CartPole-v1", n_envs=1)
-    with pytest.raises(ValueError, match="policy must be one of .*'StochasticActPolicy'.*'NoisyNetPolicy'"):
+    with pytest.raises(ValueError, match=r"policy must be one of .*'StochasticActPolicy'.*'NoisyNetPolicy'"):
         algo("StochasticPolicy", env)
     with pytest.raises(ValueError, match="policy must be one of"):
         algo(None, env)

@@ -17,13 +17,13 @@ from saac.envs import (
     CueRecall,
     DiscretizeActions,
     GroupedSubprocVecEnv,
+    MinAtarEnv,
     ObservationNormalizer,
     SaacAtariEnv,
     StochasticFrameSkip,
     make_car_racing,
     register_envs,
 )
-
 from saac.eval import value_variance
 from saac.paper import PAPER_A3C
 from saac.policies import (
@@ -32,6 +32,7 @@ from saac.policies import (
     FSA3CPolicy,
     FullyStochasticActPolicy,
     HPA3CPolicy,
+    MinAtarTrunk,
     NNA3CPolicy,
     NoisyNetPolicy,
     PaperConvTrunk,
@@ -69,6 +70,7 @@ __all__ = [
     "FullyStochasticActPolicy",
     "NoiseRolloutBuffer",
     "NoisyNetPolicy",
+    "MinAtarTrunk",
     "PaperConvTrunk",
     "StochasticActPolicy",
     "value_variance",
@@ -78,6 +80,7 @@ __all__ = [
     "CueRecall",
     "DiscretizeActions",
     "GroupedSubprocVecEnv",
+    "MinAtarEnv",
     "ObservationNormalizer",
     "SaacAtariEnv",
     "StochasticFrameSkip",

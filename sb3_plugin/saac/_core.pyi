@@ -140,18 +140,12 @@ class AtariCore:
         actions: list[Any],
         frame_skip: tuple[int, int],
         max_pool: bool,
-        screen_shape: tuple[int, int],
-        crop: tuple[int, int, int, int],
-        size: tuple[int, int],
-        color: str,
-        normalize: str,
-        mean: list[float] | None = None,
-        std: list[float] | None = None,
-        alpha: float = 0.9999,
+        preprocessor: FramePreprocessor,
         seed: int = 0,
     ) -> Self:
-        """``ale`` an ``ALEInterface`` with a ROM loaded, ``actions`` its action set; the rest as
-        for ``FramePreprocessor``, ``frame_skip`` as for ``SkipSampler``."""
+        """``ale`` an ``ALEInterface`` with a ROM loaded, ``actions`` its action set,
+        ``frame_skip`` as for ``SkipSampler``; ``preprocessor`` (copied) processes every frame,
+        its input shape the screen's."""
     def seed(self, seed: int) -> None:
         """Reseed the frame-skip RNG."""
     def observe(self) -> npt.NDArray[np.float32]:

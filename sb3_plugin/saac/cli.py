@@ -6,6 +6,7 @@ import argparse
 import ast
 import dataclasses
 import inspect
+import itertools
 import json
 import textwrap
 import types
@@ -23,10 +24,15 @@ def field_docs(cls: type) -> dict[str, str]:
         return {}
     body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
     docs = {}
-    for a, b in zip(body, body[1:]):
-        if isinstance(a, ast.AnnAssign) and isinstance(a.target, ast.Name) and isinstance(b, ast.Expr):
-            if isinstance(b.value, ast.Constant) and isinstance(b.value.value, str):
-                docs[a.target.id] = b.value.value.strip()
+    for a, b in itertools.pairwise(body):
+        if (
+            isinstance(a, ast.AnnAssign)
+            and isinstance(a.target, ast.Name)
+            and isinstance(b, ast.Expr)
+            and isinstance(b.value, ast.Constant)
+            and isinstance(b.value.value, str)
+        ):
+            docs[a.target.id] = b.value.value.strip()
     return docs
 
 
@@ -53,20 +59,26 @@ def _converter(hint: Any, name: str) -> Any:
     return hint
 
 
-def add_dataclass_arguments(parser: argparse.ArgumentParser, cls: type, defaults: dict[str, Any] | None = None,
+def add_dataclass_arguments(parser: argparse._ActionsContainer, cls: type, defaults: dict[str, Any] | None = None,
                             suppress: bool = False, aliases: dict[str, list[str]] | None = None) -> None:  # fmt: skip
-    """``--field-name value`` for every field of ``cls``, typed by its annotation; the help is
-    the field's docstring. ``suppress`` leaves ungiven flags out of the namespace (for presets)."""
+    """``--field-name value`` for every field of ``cls`` on ``parser`` (an ``ArgumentParser`` or one
+    of its argument groups), typed by its annotation; the help is the field's docstring. ``suppress`` leaves ungiven flags out of the namespace (for presets)."""
     hints = typing.get_type_hints(cls)
     docs = field_docs(cls)
-    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+    for f in dataclasses.fields(cls):
         if defaults is not None and f.name in defaults:
             default = defaults[f.name]
         elif f.default is not dataclasses.MISSING:
             default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
         else:
-            default = f.default_factory()  # type: ignore[misc]
-        shown = json.dumps(default) if isinstance(default, dict) else (",".join(map(str, default)) if isinstance(default, list) else default)
+            raise TypeError(f"{cls.__name__}.{f.name} needs a default: every field becomes an optional flag")
+        shown = (
+            json.dumps(default)
+            if isinstance(default, dict)
+            else (",".join(map(str, default)) if isinstance(default, list) else default)
+        )
         flags = [f"--{f.name.replace('_', '-')}", *((aliases or {}).get(f.name, []))]
         kw: dict[str, Any] = dict(help=f"{docs.get(f.name, '')} (default: {shown})", dest=f.name)
         kw["default"] = argparse.SUPPRESS if suppress else default

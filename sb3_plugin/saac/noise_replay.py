@@ -22,6 +22,7 @@ loss reads the values exactly once (tested with a non-unit upstream gradient).
 
 from __future__ import annotations
 
+from collections.abc import Generator
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -117,7 +118,7 @@ class NoiseRolloutBuffer(RolloutBuffer):
             self._store.put(self.pos, self.policy.last_forward_noise)
         super().add(*args, **kwargs)
 
-    def get(self, batch_size: int | None = None):  # type: ignore[override]
+    def get(self, batch_size: int | None = None) -> Generator[RolloutBufferSamples, None, None]:
         if self._store.data is not None and not self.generator_ready:
             self._store.data = self.swap_and_flatten(self._store.data)
         yield from super().get(batch_size)

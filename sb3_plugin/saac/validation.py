@@ -14,7 +14,7 @@ T = TypeVar("T")
 def integer(name: str, value: Any, low: int | None = None, high: int | None = None) -> int:
     """An int (not a bool) in ``[low, high]``."""
     ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
-    if ok and (low is not None and value < low or high is not None and value > high):
+    if ok and ((low is not None and value < low) or (high is not None and value > high)):
         ok = False
     if not ok:
         raise ValueError(f"{name} must be {_int_range(low, high)}, got {value!r}")
@@ -94,7 +94,7 @@ def choice(name: str, value: Any, allowed: Iterable[T]) -> T:
 def int_list(name: str, value: Any, low: int = 1) -> list[int]:
     """A list or tuple of ints, each ``>= low``."""
     if not isinstance(value, (list, tuple)) or not all(
-        isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= low for v in value
+        isinstance(v, numbers.Integral) and not isinstance(v, bool) and int(v) >= low for v in value
     ):
         raise ValueError(f"{name} must be a list of ints >= {low}, got {value!r}")
     return [int(v) for v in value]

@@ -93,7 +93,10 @@ def test_a_real_protocol_on_local_ray_then_report(tmp_path):
             algo = saac.RecurrentA2C if m != "SA-A2C" else saac.A2C
             assert sorted(f.name for f in (d / "checkpoints").glob("best_*.zip")) == [f"best_{state['best']['update']:08d}.zip"]
             best = algo.load(d / state["best"]["checkpoint"])
-            assert best.num_timesteps == state["history"][[h["update"] for h in state["history"]].index(state["best"]["update"])]["frames"]
+            assert (
+                best.num_timesteps
+                == state["history"][[h["update"] for h in state["history"]].index(state["best"]["update"])]["frames"]
+            )
     rep = report(tmp_path)
     names = {f.name for f in rep.files}
     slug = "saac-CueRecall-v0"

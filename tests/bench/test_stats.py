@@ -66,7 +66,8 @@ def test_report_tables_from_hand_made_results(tmp_path):
                 tests.update(vote5=[float(s) + 1 for s in scores], sample=[float(s) - 1 for s in scores])
             _fake_run(tmp_path, env, m, r, tests, hist(r))
     rep = report(tmp_path, plots=True)
-    rows = {row["model"]: row for row in csv.DictReader(open(tmp_path / "report" / "table2.csv"))}
+    with open(tmp_path / "report" / "table2.csv", newline="") as f:
+        rows = {row["model"]: row for row in csv.DictReader(f)}
     # A3C-LSTM is deterministic: Table 2 uses its MAP scores; best run is run 1 (mean 4)
     a = rows["A3C-LSTM"]
     assert a["scheme"] == "map" and int(a["best_run"]) == 1
@@ -78,7 +79,8 @@ def test_report_tables_from_hand_made_results(tmp_path):
     assert float(s["avg_mean"]) == pytest.approx(np.mean([8, 4, 5]))
     assert "4.00 ± 1.63" in rep.table2 and "8.00 ± 1.63" in rep.table2
     # Table 3 only lists the stochastic-activation model, one row per scheme, MAP/1/5 labels
-    t3 = {(row["model"], row["label"]): row for row in csv.DictReader(open(tmp_path / "report" / "table3.csv"))}
+    with open(tmp_path / "report" / "table3.csv", newline="") as f:
+        t3 = {(row["model"], row["label"]): row for row in csv.DictReader(f)}
     assert set(t3) == {("SA3C", "MAP"), ("SA3C", "1"), ("SA3C", "5")}
     assert float(t3["SA3C", "1"]["best_mean"]) == pytest.approx(6.0)
     assert float(t3["SA3C", "MAP"]["avg_mean"]) == pytest.approx(np.mean([7, 3, 4]))

@@ -50,7 +50,7 @@ class FakeALE:
 
 
 def atari_core(ale: FakeALE) -> _core.AtariCore:
-    return _core.AtariCore(ale, [0, 1], (2, 2), False, (4, 4), (0, 4, 0, 4), (2, 2), "rgb", "none")
+    return _core.AtariCore(ale, [0, 1], (2, 2), False, _core.FramePreprocessor((4, 4), (0, 4, 0, 4), (2, 2), "rgb", "none"))
 
 
 def test_a_new_colour_is_learned_from_rgb_and_the_observation_matches_the_rgb_kernel():
@@ -90,4 +90,6 @@ def test_core_errors_map_to_one_exception_class_each():
     with pytest.raises(TypeError, match="invalid x_w"):  # not a tensor
         _core.hierarchical_prior(torch.zeros(1, 2), (None,) + (torch.zeros(1),) * 7, torch.zeros(1, 1), 0.0, (-1.0, 1.0))
     with pytest.raises(RuntimeError):  # Torch: libtorch refuses the shapes
-        _core.noisy_linear(torch.zeros(4, 5), *(torch.zeros(3, 6),) * 2, *(torch.zeros(3),) * 2, torch.zeros(3, 6), torch.zeros(3))
+        _core.noisy_linear(
+            torch.zeros(4, 5), *(torch.zeros(3, 6),) * 2, *(torch.zeros(3),) * 2, torch.zeros(3, 6), torch.zeros(3)
+        )

@@ -6,12 +6,19 @@ import cv2
 import numpy as np
 
 
-def reference_frame(rgb: np.ndarray, rows: tuple[int, int], size: int | tuple[int, int] = 80, color: str = "rgb",
-                    mean=None, std=None, cols: tuple[int, int] | None = None) -> np.ndarray:
+def reference_frame(
+    rgb: np.ndarray,
+    rows: tuple[int, int],
+    size: int | tuple[int, int] = 80,
+    color: str = "rgb",
+    mean=None,
+    std=None,
+    cols: tuple[int, int] | None = None,
+) -> np.ndarray:
     """Crop rows (and columns), gray via cv2, INTER_AREA resize to ``size`` (side, or (height, width)),
     /255, optional (x - mean) / std, CHW."""
     height, width = (size, size) if isinstance(size, int) else size
-    crop = rgb[rows[0]:rows[1], slice(*cols) if cols else slice(None)]
+    crop = rgb[rows[0] : rows[1], slice(*cols) if cols else slice(None)]
     if color == "gray":
         crop = cv2.cvtColor(np.ascontiguousarray(crop), cv2.COLOR_RGB2GRAY)[..., None]
     small = cv2.resize(np.ascontiguousarray(crop), (width, height), interpolation=cv2.INTER_AREA)  # cv2 takes (w, h)
@@ -33,5 +40,5 @@ class RunningReference:
         self.n += 1
         self.mean = self.mean * self.alpha + x.mean() * (1 - self.alpha)
         self.std = self.std * self.alpha + x.std() * (1 - self.alpha)
-        corr = 1 - self.alpha ** self.n
+        corr = 1 - self.alpha**self.n
         return (x - self.mean / corr) / (self.std / corr + 1e-8)

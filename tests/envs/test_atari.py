@@ -168,7 +168,7 @@ def test_running_normaliser_matches_paper_code():
         want.append(ref(reference_frame(rgb, f.rows)))
     # compare in units of the running std: within one grey level of the unnormalised frame
     for o, w in zip(env_frames, want):
-        assert np.abs(o - w).max() * ref.std / (1 - ref.alpha ** ref.n) * 255.0 <= 1.0
+        assert np.abs(o - w).max() * ref.std / (1 - ref.alpha**ref.n) * 255.0 <= 1.0
 
 
 def test_custom_crop_size_and_gray_shapes():
@@ -252,7 +252,7 @@ def test_subproc_vec_env_runs_saac_envs():
         obs = venv.reset()
         assert obs.shape == (2, 3, 80, 80)
         for _ in range(20):
-            obs, rew, done, info = venv.step(np.array([1, 2]))
+            obs, _, _, info = venv.step(np.array([1, 2]))
         assert all("skip" in i for i in info)
     finally:
         venv.close()

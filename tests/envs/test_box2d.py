@@ -57,7 +57,7 @@ def test_car_racing_frames_match_cv2_reference_with_and_without_the_bar():
         assert saac.make_car_racing(cut_bar=cut_bar, normalize="none").crop == (*rows, 0, 96)
         o_raw, _ = raw.reset(seed=4)
         o, _ = env.reset(seed=4)
-        for t in range(40):
+        for _ in range(40):
             np.testing.assert_allclose(o, reference_frame(o_raw, rows), atol=1.0 / 255)
             o_raw, *_ = raw.step(3)
             o, *_ = env.step(3)

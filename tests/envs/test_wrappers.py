@@ -124,7 +124,9 @@ def test_grouped_subproc_vec_env_matches_dummy_vec_env():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    grouped = make_vec_env("saac:saac/Seaquest-v0", n_envs=4, seed=3, vec_env_cls=saac.GroupedSubprocVecEnv, vec_env_kwargs={"n_workers": 2})
+    grouped = make_vec_env(
+        "saac:saac/Seaquest-v0", n_envs=4, seed=3, vec_env_cls=saac.GroupedSubprocVecEnv, vec_env_kwargs={"n_workers": 2}
+    )
     dummy = make_vec_env("saac/Seaquest-v0", n_envs=4, seed=3, vec_env_cls=DummyVecEnv)
     try:
         np.testing.assert_array_equal(grouped.reset(), dummy.reset())

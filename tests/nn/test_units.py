@@ -40,10 +40,15 @@ def test_sa_matches_reference_and_gradchecks(mode):
     replay = layer(h, eps=eps) if eps is not None else layer(h)
     torch.testing.assert_close(replay, out, rtol=0, atol=0)
     params = (h, layer.linear.weight, layer.linear.bias)
-    fn = lambda h, w, b: _core.stochastic_activation(h, w, b, 4, 0.3, mode, "leaky_relu", eps)[0]
-    assert torch.autograd.gradcheck(fn, params)
-    fn_tanh = lambda h, w, b: _core.stochastic_activation(h, w, b, 4, 0.3, mode, "tanh", eps)[0]
-    assert torch.autograd.gradcheck(fn_tanh, params)
+
+    def sa_leaky_relu(h, w, b):
+        return _core.stochastic_activation(h, w, b, 4, 0.3, mode, "leaky_relu", eps)[0]
+
+    def sa_tanh(h, w, b):
+        return _core.stochastic_activation(h, w, b, 4, 0.3, mode, "tanh", eps)[0]
+
+    assert torch.autograd.gradcheck(sa_leaky_relu, params)
+    assert torch.autograd.gradcheck(sa_tanh, params)
 
 
 def test_sa_noise_comes_from_torch_generator_and_has_its_own_switch():
@@ -96,6 +101,17 @@ def test_sa_bad_settings_name_the_parameter():
     assert math.isclose(sigma_from(), math.exp(-3.0))
 
 
+def hp_kl(layer, crelu, eps):
+    """The Rust HP unit's KL as a function of the inputs gradcheck varies: h, z_prev and the
+    logvar and prior weights (the rest of ``layer``, ``crelu`` and ``eps`` held fixed)."""
+
+    def kl(h, zp, wl, wp):
+        weights = (layer.x.weight, layer.x.bias, layer.mu.weight, layer.mu.bias, wl, layer.logvar.bias, wp, layer.prior.bias)
+        return _core.hierarchical_prior(h, weights, zp, layer.prior_logvar, (-50.0, 50.0), crelu, "tanh", eps)[2]
+
+    return kl
+
+
 def test_hp_matches_reference_kl_and_gradchecks():
     torch.manual_seed(1)
     for crelu in (False, True):
@@ -115,12 +131,7 @@ def test_hp_matches_reference_kl_and_gradchecks():
         q = Normal(mu, torch.exp(0.5 * logvar))
         p = Normal(mu_p, torch.full_like(mu_p, math.exp(0.5 * layer.prior_logvar)))
         torch.testing.assert_close(kl, kl_divergence(q, p).sum(-1), rtol=1e-6, atol=1e-6)
-
-        def fn(h, zp, wl, wp):
-            weights = (layer.x.weight, layer.x.bias, layer.mu.weight, layer.mu.bias, wl, layer.logvar.bias, wp, layer.prior.bias)
-            return _core.hierarchical_prior(h, weights, zp, layer.prior_logvar, (-50.0, 50.0), crelu, "tanh", eps)[2]
-
-        assert torch.autograd.gradcheck(fn, (h, z_prev, layer.logvar.weight, layer.prior.weight))
+        assert torch.autograd.gradcheck(hp_kl(layer, crelu, eps), (h, z_prev, layer.logvar.weight, layer.prior.weight))
 
 
 def test_hp_prior_reads_the_previous_sample():
@@ -149,8 +160,11 @@ def test_noisy_linear_matches_reference_gradchecks_and_uses_mean_at_test(factori
     assert not torch.allclose(layer(x), before)
     layer.noise_enabled = False
     torch.testing.assert_close(layer(x), F.linear(x, layer.mu_w, layer.mu_b))
-    fn = lambda x, mw, sw, mb, sb: _core.noisy_linear(x, mw, sw, mb, sb, layer.eps_w, layer.eps_b)
-    assert torch.autograd.gradcheck(fn, (x, layer.mu_w, layer.sigma_w, layer.mu_b, layer.sigma_b))
+
+    def noisy(x, mw, sw, mb, sb):
+        return _core.noisy_linear(x, mw, sw, mb, sb, layer.eps_w, layer.eps_b)
+
+    assert torch.autograd.gradcheck(noisy, (x, layer.mu_w, layer.sigma_w, layer.mu_b, layer.sigma_b))
 
 
 def test_crelu_and_dropout_units():

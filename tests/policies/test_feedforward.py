@@ -8,10 +8,9 @@ import pytest
 import stable_baselines3 as sb3
 import torch
 from stable_baselines3.common.env_util import make_vec_env
-
-import saac
 from stable_baselines3.common.torch_layers import NatureCNN
 
+import saac
 from saac.policies import PaperConvTrunk
 
 
@@ -145,7 +144,9 @@ def test_bad_settings_name_the_parameter(kwargs, param):
 
 
 def test_save_load_round_trip_gives_the_same_actions(tmp_path):
-    model = saac.PPO("StochasticActPolicy", cartpole(), seed=0, n_steps=32, batch_size=64, policy_kwargs={"sigma": 0.5, "inference": "vote"})
+    model = saac.PPO(
+        "StochasticActPolicy", cartpole(), seed=0, n_steps=32, batch_size=64, policy_kwargs={"sigma": 0.5, "inference": "vote"}
+    )
     model.learn(256)
     model.save(tmp_path / "m")
     loaded = saac.PPO.load(tmp_path / "m")
@@ -160,9 +161,9 @@ def test_save_load_round_trip_gives_the_same_actions(tmp_path):
 
 
 def test_named_policies_and_image_trunks():
-    assert saac.FullyStochasticActPolicy(
-        gym.spaces.Box(-1, 1, (4,)), gym.spaces.Discrete(2), lambda _: 1e-3
-    ).sa.stochastic == "full"
+    assert (
+        saac.FullyStochasticActPolicy(gym.spaces.Box(-1, 1, (4,)), gym.spaces.Discrete(2), lambda _: 1e-3).sa.stochastic == "full"
+    )
     env = gym.make("saac/Seaquest-v0")
     model = saac.A2C("StochasticActPolicy", env, n_steps=5, seed=0)
     assert isinstance(model.policy.features_extractor, PaperConvTrunk)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import torch
@@ -57,7 +56,12 @@ def test_vote_on_box_actions_is_the_mean_of_the_sampled_means():
 @pytest.mark.parametrize("stochastic", ["half", "full", "hp"])
 def test_feed_forward_vote_is_the_majority_of_distinct_samples(stochastic):
     env = cartpole()
-    model = saac.A2C("StochasticActPolicy", env, seed=0, policy_kwargs={"sigma": 2.0, "stochastic": stochastic, "inference": "vote", "n_votes": 9})
+    model = saac.A2C(
+        "StochasticActPolicy",
+        env,
+        seed=0,
+        policy_kwargs={"sigma": 2.0, "stochastic": stochastic, "inference": "vote", "n_votes": 9},
+    )
     p = model.policy
     obs = np.random.default_rng(1).normal(size=(64, 4)).astype(np.float32)
     obs_t = torch.as_tensor(obs)
@@ -125,10 +129,9 @@ def test_mean_weights_restores_each_layer_even_on_error():
     model = saac.A2C("NoisyNetPolicy", cartpole(), seed=0)
     layers = model.policy.noisy_layers()
     layers[1].noise_enabled = False
-    with pytest.raises(RuntimeError):
-        with mean_weights(model.policy):
-            assert not any(m.noise_enabled for m in layers)
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError), mean_weights(model.policy):
+        assert not any(m.noise_enabled for m in layers)
+        raise RuntimeError("boom")
     assert [m.noise_enabled for m in layers] == [True, False]
 
 
@@ -190,7 +193,9 @@ def test_recurrent_vote_and_sample_follow_the_sampled_latents(variant):
 
 
 def test_value_variance_of_a_recurrent_policy_takes_its_state():
-    model = saac.RecurrentA2C("SA3C", make_vec_env("saac/CueRecall-v0", n_envs=2, seed=0), seed=0, policy_kwargs={**SMALL, "sigma": 1.0})
+    model = saac.RecurrentA2C(
+        "SA3C", make_vec_env("saac/CueRecall-v0", n_envs=2, seed=0), seed=0, policy_kwargs={**SMALL, "sigma": 1.0}
+    )
     twin = saac.RecurrentA2C("A3C-LSTM", make_vec_env("saac/CueRecall-v0", n_envs=2, seed=0), seed=0, policy_kwargs=SMALL)
     obs = np.random.default_rng(8).normal(size=(5, 3)).astype(np.float32)
     v = saac.value_variance(model, obs, n=5, episode_start=np.ones(5))
@@ -218,7 +223,9 @@ def _independent_hp_loss(p, obs, actions, eps, upstream, kl_coef):
 
 @pytest.mark.parametrize("kl_coef", [0.5, 2.0])
 def test_hp_kl_enters_the_gradient_once_whatever_the_upstream_gradient(kl_coef):
-    model = saac.A2C("StochasticActPolicy", cartpole(), seed=0, policy_kwargs={"stochastic": "hp", "kl_coef": kl_coef, "latent_dim": 16})
+    model = saac.A2C(
+        "StochasticActPolicy", cartpole(), seed=0, policy_kwargs={"stochastic": "hp", "kl_coef": kl_coef, "latent_dim": 16}
+    )
     p = model.policy
     obs = torch.randn(6, 4)
     actions = torch.randint(0, 2, (6,))
@@ -232,7 +239,12 @@ def test_hp_kl_enters_the_gradient_once_whatever_the_upstream_gradient(kl_coef):
     got = {n: q.grad.clone() for n, q in p.named_parameters() if q.grad is not None}
     p.zero_grad()
     _independent_hp_loss(p, obs, actions, eps, upstream, kl_coef).backward()
-    for name in ("mlp_extractor.sa.logvar.weight", "mlp_extractor.sa.mu.weight", "mlp_extractor.sa.prior.bias", "mlp_extractor.trunk.0.weight"):
+    for name in (
+        "mlp_extractor.sa.logvar.weight",
+        "mlp_extractor.sa.mu.weight",
+        "mlp_extractor.sa.prior.bias",
+        "mlp_extractor.trunk.0.weight",
+    ):
         torch.testing.assert_close(got[name], dict(p.named_parameters())[name].grad, rtol=1e-4, atol=2e-5)
     assert got["mlp_extractor.sa.prior.bias"].abs().sum() > 0  # only the KL reaches the prior
     assert float(p.last_aux_loss) > 0

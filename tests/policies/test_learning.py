@@ -44,7 +44,9 @@ def test_cartpole_reaches_475(algo, policy, hyper):
 
 def test_plain_sb3_a2c_runs_and_learns_with_the_policy():
     """SB3's own A2C resamples the noise in the update instead of replaying it; it still learns."""
-    model = sb3.A2C(saac.StochasticActPolicy, make_vec_env("CartPole-v1", n_envs=8, seed=0), seed=0, policy_kwargs=SMALL, **A2C_CARTPOLE)
+    model = sb3.A2C(
+        saac.StochasticActPolicy, make_vec_env("CartPole-v1", n_envs=8, seed=0), seed=0, policy_kwargs=SMALL, **A2C_CARTPOLE
+    )
     assert best_eval_return(model, "CartPole-v1", 475, budget=150_000, eval_every=10_000) >= 475
 
 

@@ -40,7 +40,7 @@ def test_a_feed_forward_policy_cannot_solve_cue_recall():
     env = saac.CueRecall(delay=2)
     queries = set()
     for seed in range(20):
-        obs, info = env.reset(seed=seed)
+        obs, _ = env.reset(seed=seed)
         for _ in range(3):
             obs, *_ = env.step(0)
         queries.add(obs.tobytes())
@@ -65,7 +65,9 @@ def test_value_loss_alone_trains_the_conv_trunk_and_the_lstm():
     assert isinstance(policy.features_extractor, PaperConvTrunk)
     t_len, n = 3, 2
     obs = torch.randn(t_len, n, 3, 80, 80)
-    values, *_ = policy.evaluate_sequence(obs, torch.zeros(t_len, n, dtype=torch.long), torch.zeros(t_len, n), policy.initial_state(n), None)
+    values, *_ = policy.evaluate_sequence(
+        obs, torch.zeros(t_len, n, dtype=torch.long), torch.zeros(t_len, n), policy.initial_state(n), None
+    )
     policy.zero_grad()
     values.pow(2).sum().backward()
     assert policy.features_extractor.cnn[0].weight.grad.abs().sum() > 0

@@ -378,28 +378,23 @@ struct AtariCore {
 #[pymethods]
 impl AtariCore {
     #[new]
-    #[pyo3(signature = (ale, actions, frame_skip, max_pool, screen_shape, crop, size, color, normalize, mean=None, std=None, alpha=0.9999, seed=0))]
-    #[allow(clippy::too_many_arguments)]
+    /// `preprocessor` is copied: its crop, size, colour and normaliser process every frame (its
+    /// input shape is the screen's).
+    #[pyo3(signature = (ale, actions, frame_skip, max_pool, preprocessor, seed=0))]
     fn new(
         py: Python<'_>,
         ale: Bound<'_, PyAny>,
         actions: Vec<Py<PyAny>>,
         frame_skip: (u32, u32),
         max_pool: bool,
-        screen_shape: (usize, usize),
-        crop: (usize, usize, usize, usize),
-        size: (usize, usize),
-        color: &str,
-        normalize: &str,
-        mean: Option<Vec<f32>>,
-        std: Option<Vec<f32>>,
-        alpha: f64,
+        preprocessor: PyRef<'_, FramePreprocessor>,
         seed: u64,
     ) -> CoreResult<Self> {
         if actions.is_empty() {
             return Err(CoreError::invalid("actions", "empty", "the ROM's action set").into());
         }
-        let pre = preprocessor(screen_shape, crop, size, color, normalize, mean, std, alpha)?;
+        let pre = preprocessor.pre.clone();
+        let screen_shape = (pre.config().in_height, pre.config().in_width);
         let pipeline = StepPipeline::new(CoreSampler::new(frame_skip.0, frame_skip.1, seed)?, pre, max_pool)?;
         let (h, w) = screen_shape;
         let ale = Ale {

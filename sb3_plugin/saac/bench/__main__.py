@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from saac.bench.config import PRESETS, ProtocolConfig, from_preset, validate
 from saac.bench.models import MODELS
@@ -18,21 +20,34 @@ ALIASES = {"envs": ["--env"], "models": ["--model"]}
 
 
 def _run_arguments(p: argparse.ArgumentParser, preset: str) -> None:
-    p.add_argument("--preset", default=preset, choices=sorted(PRESETS), help=f"starting settings; flags override them (default: {preset})")
+    p.add_argument(
+        "--preset", default=preset, choices=sorted(PRESETS), help=f"starting settings; flags override them (default: {preset})"
+    )
     p.add_argument("--results", default=None, help="results folder (default: results/<preset>)")
-    add_dataclass_arguments(p.add_argument_group("protocol (stored in the results folder)"), ProtocolConfig, suppress=True, aliases=ALIASES)
+    add_dataclass_arguments(
+        p.add_argument_group("protocol (stored in the results folder)"), ProtocolConfig, suppress=True, aliases=ALIASES
+    )
     add_dataclass_arguments(p.add_argument_group("execution"), RunOptions)
 
 
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="python -m saac.bench", description=__doc__.splitlines()[0])
     sub = top.add_subparsers(dest="command", required=True)
-    _run_arguments(sub.add_parser("run", help="train, validate and test every model x env x run; resumes and skips what is done"), "short")
+    _run_arguments(
+        sub.add_parser("run", help="train, validate and test every model x env x run; resumes and skips what is done"), "short"
+    )
     rep = sub.add_parser("report", help="Tables 2-3 (Markdown, CSV) and Fig. 2-5 (PNG) from a results folder")
     rep.add_argument("results", help="results folder written by `run`")
     rep.add_argument("--out", default=None, help="output folder (default: <results>/report)")
     rep.add_argument("--plots", action=argparse.BooleanOptionalAction, default=True, help="write the figures (default: yes)")
-    _run_arguments(sub.add_parser("demo", help="the short protocol with 2 runs per model (`run --preset demo`), then its report"), "demo")
+    rep.add_argument("--baseline", default=None, help="model compared with by P(X > Y) (default: A3C-LSTM, else the first)")
+    rep.add_argument("--score-bounds", default=None, type=_score_bounds,
+                     help='per-env [low, high] normalisation, JSON or a .json file: \'{"env": [random, human]}\' (default: min-max, random policy / best run)')  # fmt: skip
+    rep.add_argument("--reps", type=int, default=2000, help="bootstrap resamples of the rliable CIs (default: 2000)")
+    rep.add_argument("--bootstrap-seed", type=int, default=0, help="np.random seed of the bootstrap (default: 0)")
+    _run_arguments(
+        sub.add_parser("demo", help="the short protocol with 2 runs per model (`run --preset demo`), then its report"), "demo"
+    )
     sub.add_parser("models", help="list the model names")
     return top
 
@@ -45,12 +60,25 @@ def _protocol(ns: argparse.Namespace) -> tuple[ProtocolConfig, RunOptions, Path]
     return cfg, opts, Path(ns.results or f"results/{ns.preset}")
 
 
-def _report(results: Path, out: str | None = None, plots: bool = True) -> None:
-    rep = report(results, out, plots)
+def _score_bounds(text: str) -> dict[str, list[float]]:
+    """A JSON object, or the path of a .json file holding one."""
+    try:
+        value = json.loads(Path(text).read_text() if text.endswith(".json") else text)
+    except (OSError, json.JSONDecodeError) as e:
+        raise argparse.ArgumentTypeError(f"--score-bounds needs a JSON object or a .json file ({e})") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"--score-bounds needs a JSON object env -> [low, high], got {value!r}")
+    return value
+
+
+def _report(results: Path, out: str | None = None, plots: bool = True, **aggregate: Any) -> None:
+    rep = report(results, out, plots, **aggregate)
     print("\nTable 2\n\n" + rep.table2)
     print("Table 3\n\n" + rep.table3)
     if rep.table4:
         print("Table 4\n\n" + rep.table4)
+    if rep.aggregate:
+        print("Aggregate over runs and envs (rliable)\n\n" + rep.aggregate)
     print("Written:")
     for f in rep.files:
         print(f"  {f}")
@@ -66,7 +94,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{name:<10} saac.{spec.algo:<13} {noise}")
             return 0
         if ns.command == "report":
-            _report(Path(ns.results), ns.out, ns.plots)
+            agg = dict(baseline=ns.baseline, score_bounds=ns.score_bounds, reps=ns.reps, seed=ns.bootstrap_seed)
+            _report(Path(ns.results), ns.out, ns.plots, **agg)
             return 0
         cfg, opts, results = _protocol(ns)
         validate(cfg, make_envs=False)  # the cheap checks before the summary line; run() makes the envs

@@ -13,8 +13,9 @@ from gymnasium import spaces
 
 from saac import validation
 from saac.bench.models import MODELS, model_spec
-from saac.paper import PAPER_A3C
 from saac.eval.episodes import parse_scheme
+from saac.paper import PAPER_A3C
+from saac.policies.minatar import MinAtarTrunk
 
 
 @dataclass
@@ -24,7 +25,7 @@ class ProtocolConfig:
     The defaults (``PRESETS["short"]``) are a short protocol on a memory task with the MLP trunk;
     ``"demo"`` is the same with 2 runs per model; ``"paper"`` holds the paper's Atari settings
     (64 envs x 20 steps, 150k updates, LSTM 512); ``"ddpg"`` the DDPG family on BipedalWalker
-    (Table 4's left half).
+    (Table 4's left half); ``"minatar"`` the A3C family on three MinAtar games with MinAtar's trunk.
 
     One *iteration* ("update" in the files) is ``n_envs x n_steps`` env steps: for the on-policy
     models one rollout and its update; for the off-policy models the env steps collected between
@@ -67,6 +68,8 @@ class ProtocolConfig:
     """width of cat[x, z] read by the heads (the paper: 1024)."""
     net_arch: list[int] | None = field(default_factory=lambda: [64])
     """MLP trunk widths for vector observations; none for the policy's default."""
+    trunk: str | None = None
+    """features extractor of every model, one of TRUNKS ('minatar': MinAtar's conv + 128 layer; give no net_arch on top); none for the policy's default."""
     neg_log_var: float | None = None
     """-log variance of the activation noise; none for the policy's default (6)."""
     val_every: int = 10
@@ -129,6 +132,9 @@ class ProtocolConfig:
         return d
 
 
+TRUNKS: dict[str, type] = {"minatar": MinAtarTrunk}
+"""Features extractors a config may name (``trunk``)."""
+
 PRESETS: dict[str, dict[str, Any]] = {
     "short": {},
     "demo": dict(runs=2),
@@ -139,21 +145,39 @@ PRESETS: dict[str, dict[str, Any]] = {
         ent_coef=PAPER_A3C.ent_coef, vf_coef=PAPER_A3C.vf_coef, max_grad_norm=PAPER_A3C.max_grad_norm,
         clip_reward=PAPER_A3C.clip_reward, lstm_hidden_size=PAPER_A3C.lstm_hidden_size, head_dim=PAPER_A3C.head_dim,
         net_arch=None, val_every=PAPER_A3C.val_every, val_episodes=1, test_episodes=1,
-    ),  # fmt: skip
+    ),
     "ddpg": dict(
         models=["DDPG", "SDDPG", "PN-DDPG"], envs=["saac/BipedalWalker-v0"], env_kwargs={},
         runs=3, updates=10_000, n_envs=1, n_steps=100, learning_rate=1e-3, gamma=0.99, tau=0.005,
         buffer_size=1_000_000, batch_size=256, learning_starts=10_000, gradient_steps=-1,
         net_arch=[400, 300], val_every=10, val_episodes=1, test_episodes=1, solve_at=300.0,
         schemes=["map", "sample", "vote5"], table_scheme="map", variance_checkpoints=0, vote_states=0,
-    ),  # fmt: skip
-}
+    ),
+    "minatar": dict(
+        models=["A3C-LSTM", "SA3C", "NN-A3C"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-Freeway-v0", "saac/MinAtar-SpaceInvaders-v0"],
+        env_kwargs={}, runs=3, frames=5_000_000, n_envs=16, n_steps=5, learning_rate=1e-3, gamma=0.99,
+        lstm_hidden_size=128, head_dim=128, net_arch=None, trunk="minatar", val_every=1250, val_episodes=8, test_episodes=5,
+    ),
+}  # fmt: skip
 """Named starting points; flags given on the command line override them. The ``ddpg`` preset's
 choices (the paper does not give them): an iteration of 100 env steps followed by 100 gradient
 steps (SB2's DDPG collected 100 steps per cycle), SB3's DDPG defaults for the learning rate (one
 for actor and critic), tau and batch, the DDPG paper's [400, 300] actor and critic, 10k random
 steps first, a greedy validation episode every 10 iterations, 10k iterations (1M frames) as the
-budget within which Table 4 reports the median iteration of solving (validation >= 300)."""
+budget within which Table 4 reports the median iteration of solving (validation >= 300).
+
+The ``minatar`` preset: the A3C family on three MinAtar games (``saac/MinAtar-<Game>-v0``) with
+MinAtar's network as the trunk (``trunk="minatar"``: 16 3x3 filters, a 128 layer; no ``net_arch``
+on top), LSTM and head widths 128 to match it, MinAtar's discount 0.99 and its paper's budget of
+5M frames. Its learning rate and t_max come from a short sweep
+of A3C-LSTM on Breakout (16 envs, ~175k frames, mean return of the last 100 training episodes,
+seed 0 / seed 1): lr 2e-3, t_max 5: 5.47 / 0.0 (5.5 at 150k, then collapsed); lr 1e-3, t_max 5:
+4.86 / 6.14 (rising steadily); lr 1e-3, t_max 20: 2.40; lr 5e-4, t_max 20: 1.09; lr 2e-3,
+t_max 20: collapsed to ~0 four times in 624k frames (peak 8.0). So lr 1e-3, the largest that did
+not collapse, and t_max 5, which learns about twice as much per frame as t_max 20 at about the
+same training frames/s (benchmarks/minatar_throughput.py). A uniformly random policy scores
+(100 episodes, mean +- s.e.) Breakout 0.52 +- 0.09, Freeway 0.31 +- 0.05, SpaceInvaders
+4.03 +- 0.31. Validation every 1250 updates is every 100k frames."""
 
 
 def check_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
@@ -162,8 +186,10 @@ def check_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
         raise ValueError(f"env must be a Gymnasium id, got {env_id!r}")
     try:
         gym.spec(env_id)
-    except Exception as e:  # gymnasium raises NameNotFound, VersionNotFound, ModuleNotFoundError, ...
-        raise ValueError(f"env {env_id!r} is not a registered Gymnasium id ({e}); use 'pkg:ns/Env-v0' to import pkg first") from None
+    except gym.error.Error as e:  # NamespaceNotFound, NameNotFound, VersionNotFound, a malformed id, ...
+        raise ValueError(
+            f"env {env_id!r} is not a registered Gymnasium id ({e}); use 'pkg:ns/Env-v0' to import pkg first"
+        ) from None
     try:
         env = gym.make(env_id, **env_kwargs)
     except TypeError as e:
@@ -215,6 +241,8 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
         validation.int_list("vote_steps", cfg.vote_steps, low=0)
     if cfg.net_arch is not None:
         validation.int_list("net_arch", cfg.net_arch, low=1)
+    if cfg.trunk is not None:
+        validation.choice("trunk", cfg.trunk, tuple(TRUNKS))
     validation.number("learning_rate", cfg.learning_rate, low=0.0, low_open=True)
     validation.number("gamma", cfg.gamma, low=0.0, high=1.0)
     validation.number("gae_lambda", cfg.gae_lambda, low=0.0, high=1.0)
@@ -236,7 +264,9 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
             try:
                 for spec in specs:
                     if spec.off_policy and not isinstance(env.action_space, spaces.Box):
-                        raise ValueError(f"model {spec.name!r} needs a Box (continuous) action space; env {env_id!r} has {env.action_space}")
+                        raise ValueError(
+                            f"model {spec.name!r} needs a Box (continuous) action space; env {env_id!r} has {env.action_space}"
+                        )
             finally:
                 env.close()
 
@@ -245,8 +275,10 @@ def from_preset(preset: str = "short", **overrides: Any) -> ProtocolConfig:
     validation.choice("preset", preset, sorted(PRESETS))
     unknown = set(overrides) - {f.name for f in dataclasses.fields(ProtocolConfig)}
     if unknown:
-        raise ValueError(f"unknown protocol settings {sorted(unknown)}; known: {[f.name for f in dataclasses.fields(ProtocolConfig)]}")
+        raise ValueError(
+            f"unknown protocol settings {sorted(unknown)}; known: {[f.name for f in dataclasses.fields(ProtocolConfig)]}"
+        )
     return ProtocolConfig(**{**PRESETS[preset], **overrides})
 
 
-__all__ = ["MODELS", "PRESETS", "ProtocolConfig", "check_env", "from_preset", "validate"]
+__all__ = ["MODELS", "PRESETS", "TRUNKS", "ProtocolConfig", "check_env", "from_preset", "validate"]

@@ -9,7 +9,6 @@ from typing import Any
 
 from saac import validation
 
-
 ALGOS = ("RecurrentA2C", "A2C", "DDPG", "TD3")
 """The saac algorithms a model can be trained by."""
 ON_POLICY = ("RecurrentA2C", "A2C")

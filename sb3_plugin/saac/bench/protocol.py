@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -60,7 +59,9 @@ def claim_results(cfg: ProtocolConfig, results: Path) -> None:
             diff = sorted(k for k in set(old) | set(identity) if old.get(k) != identity.get(k))
             if diff:
                 detail = "; ".join(f"{k}: folder has {old.get(k)!r}, this call {identity.get(k)!r}" for k in diff)
-                raise ConfigMismatch(f"results folder {str(results)!r} holds runs of another config ({detail}); use another --results folder")
+                raise ConfigMismatch(
+                    f"results folder {str(results)!r} holds runs of another config ({detail}); use another --results folder"
+                )
             keys = {tuple(k) for k in saved.get("runs", [])}
         else:
             saved, keys = {"identity": identity}, set()
@@ -77,7 +78,7 @@ def load_config(results: Path) -> tuple[ProtocolConfig, list[tuple[str, str, int
     saved = read_json(path)
     last = saved.get("last_call", {})
     cfg = ProtocolConfig(**{**saved["identity"], **{k: last[k] for k in ("models", "envs", "runs") if k in last}})
-    return cfg, [tuple(k) for k in saved.get("runs", [])]  # type: ignore[misc]
+    return cfg, [tuple(k) for k in saved.get("runs", [])]
 
 
 def _status(directory: Path) -> str | None:
@@ -100,7 +101,8 @@ class _Progress:
     def update(self) -> None:
         if self.bar is None:
             return
-        frames, val = 0, {}
+        frames = 0
+        val: dict[str, list[float]] = {}
         for model, d in self.dirs:
             try:
                 p = read_json(d / "progress.json")
@@ -148,7 +150,7 @@ def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = N
     cfg_dict = dataclasses.asdict(cfg)
     device = "cuda" if opts.gpus_per_run > 0 else "cpu"
     threads = max(1, int(opts.cpus_per_run))
-    kwargs = dict(vec_env=opts.vec_env, workers=opts.workers, threads=threads, device=device)
+    kwargs: dict[str, Any] = dict(vec_env=opts.vec_env, workers=opts.workers, threads=threads, device=device)
     progress = _Progress([(m, d) for _, m, _, d in todo], cfg.total_frames * len(todo), opts.progress)
     failures: list[str] = []
     try:
@@ -156,7 +158,7 @@ def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = N
             for env_id, model, r, d in todo:
                 try:
                     summaries.append(execute_run(cfg_dict, env_id, model, r, str(d), **kwargs))
-                except Exception as e:  # as on Ray: the others go on; this one resumes next call
+                except Exception as e:  # noqa: BLE001 - any failure of a run, as on Ray: the others go on; this one resumes next call
                     failures.append(f"{env_id} {model} run {r}: {type(e).__name__}: {e}")
                 progress.update()
         else:
@@ -171,7 +173,9 @@ def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = N
     return summaries
 
 
-def _run_on_ray(cfg_dict: dict[str, Any], todo: list, kwargs: dict[str, Any], opts: RunOptions, progress: _Progress, failures: list[str]) -> list[dict[str, Any]]:
+def _run_on_ray(
+    cfg_dict: dict[str, Any], todo: list, kwargs: dict[str, Any], opts: RunOptions, progress: _Progress, failures: list[str]
+) -> list[dict[str, Any]]:
     import ray
 
     started = False
@@ -191,7 +195,7 @@ def _run_on_ray(cfg_dict: dict[str, Any], todo: list, kwargs: dict[str, Any], op
             for ref in ready:
                 try:
                     out.append(ray.get(ref))
-                except Exception as e:  # a crashed run: the others go on; it resumes next call
+                except Exception as e:  # noqa: BLE001 - any failure of a run (a task error, a dead worker): the others go on; it resumes next call
                     e_id, m, r = refs[ref]
                     failures.append(f"{e_id} {m} run {r}: {type(e).__name__}: {e}")
             progress.update()

@@ -21,7 +21,8 @@ import numpy as np
 
 from saac.bench.models import model_spec
 from saac.bench.protocol import load_config
-from saac.bench.runner import env_slug, read_json, run_dir, write_atomic
+from saac.bench.runner import env_slug, make_env, read_json, run_dir, write_atomic, write_json
+from saac.eval.aggregate import RANDOM_SCORES, aggregate_report
 from saac.eval.episodes import parse_scheme
 from saac.eval.stats import BestAvg, best_and_avg, median_iqr
 
@@ -53,6 +54,8 @@ class Report:
     table3: str
     files: list[Path] = field(default_factory=list)
     table4: str = ""
+    aggregate: str = ""
+    """IQM, probability of improvement and performance profiles across runs x envs (rliable)."""
 
 
 def collect(results: Path) -> tuple[Any, list[RunRecord]]:
@@ -67,7 +70,9 @@ def collect(results: Path) -> tuple[Any, list[RunRecord]]:
         records.append(RunRecord(env_id, model, r, d, state))
     env_rank = {e: i for i, e in enumerate(cfg.envs)}
     model_rank = {m: i for i, m in enumerate(cfg.models)}
-    records.sort(key=lambda x: (env_rank.get(x.env, len(env_rank)), x.env, model_rank.get(x.model, len(model_rank)), x.model, x.run))
+    records.sort(
+        key=lambda x: (env_rank.get(x.env, len(env_rank)), x.env, model_rank.get(x.model, len(model_rank)), x.model, x.run)
+    )
     return cfg, records
 
 
@@ -81,6 +86,15 @@ def _ordered(values: list[str]) -> list[str]:
 
 def _cell(stat: Any) -> str:
     return f"{stat.mean:.2f} ± {stat.std:.2f}"
+
+
+def _scheme_phrase(name: str) -> str:
+    scheme = parse_scheme(name)
+    if scheme.inference == "map":
+        return "Stochastic-activation models act on their MAP activation (z = mu)"
+    if scheme.inference == "sample":
+        return "Stochastic-activation models act on one sampled activation"
+    return f"Stochastic-activation models vote over {scheme.n_votes} sampled activations"
 
 
 def table2(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]]]:
@@ -108,8 +122,8 @@ def table2(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
         lines.append("| " + " | ".join(cells) + " |")
     legend = (
         f"Best: the best run's test score, mean ± std over {cfg.test_seeds} test seeds; Avg: mean ± std over the runs' means "
-        f"(paper section 5.2, steps 4-5). Stochastic-activation models vote over sampled activations "
-        f"({parse_scheme(cfg.table_scheme).label} samples); the others act greedily (NoisyNet with its mean weights)."
+        f"(paper section 5.2, steps 4-5). {_scheme_phrase(cfg.table_scheme)}; the others act greedily "
+        f"(NoisyNet with its mean weights)."
     )
     return "\n".join(lines) + "\n\n" + legend + "\n", rows
 
@@ -117,7 +131,8 @@ def table2(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
 def table3(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]]]:
     envs = _ordered([r.env for r in records])
     models = [m for m in _ordered([r.model for r in records]) if model_spec(m).stochastic_activation]
-    out, rows = [], []
+    out: list[str] = []
+    rows: list[dict[str, Any]] = []
     if not models:
         return "No stochastic-activation model in these results: Table 3 compares none.\n", rows
     for env_id in envs:
@@ -301,9 +316,23 @@ def _save(fig: Any, path: Path) -> None:
     write_atomic(path, buf.getvalue())
 
 
-def report(results: str | Path, out: str | Path | None = None, plots: bool = True) -> Report:
-    """Writes ``table2.{md,csv}``, ``table3.{md,csv}`` and the figures into ``out`` (default
-    ``<results>/report``) and returns the tables."""
+def report(
+    results: str | Path,
+    out: str | Path | None = None,
+    plots: bool = True,
+    *,
+    baseline: str | None = None,
+    score_bounds: dict[str, list[float]] | None = None,
+    reps: int = 2000,
+    seed: int = 0,
+) -> Report:
+    """Writes ``table2.{md,csv}``, ``table3.{md,csv}``, the rliable aggregate (``aggregate.md`` and
+    its CSVs and PNGs, see ``saac.eval.aggregate``) and the figures into ``out`` (default
+    ``<results>/report``) and returns the tables. ``baseline`` is the model the probability of
+    improvement compares with (default A3C-LSTM when present, else the first model);
+    ``score_bounds`` (env id -> [low, high]) normalises the scores, by default min-max between a
+    random policy's score (measured once, cached in ``<results>/random_scores.json``) and the best
+    run; ``reps`` bootstrap resamples drawn after ``np.random.seed(seed)``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -316,10 +345,21 @@ def report(results: str | Path, out: str | Path | None = None, plots: bool = Tru
     t3, rows3 = table3(cfg, records)
     t4, rows4 = table4(cfg, records)
     files = []
-    outputs = [("table2.md", "# Table 2\n\n" + t2), ("table2.csv", _csv(rows2)), ("table3.md", "# Table 3\n\n" + t3), ("table3.csv", _csv(rows3))]
+    outputs = [
+        ("table2.md", "# Table 2\n\n" + t2),
+        ("table2.csv", _csv(rows2)),
+        ("table3.md", "# Table 3\n\n" + t3),
+        ("table3.csv", _csv(rows3)),
+    ]
     if t4:
         outputs += [("table4.md", "# Table 4\n\n" + t4), ("table4.csv", _csv(rows4))]
-    for name, text in outputs:
+    cache = results / RANDOM_SCORES
+    schemes = {m: table_scheme(cfg, m) for m in _ordered([r.model for r in records])}
+    agg = aggregate_report(cfg, records, schemes, make_env, baseline=baseline, score_bounds=score_bounds, reps=reps, seed=seed,
+                           random_cache=read_json(cache) if cache.exists() else None, plots=plots)  # fmt: skip
+    if agg.random_cache is not None:
+        write_json(cache, agg.random_cache)
+    for name, text in [*outputs, *agg.outputs.items()]:
         write_atomic(out / name, text)
         files.append(out / name)
     if plots:
@@ -340,7 +380,7 @@ def report(results: str | Path, out: str | Path | None = None, plots: bool = Tru
                 ):
                     if fn(out / fig_name):
                         files.append(out / fig_name)
-    return Report(t2, t3, files, t4)
+    return Report(t2, t3, files, t4, agg.markdown)
 
 
 __all__ = ["Report", "collect", "report", "table2", "table3", "table4"]

@@ -13,11 +13,12 @@ written whole to a temporary name and renamed, so a killed run leaves no half-wr
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import json
 import os
-import shutil
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -26,11 +27,10 @@ import numpy as np
 import torch
 from filelock import FileLock, Timeout
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecMonitor
 
-from saac.bench.config import ProtocolConfig
-from saac.bench.models import ModelSpec, model_spec
+from saac.bench.config import TRUNKS, ProtocolConfig
+from saac.bench.models import model_spec
 from saac.eval.episodes import play, probe
 from saac.eval.seeds import SeedPlan
 
@@ -153,7 +153,10 @@ class ProtocolRun:
 
     def write_progress(self, frames: int) -> None:
         last = self.state["history"][-1]["val_mean"] if self.state.get("history") else None
-        write_json(self.dir / "progress.json", {"frames": int(frames), "total": self.cfg.total_frames, "val": last, "status": self.state.get("status")})
+        write_json(
+            self.dir / "progress.json",
+            {"frames": int(frames), "total": self.cfg.total_frames, "val": last, "status": self.state.get("status")},
+        )
 
     def save_model(self, model: Any, name: str) -> str:
         buf = io.BytesIO()
@@ -162,7 +165,8 @@ class ProtocolRun:
         return f"checkpoints/{name}"
 
     # --- models ---------------------------------------------------------------------------
-    def algo_class(self) -> type:
+    def algo_class(self) -> type[Any]:
+        """The saac algorithm class of this model (the families' constructors take different keywords)."""
         import saac
 
         return {"RecurrentA2C": saac.RecurrentA2C, "A2C": saac.A2C, "DDPG": saac.DDPG, "TD3": saac.TD3}[self.spec.algo]
@@ -190,11 +194,15 @@ class ProtocolRun:
             kw.update(latent_dim=c.head_dim)
         if c.net_arch is not None:
             kw["net_arch"] = list(c.net_arch)
+        if c.trunk is not None:
+            kw["features_extractor_class"] = TRUNKS[c.trunk]
         return kw
 
     def make_train_env(self) -> VecEnv:
-        kwargs = dict(env_id=self.env_id, env_kwargs=self.cfg.env_kwargs)
-        fns = [lambda kw=kwargs: make_env(**kw) for _ in range(self.cfg.n_envs)]
+        # a partial of the module-level make_env: the workers get the id and kwargs, not this Run
+        fns: list[Callable[[], gym.Env]] = [
+            functools.partial(make_env, self.env_id, self.cfg.env_kwargs) for _ in range(self.cfg.n_envs)
+        ]
         if self.vec_env == "dummy":
             env: VecEnv = DummyVecEnv(fns)
         elif self.vec_env == "subproc":
@@ -220,7 +228,9 @@ class ProtocolRun:
             device=self.device,
         )  # fmt: skip
         if self.spec.recurrent:
-            return self.algo_class()(self.spec.policy, env, vf_coef=c.vf_coef, max_grad_norm=c.max_grad_norm, clip_reward=c.clip_reward, **common)
+            return self.algo_class()(
+                self.spec.policy, env, vf_coef=c.vf_coef, max_grad_norm=c.max_grad_norm, clip_reward=c.clip_reward, **common
+            )
         return self.algo_class()(self.spec.policy, env, **common)
 
     def load_model(self, rel: str, env: VecEnv | None) -> Any:
@@ -251,7 +261,11 @@ class ProtocolRun:
         best = self.state["best"]
         if best is None or row["val_mean"] >= best["val_mean"]:
             stale.append(best and best["checkpoint"])
-            self.state["best"] = {"update": updates, "val_mean": row["val_mean"], "checkpoint": self.save_model(model, f"best_{updates:08d}.zip")}
+            self.state["best"] = {
+                "update": updates,
+                "val_mean": row["val_mean"],
+                "checkpoint": self.save_model(model, f"best_{updates:08d}.zip"),
+            }
         self.state["updates"], self.state["frames"] = updates, int(model.num_timesteps)
         self.save_state()
         keep = {self.state["checkpoint"], self.state["best"]["checkpoint"]}
@@ -262,8 +276,16 @@ class ProtocolRun:
 
     def probe_variance(self, model: Any, updates: int) -> None:
         c = self.cfg
-        p = probe(model, self.eval_env, self.seeds.validation, c.variance_samples, c.variance_steps, "map", keep_obs=lambda t: False)
-        write_npz(self.dir / "probes" / f"variance_{updates:08d}.npz", update=updates, values=p.values, variance=p.variance, rewards=p.rewards)
+        p = probe(
+            model, self.eval_env, self.seeds.validation, c.variance_samples, c.variance_steps, "map", keep_obs=lambda t: False
+        )
+        write_npz(
+            self.dir / "probes" / f"variance_{updates:08d}.npz",
+            update=updates,
+            values=p.values,
+            variance=p.variance,
+            rewards=p.rewards,
+        )
         self.save_model(model, f"update_{updates:08d}.zip")
         self.state["probed"].append(updates)
 
@@ -272,7 +294,9 @@ class ProtocolRun:
         if updates in self._probe_at and updates not in self.state["probed"]:
             self.probe_variance(model, updates)
         history = self.state["history"]  # in update order: validated up to its last entry
-        if (updates % self.cfg.val_every == 0 or updates >= self.cfg.total_updates) and (not history or history[-1]["update"] < updates):
+        if (updates % self.cfg.val_every == 0 or updates >= self.cfg.total_updates) and (
+            not history or history[-1]["update"] < updates
+        ):
             self.validate(model, updates)
 
     def train(self) -> None:
@@ -307,14 +331,25 @@ class ProtocolRun:
             if name in self.state["tests"]:
                 continue  # finished before a restart
             # one score per test seed (the mean of its episodes): mu_i +- sigma_i over the seeds
-            scores = [float(np.mean(play(model, self.eval_env, seed, c.test_episodes, name, c.max_eval_steps))) for seed in self.seeds.test]
+            scores = [
+                float(np.mean(play(model, self.eval_env, seed, c.test_episodes, name, c.max_eval_steps)))
+                for seed in self.seeds.test
+            ]
             self.state["tests"][name] = scores
             self.save_state()
         wanted = c.vote_steps is not None or c.vote_states > 0
         if self.spec.probes and wanted and not (self.dir / "probes" / "votes.npz").exists():
             if c.vote_steps is not None:
                 chosen = set(c.vote_steps)
-                p = probe(model, self.eval_env, self.seeds.test[0], c.variance_samples, 1 + max(chosen), "map", keep_obs=chosen.__contains__)
+                p = probe(
+                    model,
+                    self.eval_env,
+                    self.seeds.test[0],
+                    c.variance_samples,
+                    1 + max(chosen),
+                    "map",
+                    keep_obs=chosen.__contains__,
+                )
                 states = np.asarray(sorted(t for t in chosen if t < len(p.actions)), dtype=int)
                 obs = p.obs
             else:
@@ -345,7 +380,9 @@ class ProtocolRun:
                 self.train()
             if self.state["status"] == "testing":
                 self.test()
-            return {k: self.state.get(k) for k in ("env", "model", "run", "status", "best", "updates", "frames", "resumes", "solved")}
+            return {
+                k: self.state.get(k) for k in ("env", "model", "run", "status", "best", "updates", "frames", "resumes", "solved")
+            }
         finally:
             if self._eval_env is not None:
                 self._eval_env.close()

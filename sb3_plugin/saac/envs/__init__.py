@@ -1,7 +1,8 @@
 """Gymnasium environments of the paper (section 5.1) and their wrappers.
 
 ``import saac`` registers ``saac/<Game>-v0`` for every ALE game, ``saac/CarRacing-v0`` and
-``saac/BipedalWalker-v0``; ``gymnasium.make("saac:saac/Seaquest-v0")`` imports saac itself.
+``saac/BipedalWalker-v0``, and ``saac/MinAtar-<Game>-v0`` for MinAtar's five games;
+``gymnasium.make("saac:saac/Seaquest-v0")`` imports saac itself.
 """
 
 from __future__ import annotations
@@ -11,9 +12,11 @@ import gymnasium as gym
 from saac.envs.atari import SaacAtariEnv, rom_ids, seed_split
 from saac.envs.bipedal_walker import make_bipedal_walker
 from saac.envs.car_racing import make_car_racing
-from saac.envs.memory import CueRecall
-from saac.envs.vec import GroupedSubprocVecEnv
 from saac.envs.games import GAMES, PAPER_GAMES, GameFacts, facts
+from saac.envs.memory import CueRecall
+from saac.envs.minatar import MinAtarEnv
+from saac.envs.minatar import env_ids as minatar_env_ids
+from saac.envs.vec import GroupedSubprocVecEnv
 from saac.envs.wrappers import CropResize, DiscretizeActions, ObservationNormalizer, StochasticFrameSkip
 
 __all__ = [
@@ -24,6 +27,7 @@ __all__ = [
     "DiscretizeActions",
     "GameFacts",
     "GroupedSubprocVecEnv",
+    "MinAtarEnv",
     "ObservationNormalizer",
     "SaacAtariEnv",
     "StochasticFrameSkip",
@@ -31,6 +35,7 @@ __all__ = [
     "facts",
     "make_bipedal_walker",
     "make_car_racing",
+    "minatar_env_ids",
     "register_envs",
     "rom_ids",
     "seed_split",
@@ -56,6 +61,17 @@ def register_envs() -> None:
         gym.register("saac/CarRacing-v0", entry_point="saac.envs.car_racing:make_car_racing", max_episode_steps=1000)
     if "saac/CueRecall-v0" not in gym.registry:
         gym.register("saac/CueRecall-v0", entry_point="saac.envs.memory:CueRecall")
+    from saac.envs.minatar import GAMES as MINATAR_GAMES
+    from saac.envs.minatar import MAX_EPISODE_STEPS as MINATAR_MAX_EPISODE_STEPS
+
+    for game in MINATAR_GAMES:
+        if f"saac/MinAtar-{game}-v0" not in gym.registry:
+            gym.register(
+                f"saac/MinAtar-{game}-v0",
+                entry_point="saac.envs.minatar:MinAtarEnv",
+                kwargs={"game": game},
+                max_episode_steps=MINATAR_MAX_EPISODE_STEPS,
+            )
     if "saac/BipedalWalker-v0" not in gym.registry:
         gym.register(
             "saac/BipedalWalker-v0",

@@ -21,8 +21,10 @@ def frame_skip_bounds(frame_skip: Any) -> tuple[int, int]:
     allowed = "an int >= 1 or a (low, high) pair of ints with 1 <= low <= high"
     if isinstance(frame_skip, numbers.Integral) and not isinstance(frame_skip, bool):
         low = high = int(frame_skip)
-    elif isinstance(frame_skip, (tuple, list)) and len(frame_skip) == 2 and all(
-        isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in frame_skip
+    elif (
+        isinstance(frame_skip, (tuple, list))
+        and len(frame_skip) == 2
+        and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in frame_skip)
     ):
         low, high = int(frame_skip[0]), int(frame_skip[1])
     else:
@@ -39,7 +41,7 @@ def size_pair(size: Any) -> tuple[int, int]:
     if (
         not isinstance(size, (tuple, list))
         or len(size) != 2
-        or not all(isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= 1 for v in size)
+        or not all(isinstance(v, numbers.Integral) and not isinstance(v, bool) and int(v) >= 1 for v in size)
     ):
         raise ValueError(f"size must be a positive int or a (height, width) pair of positive ints, got {size!r}")
     return int(size[0]), int(size[1])
@@ -49,8 +51,10 @@ def crop_window(crop: Any, shape: tuple[int, int]) -> tuple[int, int, int, int]:
     """``(top, bottom)`` rows or ``(top, bottom, left, right)``, half-open, inside ``shape``."""
     h, w = shape
     allowed = f"(top, bottom) or (top, bottom, left, right) with 0 <= top < bottom <= {h} and 0 <= left < right <= {w}"
-    if not isinstance(crop, (tuple, list)) or len(crop) not in (2, 4) or not all(
-        isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in crop
+    if (
+        not isinstance(crop, (tuple, list))
+        or len(crop) not in (2, 4)
+        or not all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in crop)
     ):
         raise ValueError(f"crop must be {allowed}, got {crop!r}")
     top, bottom = int(crop[0]), int(crop[1])

@@ -21,7 +21,7 @@ def rom_ids() -> list[str]:
     return list(roms.get_all_rom_ids())
 
 
-class SaacAtariEnv(gym.Env[np.ndarray, int]):
+class SaacAtariEnv(gym.Env[np.ndarray, np.int64]):
     """Atari with the paper's input pipeline (section 5.1), one native call per step.
 
     Each step repeats the action for ``k ~ U{low..high}`` frames (the paper: 2..4, as Gym's v4
@@ -51,6 +51,7 @@ class SaacAtariEnv(gym.Env[np.ndarray, int]):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 60}
+    action_space: spaces.Discrete
 
     def __init__(
         self,
@@ -83,8 +84,7 @@ class SaacAtariEnv(gym.Env[np.ndarray, int]):
         if self.normalize == "fixed":
             if not has_stats:
                 raise ValueError(
-                    f"normalize='fixed' needs per-game statistics, which {self.game!r} lacks; "
-                    f"allowed for it: 'running' or 'none'"
+                    f"normalize='fixed' needs per-game statistics, which {self.game!r} lacks; allowed for it: 'running' or 'none'"
                 )
             mean, std = list(game_facts.mean), list(game_facts.std)  # type: ignore[arg-type]
             if self.color == "gray":
@@ -101,20 +101,8 @@ class SaacAtariEnv(gym.Env[np.ndarray, int]):
         action_set = self.ale.getLegalActionSet() if full_action_space else self.ale.getMinimalActionSet()
         self._actions = list(action_set)
         channels = _checks.channels(self.color)
-        self._core = _core.AtariCore(
-            self.ale,
-            self._actions,
-            self.frame_skip,
-            self.max_pool,
-            SCREEN_SHAPE,
-            self.crop,
-            self.size,
-            self.color,
-            self.normalize,
-            mean,
-            std,
-            seed=skip_seed,
-        )
+        frames = _core.FramePreprocessor(SCREEN_SHAPE, self.crop, self.size, self.color, self.normalize, mean, std)
+        self._core = _core.AtariCore(self.ale, self._actions, self.frame_skip, self.max_pool, frames, seed=skip_seed)
         self.action_space = spaces.Discrete(len(self._actions))
         low, high = _checks.unit_bounds(self.normalize, mean, std, channels, self.size)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
@@ -134,7 +122,9 @@ class SaacAtariEnv(gym.Env[np.ndarray, int]):
     def _load(self, ale_seed: int) -> None:
         # ALE settings (seed, sticky actions) take effect at loadROM.
         self.ale.setInt("random_seed", np.int32(np.uint32(ale_seed).view(np.int32)).item())
-        self.ale.loadROM(roms.get_rom_path(self.game))
+        rom = roms.get_rom_path(self.game)
+        assert rom is not None, f"ale-py lists {self.game!r} but has no ROM file for it"
+        self.ale.loadROM(rom)
 
     @property
     def action_meanings(self) -> list[str]:

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 from gymnasium.envs.box2d.car_racing import CarRacing
 
 from saac.envs.wrappers import CropResize, DiscretizeActions
@@ -35,6 +36,6 @@ def make_car_racing(
     car_racing_kwargs["continuous"] = True
     env: gym.Env = CarRacing(**car_racing_kwargs)
     env = DiscretizeActions(env, actions)
-    h = env.observation_space.shape[0]
+    h = cast(spaces.Box, env.observation_space).shape[0]
     crop = (0, h - INDICATOR_ROWS) if cut_bar else (0, h)
     return CropResize(env, crop=crop, size=size, color=color, normalize=normalize, mean=mean, std=std)

@@ -11,7 +11,7 @@ from gymnasium import spaces
 from saac import validation
 
 
-class CueRecall(gym.Env[np.ndarray, int]):
+class CueRecall(gym.Env[np.ndarray, np.int64]):
     """Cue recall: a cue in {0, .., n_cues - 1} is shown (one-hot) at the first step, then
     ``delay`` blank steps follow, then a query step asks for it. Answering the cue at the query
     earns +1, anything else -1; the other steps give 0 whatever the action. A feed-forward

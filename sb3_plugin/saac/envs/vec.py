@@ -34,8 +34,7 @@ def _worker(remote: Any, parent: Any, fns: CloudpickleWrapper) -> None:
                 obs, rews, dones, infos = venv.step_wait()
                 if out is not None:
                     out[...] = obs
-                    obs = None
-                remote.send((obs, rews, dones, infos))
+                remote.send((None if out is not None else obs, rews, dones, infos))
             elif cmd == "reset":
                 seeds, options = data
                 venv._seeds = list(seeds)
@@ -75,7 +74,8 @@ class GroupedSubprocVecEnv(VecEnv):
         self.remotes, self.processes = [], []
         for group in self.groups:
             remote, work = ctx.Pipe()
-            p = ctx.Process(target=_worker, args=(work, remote, CloudpickleWrapper([env_fns[i] for i in group])), daemon=True)
+            # typeshed's BaseContext lacks Process, which every concrete context has (as in SB3's SubprocVecEnv)
+            p = ctx.Process(target=_worker, args=(work, remote, CloudpickleWrapper([env_fns[i] for i in group])), daemon=True)  # type: ignore[attr-defined]
             p.start()
             work.close()
             self.remotes.append(remote)

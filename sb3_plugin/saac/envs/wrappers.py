@@ -44,7 +44,8 @@ class StochasticFrameSkip(gym.Wrapper):
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         k = self._sampler.sample()
         total = 0.0
-        prev = obs = None
+        prev: Any = None  # the inner env's observations, of whatever type it has
+        obs: Any = None
         terminated = truncated = False
         info: dict[str, Any] = {}
         frames = 0
@@ -142,7 +143,9 @@ class ObservationNormalizer(_NativeObservation):
         channels = int(space.shape[0])
         if self.normalize == "fixed" and (mean is None or std is None):
             raise ValueError("mean and std must be given with normalize='fixed' (allowed: one value per channel)")
-        self._native = _core.Normalizer(self.normalize, channels, None if mean is None else list(mean), None if std is None else list(std), float(alpha))
+        self._native = _core.Normalizer(
+            self.normalize, channels, None if mean is None else list(mean), None if std is None else list(std), float(alpha)
+        )
         if len(space.shape) == 3:
             low, high = _checks.unit_bounds(self.normalize, mean, std, channels, space.shape[1:])
             self.observation_space = spaces.Box(low, high, dtype=np.float32)
@@ -176,7 +179,8 @@ class DiscretizeActions(gym.ActionWrapper):
         if table is None and not (np.all(low <= np.asarray(lo)) and np.all(high >= np.asarray(hi))):
             raise ValueError(f"the default CarRacing table needs bounds covering {lo}..{hi}, got {space}")
         self.table: np.ndarray = self._table.values
-        self.action_space = spaces.Discrete(len(self._table))
+        self._discrete = spaces.Discrete(len(self._table))
+        self.action_space = self._discrete
 
     def action(self, action: Any) -> np.ndarray:
-        return self._table[_checks.discrete_action(action, self.action_space)]
+        return self._table[_checks.discrete_action(action, self._discrete)]

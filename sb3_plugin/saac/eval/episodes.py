@@ -64,7 +64,9 @@ class RecurrentSamplingPolicy(SamplingPolicy, Protocol):
 def _policy(model: Any) -> SamplingPolicy:
     policy = getattr(model, "policy", model)
     if not isinstance(policy, SamplingPolicy):
-        raise TypeError(f"needs a saac policy with a value head (StochasticActPolicy or RecurrentStochasticPolicy), got {type(policy).__name__}")
+        raise TypeError(
+            f"needs a saac policy with a value head (StochasticActPolicy or RecurrentStochasticPolicy), got {type(policy).__name__}"
+        )
     return policy
 
 
@@ -91,7 +93,9 @@ def _env_action(action: np.ndarray, space: gym.Space) -> Any:
     return int(action) if isinstance(space, spaces.Discrete) else action
 
 
-def play(model: Any, env: gym.Env, seed: int, n_episodes: int = 1, scheme: Scheme | str = "map", max_steps: int | None = None) -> list[float]:
+def play(
+    model: Any, env: gym.Env, seed: int, n_episodes: int = 1, scheme: Scheme | str = "map", max_steps: int | None = None
+) -> list[float]:
     """Returns of ``n_episodes`` greedy episodes; the first reset takes ``seed``, the next ones
     continue its stream, so the same seed always plays the same episodes for the same policy.
     NoisyNet models act with their mean weights (the NoisyNet protocol). ``max_steps`` cuts
@@ -143,7 +147,8 @@ def probe(model: Any, env: gym.Env, seed: int, n_samples: int = 5, max_steps: in
     policy.set_training_mode(False)  # type: ignore[attr-defined]
     recurrent = isinstance(policy, RecurrentSamplingPolicy)
     discrete = isinstance(env.action_space, spaces.Discrete)
-    values, votes, actions, rewards, observations = [], [], [], [], []
+    values, votes, rewards, observations = [], [], [], []
+    actions: list[np.ndarray] = []
     with inference_scheme(model, scheme), mean_weights(policy), torch.no_grad():  # type: ignore[arg-type]
         obs, _ = env.reset(seed=seed)
         state: Any = None

@@ -150,7 +150,7 @@ class HierarchicalPriorActivation(nn.Module):
         self, h: torch.Tensor, z_prev: torch.Tensor, eps: torch.Tensor | None = None, deterministic: bool = False
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         if deterministic or not self.noise_enabled:
-            eps = torch.zeros(h.shape[:-1] + (self.z_features,), dtype=h.dtype, device=h.device)
+            eps = torch.zeros((*h.shape[:-1], self.z_features), dtype=h.dtype, device=h.device)
         out, z, kl, used = _core.hierarchical_prior(
             h,
             (self.x.weight, self.x.bias, self.mu.weight, self.mu.bias,
@@ -170,6 +170,9 @@ class NoisyLinear(nn.Module):
     The noise stays fixed until ``reset_noise()``; with ``noise_enabled = False`` the layer uses
     the mean weights (the NoisyNet test protocol).
     """
+
+    eps_w: torch.Tensor  # buffers (saved with the model, not trained)
+    eps_b: torch.Tensor
 
     def __init__(self, in_features: int, out_features: int, factorised: bool = False, sigma0: float | None = None) -> None:
         super().__init__()

@@ -18,8 +18,11 @@ from saac.policies.feedforward import (
     StochasticActPolicy,
     StochasticLatent,
 )
+from saac.policies.minatar import MinAtarTrunk
 from saac.policies.recurrent import (
     POLICY_ALIASES as RECURRENT_POLICY_ALIASES,
+)
+from saac.policies.recurrent import (
     VARIANTS,
     A3CLSTMPolicy,
     FSA3CPolicy,
@@ -32,27 +35,28 @@ from saac.policies.recurrent import (
 from saac.policies.trunks import PaperConvTrunk
 
 __all__ = [
+    "A3CLSTMPolicy",
     "DDPG_POLICY_ALIASES",
     "DDPG_VARIANTS",
-    "TD3_POLICY_ALIASES",
-    "TD3_VARIANTS",
     "DeterministicActorPolicy",
-    "ParamNoisePolicy",
-    "StochasticActor",
-    "StochasticActorPolicy",
-    "POLICY_ALIASES",
-    "RECURRENT_POLICY_ALIASES",
-    "VARIANTS",
-    "A3CLSTMPolicy",
     "FSA3CPolicy",
+    "FullyStochasticActPolicy",
     "HPA3CPolicy",
     "NNA3CPolicy",
+    "NoisyNetPolicy",
+    "MinAtarTrunk",
+    "PaperConvTrunk",
+    "ParamNoisePolicy",
+    "POLICY_ALIASES",
+    "RECURRENT_POLICY_ALIASES",
     "RecurrentState",
     "RecurrentStochasticPolicy",
     "SA3CPolicy",
-    "FullyStochasticActPolicy",
-    "NoisyNetPolicy",
-    "PaperConvTrunk",
+    "StochasticActor",
+    "StochasticActorPolicy",
     "StochasticActPolicy",
     "StochasticLatent",
+    "TD3_POLICY_ALIASES",
+    "TD3_VARIANTS",
+    "VARIANTS",
 ]

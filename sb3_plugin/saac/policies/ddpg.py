@@ -19,6 +19,7 @@ Variants (``DDPG_VARIANTS`` for ``saac.DDPG``, ``TD3_VARIANTS`` for ``saac.TD3``
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -57,6 +58,19 @@ _ACTIVATION_MODULES: dict[str, type[nn.Module]] = {
 }
 
 
+@dataclass(frozen=True)
+class ActorLayer:
+    """The actor's stochastic activation layer: ``stochastic`` half / full / none, its noise
+    ``sigma`` or ``neg_log_var`` (-log variance, default 6), the non-linearity ``activation`` on
+    ``cat[x, z]``, and ``layer_norm`` after every hidden layer (the parameter-noise actor)."""
+
+    stochastic: str = "half"
+    sigma: float | None = None
+    neg_log_var: float | None = None
+    activation: str = "relu"
+    layer_norm: bool = False
+
+
 class StochasticActor(BasePolicy):
     """The DDPG actor with a stochastic activation layer (paper section 4.2 with section 4.1's layer).
 
@@ -71,11 +85,10 @@ class StochasticActor(BasePolicy):
     activations with the features extractor and trunk run once.
 
     :param net_arch: hidden widths; the last one is the SA layer's (``cat[x, z]``).
-    :param stochastic: ``"half"`` (SA: z noisy), ``"full"`` (FSA: x and z noisy) or ``"none"`` (z = mu).
-    :param sigma: the activation noise std, or ``neg_log_var`` = -log(variance) (default 6: sigma 0.0498).
-    :param activation: the SA layer's non-linearity on ``cat[x, z]``.
     :param activation_fn: the trunk's non-linearity.
-    :param layer_norm: LayerNorm after each hidden layer (before its non-linearity).
+    :param layer: the SA layer's settings (:class:`ActorLayer`: ``stochastic`` ``"half"`` (SA: z
+        noisy), ``"full"`` (FSA: x and z noisy) or ``"none"`` (z = mu); ``sigma`` / ``neg_log_var``;
+        its ``activation``; ``layer_norm`` after each hidden layer, before its non-linearity).
     Other arguments as SB3's TD3 ``Actor``.
     """
 
@@ -88,15 +101,15 @@ class StochasticActor(BasePolicy):
         features_dim: int,
         activation_fn: type[nn.Module] = nn.ReLU,
         normalize_images: bool = True,
-        stochastic: str = "half",
-        sigma: float | None = None,
-        neg_log_var: float | None = None,
-        activation: str = "relu",
-        layer_norm: bool = False,
+        layer: ActorLayer = ActorLayer(),
     ) -> None:
         super().__init__(
             observation_space, action_space, features_extractor=features_extractor,
             normalize_images=normalize_images, squash_output=True,
+        )  # fmt: skip
+        self.layer = layer
+        stochastic, sigma, neg_log_var, activation, layer_norm = (
+            layer.stochastic, layer.sigma, layer.neg_log_var, layer.activation, layer.layer_norm
         )  # fmt: skip
         net_arch = validation.int_list("net_arch (the actor's hidden widths)", net_arch)
         if not net_arch or net_arch[-1] < 2:
@@ -127,8 +140,7 @@ class StochasticActor(BasePolicy):
         data = super()._get_constructor_parameters()
         data.update(
             net_arch=self.net_arch, features_dim=self.features_dim, activation_fn=self.activation_fn,
-            features_extractor=self.features_extractor, stochastic=self.stochastic, sigma=self.sigma,
-            neg_log_var=self.neg_log_var, activation=self.activation, layer_norm=self.layer_norm,
+            features_extractor=self.features_extractor, layer=self.layer,
         )  # fmt: skip
         return data
 
@@ -247,7 +259,7 @@ class StochasticActorPolicy(TD3Policy):
 
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> StochasticActor:  # type: ignore[override]
         kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
-        return StochasticActor(**kwargs, **self._actor_options()).to(self.device)
+        return StochasticActor(**kwargs, layer=ActorLayer(**self._actor_options())).to(self.device)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -478,6 +490,7 @@ TD3_POLICY_ALIASES: dict[str, type[StochasticActorPolicy]] = {
 """``saac.TD3``'s variant names and their policies."""
 
 __all__ = [
+    "ActorLayer",
     "DDPG_POLICY_ALIASES",
     "DDPG_VARIANTS",
     "TD3_POLICY_ALIASES",

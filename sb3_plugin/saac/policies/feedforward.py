@@ -9,7 +9,7 @@ eval mode for rollouts; ``predict(deterministic=True)`` is MAP (``z = mu``) unle
 from __future__ import annotations
 
 import weakref
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import torch
@@ -60,13 +60,15 @@ class StochasticLatent(nn.Module):
         self.latent_dim_pi = self.latent_dim_vf = self.sa.out_features
         self.last_kl: torch.Tensor | None = None
 
-    def latent(self, features: torch.Tensor, eps: torch.Tensor | None = None, n_samples: int | None = None, deterministic: bool = False) -> torch.Tensor:
+    def latent(
+        self, features: torch.Tensor, eps: torch.Tensor | None = None, n_samples: int | None = None, deterministic: bool = False
+    ) -> torch.Tensor:
         h = self.trunk(features)
         if isinstance(self.sa, HierarchicalPriorActivation):
             # feed-forward HP: learned variance, KL to the prior N(f_p(0), sigma^2) (no z_{t-1} here)
             if n_samples is not None:
                 h = h.unsqueeze(0).expand(n_samples, *h.shape)
-            z_prev = torch.zeros(h.shape[:-1] + (self.sa.z_features,), dtype=h.dtype, device=h.device)
+            z_prev = torch.zeros((*h.shape[:-1], self.sa.z_features), dtype=h.dtype, device=h.device)
             out, _, self.last_kl = self.sa(h, z_prev, eps=eps, deterministic=deterministic)
             return out
         return self.sa(h, eps=eps, n_samples=n_samples, deterministic=deterministic)
@@ -89,7 +91,7 @@ def default_extractor(observation_space: gym.Space) -> tuple[type, dict[str, Any
         return PaperConvTrunk, {}
     if is_image_space(observation_space, check_channels=False):
         return NatureCNN, {}
-    shape = getattr(observation_space, "shape", None) or ()
+    shape: tuple[int, ...] = getattr(observation_space, "shape", None) or ()
     if isinstance(observation_space, spaces.Box) and len(shape) == 3 and shape[0] <= 4 and min(shape[1:]) >= 36:
         return NatureCNN, {"normalized_image": True}
     return FlattenExtractor, {}
@@ -116,6 +118,10 @@ class StochasticActPolicy(ActorCriticPolicy):
     Other arguments are SB3's ``ActorCriticPolicy``'s; the features extractor defaults to the
     paper's conv trunk for 3x80x80 observations, ``NatureCNN`` for other images.
     """
+
+    # SB3 types these by its own MlpExtractor and its pi/vf dict; here one shared module and one list
+    mlp_extractor: StochasticLatent  # type: ignore[assignment]
+    net_arch: list[int]
 
     def __init__(
         self,
@@ -165,7 +171,7 @@ class StochasticActPolicy(ActorCriticPolicy):
         super().__init__(
             observation_space, action_space, lr_schedule, list(net_arch), activation_fn, *args,
             features_extractor_class=extractor, **kwargs,
-        )  # fmt: skip
+        )  # type: ignore[misc]  # fmt: skip
 
     # --- construction -------------------------------------------------------------------
     def _build_mlp_extractor(self) -> None:
@@ -211,7 +217,7 @@ class StochasticActPolicy(ActorCriticPolicy):
         return self._pinned
 
     def _latent(self, obs: torch.Tensor, **kw: Any) -> torch.Tensor:
-        features = self.extract_features(obs)
+        features = cast(torch.Tensor, self.extract_features(obs))  # one shared extractor: one tensor
         return self.mlp_extractor.latent(features, **kw)
 
     def _shared_latent(self, obs: torch.Tensor) -> torch.Tensor:
@@ -236,9 +242,13 @@ class StochasticActPolicy(ActorCriticPolicy):
         distribution = self._get_action_dist_from_latent(latent)
         actions = distribution.get_actions(deterministic=deterministic)
         log_prob = distribution.log_prob(actions)
-        return actions.reshape((-1, *self.action_space.shape)), values, log_prob
+        return actions.reshape((-1, *self.action_space.shape)), values, log_prob  # type: ignore[misc]  # as SB3: gymnasium types shape as optional
 
-    def evaluate_actions(self, obs: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+    def evaluate_actions(
+        self,
+        obs: torch.Tensor,  # type: ignore[override]  # tensor observations only, no Dict spaces
+        actions: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
         latent = self._latent(obs, eps=self._noise_for(obs.shape[0]))
         distribution = self._get_action_dist_from_latent(latent)
         values = self.value_net(latent)
@@ -249,10 +259,10 @@ class StochasticActPolicy(ActorCriticPolicy):
             values = with_auxiliary_loss(values, aux)
         return values, distribution.log_prob(actions), distribution.entropy()
 
-    def get_distribution(self, obs: torch.Tensor) -> Distribution:
+    def get_distribution(self, obs: torch.Tensor) -> Distribution:  # type: ignore[override]  # tensor observations only
         return self._get_action_dist_from_latent(self._shared_latent(obs))
 
-    def predict_values(self, obs: torch.Tensor) -> torch.Tensor:
+    def predict_values(self, obs: torch.Tensor) -> torch.Tensor:  # type: ignore[override]  # tensor observations only
         return self.value_net(self._shared_latent(obs))
 
     def sample_latents(self, obs: torch.Tensor, n_samples: int) -> torch.Tensor:
@@ -261,7 +271,7 @@ class StochasticActPolicy(ActorCriticPolicy):
         validation.integer("n_samples", n_samples, low=1)
         return self._latent(obs, n_samples=n_samples)
 
-    def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
+    def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:  # type: ignore[override]  # tensor observations only
         if not deterministic:
             return self._get_action_dist_from_latent(self._latent(observation)).get_actions(deterministic=False)
         if self.inference == "vote":
@@ -287,7 +297,8 @@ class NoisePerUpdate:
     def noisy_layers(self) -> list[NoisyLinear]:
         return [m for m in self.modules() if isinstance(m, NoisyLinear)]  # type: ignore[attr-defined]
 
-    def reset_noise(self) -> None:
+    def reset_noise(self, n_envs: int = 1) -> None:
+        """New noise in every NoisyLinear layer (``n_envs``, from SB3's gSDE signature, is unused)."""
         for m in self.noisy_layers():
             m.reset_noise()
 
@@ -315,10 +326,12 @@ class NoisyNetPolicy(NoisePerUpdate, StochasticActPolicy):
 
     def _build(self, lr_schedule: Any) -> None:
         super()._build(lr_schedule)
-        old = self.action_net
+        old = cast(nn.Linear, self.action_net)  # SB3's action head for these distributions is one Linear
         self.action_net = NoisyLinear(old.in_features, old.out_features, self.factorised, self.sigma0)
-        self.value_net = NoisyLinear(self.value_net.in_features, 1, self.factorised, self.sigma0)
-        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+        # SB3 types value_net as nn.Linear; the heads only need latent -> outputs
+        self.value_net = NoisyLinear(self.value_net.in_features, 1, self.factorised, self.sigma0)  # type: ignore[assignment]
+        # as SB3's _build: the base Optimizer's __init__ has no lr, every optimizer class takes one
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -326,7 +339,7 @@ class NoisyNetPolicy(NoisePerUpdate, StochasticActPolicy):
         data.update(factorised=self.factorised, sigma0=self.sigma0)
         return data
 
-    def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
+    def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:  # type: ignore[override]  # tensor observations only
         if not deterministic:
             return super()._predict(observation, False)
         with mean_weights(self):

@@ -9,7 +9,7 @@ the recurrent state), ``NN-A3C`` (NoisyNet policy and value heads).
 from __future__ import annotations
 
 import contextlib
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import gymnasium as gym
 import numpy as np
@@ -157,7 +157,11 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         self.action_dist = make_proba_distribution(action_space)
         if not isinstance(self.action_dist, (CategoricalDistribution, DiagGaussianDistribution)):
             raise ValueError(f"action_space must be Discrete or Box, got {action_space}")
-        n_out = int(action_space.n) if isinstance(action_space, spaces.Discrete) else int(np.prod(action_space.shape))
+        n_out = (
+            int(action_space.n)
+            if isinstance(action_space, spaces.Discrete)
+            else int(np.prod(cast(spaces.Box, action_space).shape))
+        )
         if variant == "NN-A3C":
             self.action_net: nn.Module = NoisyLinear(out, n_out, self.factorised, sigma0)
             self.value_net: nn.Module = NoisyLinear(out, 1, self.factorised, sigma0)
@@ -166,7 +170,8 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
             self.value_net = _normalized_columns(nn.Linear(out, 1), 1.0)
         if isinstance(self.action_dist, DiagGaussianDistribution):
             self.log_std = nn.Parameter(torch.zeros(n_out))
-        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+        # as SB3's _build: the base Optimizer's __init__ has no lr, every optimizer class takes one
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -254,7 +259,7 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         return torch.stack(values), torch.stack(log_probs), torch.stack(entropies), kl
 
     # --- acting for users ------------------------------------------------------------------
-    def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
+    def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:  # type: ignore[override]  # tensor observations only
         raise NotImplementedError("use predict(obs, state, episode_start, deterministic)")
 
     def _state_in(self, state: RecurrentState | tuple[np.ndarray, ...] | None, n: int) -> RecurrentState:
@@ -306,7 +311,8 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         ``episode_start`` zeroes the state of envs that begin an episode. Greedy actions follow
         ``inference``; NN-A3C's greedy actions use the mean weights."""
         self.set_training_mode(False)
-        obs_t, vectorized = self.obs_to_tensor(observation)
+        obs, vectorized = self.obs_to_tensor(observation)
+        obs_t = cast(torch.Tensor, obs)  # an array observation gives one tensor
         n = obs_t.shape[0]
         rec_state, starts = self._state_in(state, n), self._starts_in(episode_start, n)
         with torch.no_grad(), mean_weights(self) if deterministic else contextlib.nullcontext():
@@ -315,8 +321,8 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         acts = actions.cpu().numpy()
         if isinstance(self.action_space, spaces.Box):
             acts = np.clip(acts.reshape((-1, *self.action_space.shape)), self.action_space.low, self.action_space.high)
-        else:
-            acts = acts.reshape((-1, *self.action_space.shape))
+        else:  # Discrete (checked in __init__): one action per env
+            acts = acts.reshape(-1)
         if not vectorized:
             acts = acts.squeeze(axis=0)
         return acts, new_state.numpy()

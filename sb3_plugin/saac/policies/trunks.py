@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import gymnasium as gym
 import torch
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
@@ -17,7 +19,9 @@ class PaperConvTrunk(BaseFeaturesExtractor):
 
     def __init__(self, observation_space: gym.spaces.Box, features_dim: int = 1024) -> None:
         if tuple(observation_space.shape) != PAPER_FRAME_SHAPE:
-            raise ValueError(f"observation_space must have shape {PAPER_FRAME_SHAPE} for PaperConvTrunk, got {observation_space.shape}")
+            raise ValueError(
+                f"observation_space must have shape {PAPER_FRAME_SHAPE} for PaperConvTrunk, got {observation_space.shape}"
+            )
         super().__init__(observation_space, features_dim)
         layers: list[nn.Module] = []
         spec = [(3, 32, 5, 1, 2), (32, 32, 3, 2, 1), (32, 32, 5, 1, 2), (32, 32, 3, 2, 1),
@@ -25,7 +29,7 @@ class PaperConvTrunk(BaseFeaturesExtractor):
         for c_in, c_out, k, s, p in spec:
             conv = nn.Conv2d(c_in, c_out, k, stride=s, padding=p)
             nn.init.xavier_uniform_(conv.weight)  # the paper code's Glorot init, zero bias
-            nn.init.zeros_(conv.bias)
+            nn.init.zeros_(cast(torch.Tensor, conv.bias))  # Conv2d has a bias unless bias=False
             layers += [conv, nn.LeakyReLU()]
         self.cnn = nn.Sequential(*layers, nn.Flatten())
         if features_dim != 1024:

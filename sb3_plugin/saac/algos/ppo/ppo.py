@@ -25,7 +25,8 @@ class PPO(NoiseReplayMixin, SB3PPO):
 
     def __init__(self, policy: Any, env: Any, *args: Any, rollout_buffer_class: type | None = None, **kwargs: Any) -> None:
         validation.policy_class(policy, self.policy_aliases, BasePolicy)
-        super().__init__(policy, env, *args, rollout_buffer_class=self._buffer_class(rollout_buffer_class), **kwargs)
+        # rollout_buffer_class is keyword-only here, so *args never reaches its position
+        super().__init__(policy, env, *args, rollout_buffer_class=self._buffer_class(rollout_buffer_class), **kwargs)  # type: ignore[misc]
 
 
 __all__ = ["PPO"]

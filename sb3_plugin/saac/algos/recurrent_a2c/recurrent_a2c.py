@@ -3,7 +3,7 @@ algorithm of the A3C-LSTM family, which SB3 and sb3-contrib lack."""
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 import torch
@@ -13,6 +13,7 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs
 
 from saac import validation
 from saac.noise_replay import NoiseStore
@@ -24,7 +25,9 @@ class SequenceBuffer:
     """One rollout of ``n_steps`` x ``n_envs`` kept in time order (for BPTT), with the noise
     behind each action and the recurrent state at the rollout's start."""
 
-    def __init__(self, n_steps: int, n_envs: int, obs_shape: tuple[int, ...], action_shape: tuple[int, ...], device: torch.device) -> None:
+    def __init__(
+        self, n_steps: int, n_envs: int, obs_shape: tuple[int, ...], action_shape: tuple[int, ...], device: torch.device
+    ) -> None:
         self.n_steps, self.n_envs, self.device = n_steps, n_envs, device
         self.obs = np.zeros((n_steps, n_envs, *obs_shape), np.float32)
         self.actions = np.zeros((n_steps, n_envs, *action_shape), np.float32)
@@ -48,7 +51,16 @@ class SequenceBuffer:
         self._noise.reset()
         self.initial_state = initial_state.detach()  # truncated BPTT: no gradient across rollouts
 
-    def add(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, starts: np.ndarray, values: torch.Tensor, log_probs: torch.Tensor, eps: torch.Tensor | None) -> None:
+    def add(
+        self,
+        obs: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        starts: np.ndarray,
+        values: torch.Tensor,
+        log_probs: torch.Tensor,
+        eps: torch.Tensor | None,
+    ) -> None:
         t = self.pos
         self.obs[t] = np.asarray(obs, np.float32).reshape(self.obs.shape[1:])
         self.actions[t] = np.asarray(actions, np.float32).reshape(self.actions.shape[1:])
@@ -58,7 +70,9 @@ class SequenceBuffer:
         self._noise.put(t, eps)
         self.pos += 1
 
-    def compute_returns_and_advantage(self, last_values: torch.Tensor, dones: np.ndarray, gamma: float, gae_lambda: float) -> None:
+    def compute_returns_and_advantage(
+        self, last_values: torch.Tensor, dones: np.ndarray, gamma: float, gae_lambda: float
+    ) -> None:
         """GAE(gamma, tau): A_t = sum_k (gamma tau)^k delta_{t+k}; returns = A + V."""
         last = last_values.cpu().numpy()
         gae = 0.0
@@ -72,6 +86,11 @@ class SequenceBuffer:
 
     def tensor(self, name: str) -> torch.Tensor:
         return torch.as_tensor(getattr(self, name), device=self.device)
+
+
+def _obs_tensor(obs: VecEnvObs | None, device: torch.device) -> torch.Tensor:
+    """A batch of observations as one tensor (this family takes Box observations, no Dict or tuple)."""
+    return cast(torch.Tensor, obs_as_tensor(cast(np.ndarray, obs), device))
 
 
 class RecurrentA2C(OnPolicyAlgorithm):
@@ -110,7 +129,9 @@ class RecurrentA2C(OnPolicyAlgorithm):
     """
 
     policy_aliases: ClassVar[dict[str, type]] = dict(POLICY_ALIASES)
-    policy: RecurrentStochasticPolicy
+    # OnPolicyAlgorithm types these as ActorCriticPolicy and RolloutBuffer; this family brings its own
+    policy: RecurrentStochasticPolicy  # type: ignore[assignment]
+    rollout_buffer: SequenceBuffer  # type: ignore[assignment]
 
     def __init__(
         self,
@@ -137,7 +158,7 @@ class RecurrentA2C(OnPolicyAlgorithm):
             clip_reward = validation.number("clip_reward", clip_reward, low=0.0, low_open=True)
         validation.integer("n_steps", n_steps, low=1)
         super().__init__(
-            policy, env, learning_rate=learning_rate, n_steps=n_steps, gamma=gamma, gae_lambda=gae_lambda,
+            policy, env, learning_rate=learning_rate, n_steps=n_steps, gamma=gamma, gae_lambda=gae_lambda,  # type: ignore[arg-type]  # see policy above
             ent_coef=ent_coef, vf_coef=vf_coef, max_grad_norm=max_grad_norm, use_sde=False, sde_sample_freq=-1,
             stats_window_size=stats_window_size, tensorboard_log=tensorboard_log, policy_kwargs=policy_kwargs,
             verbose=verbose, seed=seed, device=device, _init_setup_model=False,
@@ -152,12 +173,12 @@ class RecurrentA2C(OnPolicyAlgorithm):
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)
         kwargs = dict(self.policy_kwargs)
-        self.policy = self.policy_class(self.observation_space, self.action_space, self.lr_schedule, **kwargs)  # type: ignore[assignment]
+        self.policy = self.policy_class(self.observation_space, self.action_space, self.lr_schedule, **kwargs)  # type: ignore[assignment]  # checked next
         if not isinstance(self.policy, RecurrentStochasticPolicy):
             raise ValueError(f"policy must be a RecurrentStochasticPolicy (or a variant name), got {type(self.policy).__name__}")
         self.policy = self.policy.to(self.device)
         action_shape = () if isinstance(self.action_space, spaces.Discrete) else self.action_space.shape
-        self.rollout_buffer = SequenceBuffer(self.n_steps, self.n_envs, self.observation_space.shape, action_shape, self.device)  # type: ignore[arg-type]
+        self.rollout_buffer = SequenceBuffer(self.n_steps, self.n_envs, self.observation_space.shape, action_shape, self.device)  # type: ignore[arg-type]  # gymnasium types shape as optional
         self._last_state = self.policy.initial_state(self.n_envs)
 
     def _excluded_save_params(self) -> list[str]:
@@ -177,7 +198,7 @@ class RecurrentA2C(OnPolicyAlgorithm):
         dones = np.zeros(env.num_envs, dtype=bool)
         for _ in range(n_rollout_steps):
             with torch.no_grad():
-                obs_t = obs_as_tensor(self._last_obs, self.device)
+                obs_t = _obs_tensor(self._last_obs, self.device)
                 starts = torch.as_tensor(self._last_episode_starts, dtype=torch.float32, device=self.device)
                 actions, values, log_probs, state, eps = self.policy.act(obs_t, self._last_state, starts)
             acts = actions.cpu().numpy()
@@ -194,17 +215,20 @@ class RecurrentA2C(OnPolicyAlgorithm):
             for i, done in enumerate(dones):
                 # bootstrap truncated episodes with the value of their last observation
                 if done and infos[i].get("terminal_observation") is not None and infos[i].get("TimeLimit.truncated", False):
-                    term = self.policy.obs_to_tensor(infos[i]["terminal_observation"])[0]
+                    term = cast(torch.Tensor, self.policy.obs_to_tensor(infos[i]["terminal_observation"])[0])
                     one = RecurrentState(state.h[i : i + 1], state.c[i : i + 1], state.z[i : i + 1])
                     with torch.no_grad():
                         rewards[i] += self.gamma * float(self.policy.value(term, one, torch.zeros(1, device=self.device))[0])
             if self.clip_reward is not None:
                 rewards = np.clip(rewards, -self.clip_reward, self.clip_reward)
-            rollout_buffer.add(self._last_obs, acts, rewards, self._last_episode_starts, values, log_probs, eps)
-            self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, state
+            # as SB3's collect_rollouts: _setup_learn has set both, and the observations are one array
+            rollout_buffer.add(self._last_obs, acts, rewards, self._last_episode_starts, values, log_probs, eps)  # type: ignore[arg-type]
+            self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, state  # type: ignore[assignment]
         with torch.no_grad():
             last_values = self.policy.value(
-                obs_as_tensor(new_obs, self.device), self._last_state, torch.as_tensor(dones, dtype=torch.float32, device=self.device)
+                _obs_tensor(new_obs, self.device),
+                self._last_state,
+                torch.as_tensor(dones, dtype=torch.float32, device=self.device),
             )
         rollout_buffer.compute_returns_and_advantage(last_values, dones, self.gamma, self.gae_lambda)
         callback.update_locals(locals())
@@ -214,7 +238,7 @@ class RecurrentA2C(OnPolicyAlgorithm):
     def train(self) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
-        buf: SequenceBuffer = self.rollout_buffer  # type: ignore[assignment]
+        buf = self.rollout_buffer
         assert buf.initial_state is not None
         actions = buf.tensor("actions")
         if isinstance(self.action_space, spaces.Discrete):
@@ -248,7 +272,7 @@ class RecurrentA2C(OnPolicyAlgorithm):
 
     def learn(self, total_timesteps: int, callback: Any = None, log_interval: int = 100, tb_log_name: str = "RecurrentA2C",
               reset_num_timesteps: bool = True, progress_bar: bool = False) -> RecurrentA2C:  # fmt: skip
-        return super().learn(total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar)  # type: ignore[return-value]
+        return super().learn(total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar)
 
 
 __all__ = ["RecurrentA2C", "SequenceBuffer"]

@@ -1,0 +1,148 @@
+"""MinAtar 1.0.15 (Young & Tian 2019), the field's CPU-sized Atari, as Gymnasium environments.
+
+``saac/MinAtar-<Game>-v0`` wraps ``minatar.Environment`` directly (Gymnasium 1.4 does not load
+MinAtar's own entry point): channel-first float32 ``(C, 10, 10)`` frames in {0, 1}, the minimal
+action set of MinAtar's ``-v1`` ids, MinAtar's sticky actions (0.1) and difficulty ramping.
+The step limit is Gymnasium's ``TimeLimit`` from the registration (``MAX_EPISODE_STEPS``);
+``gym.make(id, max_episode_steps=n)`` changes it and ``-1`` removes it.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from saac import validation
+from saac.envs import _checks
+
+
+class MinAtarGame(NamedTuple):
+    """One MinAtar game: its module under ``minatar.environments`` and its observation channels."""
+
+    module: str
+    channels: int
+    n_actions: int
+
+
+GAMES: dict[str, MinAtarGame] = {
+    "Asterix": MinAtarGame("asterix", 4, 5),
+    "Breakout": MinAtarGame("breakout", 4, 3),
+    "Freeway": MinAtarGame("freeway", 7, 3),
+    "Seaquest": MinAtarGame("seaquest", 10, 6),
+    "SpaceInvaders": MinAtarGame("space_invaders", 6, 4),
+}
+"""The five games; channels and minimal action sets as MinAtar 1.0.15 reports them."""
+
+MAX_EPISODE_STEPS = 10_000
+"""Registered step limit: above Freeway's own end (2500 steps), and a cap on Breakout and
+SpaceInvaders, whose boards refill so a good agent may play forever (MinAtar itself has no limit)."""
+
+CELL_PIXELS = 16
+"""Side of one of the 10x10 cells in ``render()`` (160x160 images)."""
+
+PALETTE = np.array(
+    [[0, 0, 0], [31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189],
+     [140, 86, 75], [227, 119, 194], [127, 127, 127], [188, 189, 34], [23, 190, 207]],
+    dtype=np.uint8,
+)  # fmt: skip
+"""Background, then one colour per channel (up to Seaquest's 10); a cell shows its last set channel, as MinAtar's display."""
+
+
+def env_ids() -> list[str]:
+    """``saac/MinAtar-<Game>-v0`` for the five games."""
+    return [f"saac/MinAtar-{g}-v0" for g in GAMES]
+
+
+def minatar_seed(seed: int | None) -> int:
+    """A ``reset`` seed -> the seed of MinAtar's ``RandomState`` (one 32-bit word of
+    ``SeedSequence(seed)``, so any non-negative int works); None draws fresh entropy."""
+    return int(np.random.SeedSequence(seed).generate_state(n_words=1)[0])
+
+
+def minatar_environment(
+    game: str, sticky_action_prob: float = 0.1, difficulty_ramping: bool = True, seed: int | None = None
+) -> Any:
+    """MinAtar's own ``Environment`` for ``game``, seeded with ``minatar_seed(seed)``: what
+    ``MinAtarEnv`` steps, and the reference its tests compare against."""
+    import minatar
+
+    g = validation.choice("game", game, tuple(GAMES))
+    p = validation.probability("sticky_action_prob", sticky_action_prob)
+    env = minatar.Environment(
+        GAMES[g].module, sticky_action_prob=p, difficulty_ramping=validation.boolean("difficulty_ramping", difficulty_ramping)
+    )
+    env.seed(minatar_seed(seed))
+    return env
+
+
+class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
+    """A MinAtar game with Gymnasium's API.
+
+    :param game: one of ``GAMES`` (Asterix, Breakout, Freeway, Seaquest, SpaceInvaders).
+    :param sticky_action_prob: probability that the previous action repeats (MinAtar: 0.1).
+    :param difficulty_ramping: MinAtar's speed-up as an episode goes on (MinAtar: on; Breakout and
+        Freeway have none and ignore it).
+    :param render_mode: None or ``"rgb_array"`` (a ``(160, 160, 3)`` uint8 image of the grid).
+
+    ``reset(seed=s)`` starts a fresh MinAtar ``Environment`` seeded with ``minatar_seed(s)``, so
+    one seed gives the same frames whatever came before; ``reset()`` continues its stream (the
+    sticky action carries over episodes, as in MinAtar). Rewards are MinAtar's (unclipped).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self, game: str, sticky_action_prob: float = 0.1, difficulty_ramping: bool = True, render_mode: str | None = None
+    ) -> None:
+        self.game = validation.choice("game", game, tuple(GAMES))
+        self.sticky_action_prob = validation.probability("sticky_action_prob", sticky_action_prob)
+        self.difficulty_ramping = validation.boolean("difficulty_ramping", difficulty_ramping)
+        if render_mode is not None:
+            validation.choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
+        self.render_mode = render_mode
+        self._env = self._new(None)
+        self.actions = [int(a) for a in self._env.minimal_action_set()]  # our action i is MinAtar's actions[i]
+        c = int(self._env.state_shape()[2])
+        self.observation_space = spaces.Box(0.0, 1.0, (c, 10, 10), np.float32)
+        self._discrete = spaces.Discrete(len(self.actions))
+        self.action_space = self._discrete
+
+    def _new(self, seed: int | None) -> Any:
+        return minatar_environment(self.game, self.sticky_action_prob, self.difficulty_ramping, seed)
+
+    def _obs(self) -> np.ndarray:
+        return np.ascontiguousarray(self._env.state().transpose(2, 0, 1), dtype=np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if seed is not None:
+            self._env = self._new(seed)
+        self._env.reset()
+        return self._obs(), {}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = _checks.discrete_action(action, self._discrete)
+        reward, terminal = self._env.act(self.actions[a])
+        return self._obs(), float(reward), bool(terminal), False, {}
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            return None
+        state = self._env.state()
+        cell = np.max(state * np.arange(1, state.shape[2] + 1, dtype=np.uint8), axis=2)
+        return np.repeat(np.repeat(PALETTE[cell], CELL_PIXELS, axis=0), CELL_PIXELS, axis=1)
+
+
+__all__ = [
+    "CELL_PIXELS",
+    "GAMES",
+    "MAX_EPISODE_STEPS",
+    "MinAtarEnv",
+    "MinAtarGame",
+    "env_ids",
+    "minatar_environment",
+    "minatar_seed",
+]
