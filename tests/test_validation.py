@@ -74,3 +74,11 @@ def test_policy_flags_are_checked():
         saac.RecurrentA2C("HPA3C", make_vec_env("saac/CueRecall-v0", n_envs=1), policy_kwargs={"crelu": "yes"})
     with pytest.raises(ValueError, match="net_arch"):
         saac.A2C("StochasticActPolicy", env, policy_kwargs={"net_arch": [64, "wide"]})
+
+
+def test_the_protocol_accepts_a_module_prefixed_id_and_names_a_missing_module():
+    from saac.bench.config import check_env
+
+    check_env("saac:saac/CueRecall-v0", {}).close()
+    with pytest.raises(ValueError, match="its module 'no_such_pkg' cannot be imported"):
+        check_env("no_such_pkg:ns/Env-v0", {})

@@ -1,7 +1,10 @@
 """saac: stochastic activation actor-critic methods for Gymnasium and stable-baselines3.
 
-The paper's Atari / CarRacing / BipedalWalker environments (section 5.1) on a native core,
-registered with Gymnasium on import.
+The paper's Atari / CarRacing / BipedalWalker environments (section 5.1) and MinAtar on a native
+core, registered with Gymnasium on import; the stochastic activation policies and the algorithms
+that train them: ``A2C`` / ``PPO`` with noise replay, ``RecurrentA2C`` (the A3C-LSTM family),
+``DDPG`` / ``TD3`` (SDDPG, PN-DDPG, SA-TD3); ``saac.eval`` for inference and ``saac.bench`` for
+the paper's protocol.
 """
 
 from __future__ import annotations

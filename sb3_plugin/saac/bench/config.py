@@ -4,6 +4,7 @@ before any training starts."""
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -184,8 +185,14 @@ def check_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
     """Makes the env once, so a bad id or keyword fails before training; returns it."""
     if not isinstance(env_id, str) or not env_id:
         raise ValueError(f"env must be a Gymnasium id, got {env_id!r}")
+    module, _, name = env_id.rpartition(":")
+    if module:  # gymnasium.make imports 'pkg' of 'pkg:ns/Env-v0' first; gymnasium.spec does not
+        try:
+            importlib.import_module(module)
+        except ImportError as e:
+            raise ValueError(f"env {env_id!r}: its module {module!r} cannot be imported ({e})") from None
     try:
-        gym.spec(env_id)
+        gym.spec(name)
     except gym.error.Error as e:  # NamespaceNotFound, NameNotFound, VersionNotFound, a malformed id, ...
         raise ValueError(
             f"env {env_id!r} is not a registered Gymnasium id ({e}); use 'pkg:ns/Env-v0' to import pkg first"
