@@ -234,3 +234,29 @@ def test_works_with_subproc_vec_env_callbacks_and_progress_bar():
         assert count.calls == 20 and model._n_updates == 4
     finally:
         env.close()
+
+
+class _FivePerStep(gym.Env):
+    """Reward 5 at every step, never terminating: only a time limit ends an episode."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.ones(3, np.float32), {}
+
+    def step(self, action):
+        return np.ones(3, np.float32), 5.0, False, False, {}
+
+
+def test_reward_clipping_leaves_the_truncation_bootstrap_whole():
+    env = make_vec_env(lambda: gym.wrappers.TimeLimit(_FivePerStep(), max_episode_steps=3), n_envs=1)
+    model = saac.RecurrentA2C("A3C-LSTM", env, seed=0, n_steps=3, gamma=0.95, clip_reward=1.0, policy_kwargs=SMALL)
+    with torch.no_grad():  # V = 40 everywhere: the bootstrap of the truncated step is 0.95 * 40
+        model.policy.value_net.weight.zero_()
+        model.policy.value_net.bias.fill_(40.0)
+    model.learn(3)
+    rewards = model.rollout_buffer.rewards[:, 0]
+    # the env's 5 is clipped to 1; the truncated last step adds gamma * V(s_T) unclipped (not clipped to 1)
+    np.testing.assert_allclose(rewards, [1.0, 1.0, 1.0 + 0.95 * 40.0], rtol=1e-6)

@@ -212,6 +212,8 @@ class RecurrentA2C(OnPolicyAlgorithm):
                 return False
             self._update_info_buffer(infos, dones)
             rewards = rewards.astype(np.float32)
+            if self.clip_reward is not None:  # the env's reward only: a truncation's bootstrap below stays whole
+                rewards = np.clip(rewards, -self.clip_reward, self.clip_reward)
             for i, done in enumerate(dones):
                 # bootstrap truncated episodes with the value of their last observation
                 if done and infos[i].get("terminal_observation") is not None and infos[i].get("TimeLimit.truncated", False):
@@ -219,8 +221,6 @@ class RecurrentA2C(OnPolicyAlgorithm):
                     one = RecurrentState(state.h[i : i + 1], state.c[i : i + 1], state.z[i : i + 1])
                     with torch.no_grad():
                         rewards[i] += self.gamma * float(self.policy.value(term, one, torch.zeros(1, device=self.device))[0])
-            if self.clip_reward is not None:
-                rewards = np.clip(rewards, -self.clip_reward, self.clip_reward)
             # as SB3's collect_rollouts: _setup_learn has set both, and the observations are one array
             rollout_buffer.add(self._last_obs, acts, rewards, self._last_episode_starts, values, log_probs, eps)  # type: ignore[arg-type]
             self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, state  # type: ignore[assignment]
