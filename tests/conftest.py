@@ -11,3 +11,14 @@ def _quiet_ale():
 
     ALEInterface.setLoggerMode(LoggerMode.Error)
     yield
+
+
+@pytest.fixture
+def one_torch_thread():
+    """Small nets on a shared 2-core machine run several times faster on one thread."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

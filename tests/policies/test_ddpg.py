@@ -27,13 +27,7 @@ VARIANTS = [(saac.DDPG, v) for v in saac.DDPG.VARIANTS] + [(saac.TD3, v) for v i
 IDS = [v for _, v in VARIANTS]
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    """Small nets on a shared 2-core machine run several times faster on one thread."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def pendulum_obs(n: int, seed: int = 0) -> np.ndarray:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import gymnasium as gym
 import pytest
-import torch
 from stable_baselines3.common.callbacks import EvalCallback, StopTrainingOnRewardThreshold
 from stable_baselines3.common.monitor import Monitor
 
@@ -20,13 +19,7 @@ PENDULUM = dict(learning_rate=1e-3, gamma=0.98, learning_starts=1_000, batch_siz
 THRESHOLD, BUDGET = -250.0, 15_000
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    """Small nets on a shared 2-core machine run several times faster on one thread."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def best_eval_return(model) -> float:

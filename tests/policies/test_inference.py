@@ -103,6 +103,23 @@ def test_map_is_z_equals_mu_and_sample_is_one_draw():
     assert (sampled != got).any()
 
 
+def assert_greedy_uses_mean_weights(policy, latent, want, greedy) -> None:
+    """Across 4 noise resets with the action head's noise scaled 300x, ``greedy()`` stays ``want``
+    (the mean-weight map of ``latent``), the noise switches are restored, and the noisy head would
+    have chosen otherwise somewhere (else the check proves nothing)."""
+    head = policy.action_net
+    differed = False
+    for _ in range(4):
+        policy.reset_noise()
+        head.eps_w.mul_(300.0)
+        head.eps_b.mul_(300.0)
+        np.testing.assert_array_equal(greedy(), want)
+        with torch.no_grad():
+            differed |= bool((head(latent).argmax(-1).numpy() != want).any())
+        assert all(m.noise_enabled for m in policy.noisy_layers())  # switch restored
+    assert differed, "the scaled noise must change some greedy action, else this test proves nothing"
+
+
 def test_noisynet_greedy_actions_are_the_mean_weight_map_whatever_the_noise():
     model = saac.A2C("NoisyNetPolicy", cartpole(), seed=0)
     p = model.policy
@@ -111,18 +128,7 @@ def test_noisynet_greedy_actions_are_the_mean_weight_map_whatever_the_noise():
     with torch.no_grad():
         latent = p.sample_latents(torch.as_tensor(obs), 1)[0]  # the deterministic shared layer
         want = torch.nn.functional.linear(latent, head.mu_w, head.mu_b).argmax(-1).numpy()
-    differed = False
-    for _ in range(4):
-        p.reset_noise()
-        head.eps_w.mul_(300.0)
-        head.eps_b.mul_(300.0)
-        got, _ = model.predict(obs, deterministic=True)
-        np.testing.assert_array_equal(got, want)
-        with torch.no_grad():
-            noisy = head(latent).argmax(-1).numpy()
-        differed |= bool((noisy != want).any())
-        assert all(m.noise_enabled for m in p.noisy_layers())  # switch restored
-    assert differed, "the scaled noise must change some greedy action, else this test proves nothing"
+    assert_greedy_uses_mean_weights(p, latent, want, lambda: model.predict(obs, deterministic=True)[0])
 
 
 def test_mean_weights_restores_each_layer_even_on_error():
@@ -145,16 +151,9 @@ def test_nn_a3c_greedy_actions_are_the_mean_weight_map_whatever_the_noise():
     with torch.no_grad():
         latent = p.sample_latents(torch.as_tensor(obs), 1, state, np.zeros(128))[0]
         want = torch.nn.functional.linear(latent, head.mu_w, head.mu_b).argmax(-1).numpy()
-    differed = False
-    for _ in range(4):
-        p.reset_noise()
-        head.eps_w.mul_(300.0)
-        head.eps_b.mul_(300.0)
-        got, _ = model.predict(obs, state.numpy(), np.zeros(128), deterministic=True)
-        np.testing.assert_array_equal(got, want)
-        with torch.no_grad():
-            differed |= bool((head(latent).argmax(-1).numpy() != want).any())
-    assert differed
+    assert_greedy_uses_mean_weights(
+        p, latent, want, lambda: model.predict(obs, state.numpy(), np.zeros(128), deterministic=True)[0]
+    )
 
 
 @pytest.mark.parametrize("variant", ["SA3C", "FSA3C", "HPA3C"])

@@ -209,10 +209,7 @@ def check_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
 
 def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
     """Every check that can fail, before anything is trained or written."""
-    if not isinstance(cfg.models, list) or not cfg.models or len(set(cfg.models)) != len(cfg.models):
-        raise ValueError(f"models must be a non-empty list of model names without repeats, got {cfg.models!r}")
-    for name in cfg.models:
-        model_spec(name)
+    validation.names("model", cfg.models, sorted(MODELS))
     if not isinstance(cfg.envs, list) or not cfg.envs or len(set(cfg.envs)) != len(cfg.envs):
         raise ValueError(f"envs must be a non-empty list of Gymnasium ids without repeats, got {cfg.envs!r}")
     if not isinstance(cfg.schemes, list) or not cfg.schemes or len(set(cfg.schemes)) != len(cfg.schemes):

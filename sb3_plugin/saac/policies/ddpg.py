@@ -117,8 +117,6 @@ class StochasticActor(BasePolicy):
                 f"net_arch for the actor must end with a hidden layer of width >= 2 (the SA layer), got {net_arch!r}"
             )
         self.net_arch, self.features_dim, self.activation_fn = net_arch, features_dim, activation_fn
-        self.stochastic, self.sigma, self.neg_log_var = stochastic, sigma, neg_log_var
-        self.activation, self.layer_norm = activation, bool(layer_norm)
 
         layers: list[nn.Module] = []
         width = features_dim
