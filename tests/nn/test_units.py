@@ -11,7 +11,15 @@ import torch.nn.functional as F
 from torch.distributions import Normal, kl_divergence
 
 from saac import _core
-from saac.nn import BernoulliDropout, CReLU, HierarchicalPriorActivation, NoisyLinear, StochasticActivation, sigma_from
+from saac.nn import (
+    BernoulliDropout,
+    CReLU,
+    DropoutActivation,
+    HierarchicalPriorActivation,
+    NoisyLinear,
+    StochasticActivation,
+    sigma_from,
+)
 
 D = torch.float64
 
@@ -181,3 +189,34 @@ def test_crelu_and_dropout_units():
     assert drop(x) is x
     with pytest.raises(ValueError, match="p"):
         BernoulliDropout(1.0)
+
+
+@pytest.mark.parametrize("activation", ["leaky_relu", "crelu"])
+def test_dropout_activation_matches_reference_replays_and_gradchecks(activation):
+    torch.manual_seed(0)
+    layer = DropoutActivation(6, 8, p=0.25, activation=activation).to(D)
+    h = torch.randn(50, 6, dtype=D, requires_grad=True)
+    pre = F.linear(h, layer.linear.weight, layer.linear.bias)
+    y = F.leaky_relu(pre) if activation == "leaky_relu" else torch.cat([F.relu(pre), F.relu(-pre)], -1)
+    out = layer(h)
+    m = layer.last_eps
+    assert m is not None and m.shape == y.shape == (50, layer.out_features) and layer.noise_features == layer.out_features
+    assert set(m.unique().tolist()) == {0.0, 1.0}  # some units dropped, some kept
+    torch.testing.assert_close(out, y * m / 0.75)
+    torch.testing.assert_close(layer(h, eps=m), out, rtol=0, atol=0)  # the stored mask replays exactly
+    # MAP is the expectation over masks: no mask, E[y m / (1 - p)] = y
+    torch.testing.assert_close(layer(h, deterministic=True), y)
+    assert layer.last_eps is None
+    many = layer(h[:2], n_samples=4000)
+    torch.testing.assert_close(many.mean(0), y[:2], atol=0.05 * float(y[:2].abs().max()) + 1e-3, rtol=0)
+    layer.noise_enabled = False
+    torch.testing.assert_close(layer(h), y)
+    layer.noise_enabled = True
+
+    def masked(h, w, b):
+        a = _core.stochastic_activation(h, w, b, 4, 1.0, "none", activation, None, None)[0]
+        return _core.bernoulli_dropout(a, 0.25, m)[0]
+
+    assert torch.autograd.gradcheck(masked, (h[:, :] + 0.01, layer.linear.weight, layer.linear.bias))
+    with pytest.raises(ValueError, match="dropout rate"):
+        DropoutActivation(6, 8, p=1.0)

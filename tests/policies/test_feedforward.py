@@ -136,6 +136,8 @@ def test_value_variance_is_zero_for_the_twin_and_positive_with_noise():
         ({"inference": "median"}, "inference"),
         ({"n_votes": 0}, "n_votes"),
         ({"latent_dim": 1}, "latent_dim"),
+        ({"stochastic": "dropout", "dropout_rate": 1.0}, "dropout_rate"),
+        ({"stochastic": "dropout", "dropout_rate": -0.1}, "dropout_rate"),
     ],
 )
 def test_bad_settings_name_the_parameter(kwargs, param):

@@ -53,7 +53,7 @@ def test_vote_on_box_actions_is_the_mean_of_the_sampled_means():
         vote(means[0], DiagGaussianDistribution(2))
 
 
-@pytest.mark.parametrize("stochastic", ["half", "full", "hp"])
+@pytest.mark.parametrize("stochastic", ["half", "full", "hp", "dropout"])
 def test_feed_forward_vote_is_the_majority_of_distinct_samples(stochastic):
     env = cartpole()
     model = saac.A2C(

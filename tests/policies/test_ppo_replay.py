@@ -62,9 +62,10 @@ def ppo(algo, policy, **policy_kwargs):
         ("StochasticActPolicy", {"stochastic": "half", "sigma": 0.5}),
         ("StochasticActPolicy", {"stochastic": "full", "sigma": 0.5}),
         ("StochasticActPolicy", {"stochastic": "hp", "sigma": 0.5}),
+        ("StochasticActPolicy", {"stochastic": "dropout", "dropout_rate": 0.3}),
         ("NoisyNetPolicy", {"sigma0": 0.5}),
     ],
-    ids=["half", "full", "hp", "noisynet"],
+    ids=["half", "full", "hp", "dropout", "noisynet"],
 )
 def test_every_ratio_of_every_epoch_and_minibatch_is_one(policy, policy_kwargs):
     diffs = record_ratios(ppo(saac.PPO, policy, **policy_kwargs))

@@ -1,4 +1,4 @@
-"""``python -m saac.bench {run,report,demo}``: the paper's protocol from the command line."""
+"""``python -m saac.bench {run,report,demo,models,presets}``: the paper's protocol from the command line."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from saac.bench.config import PRESETS, ProtocolConfig, from_preset, validate
+from saac import validation
+from saac.bench.config import PRESETS, ProtocolConfig, from_preset, preset_table, validate
 from saac.bench.models import MODELS
 from saac.bench.protocol import RunOptions, run
 from saac.bench.report import report
@@ -49,6 +50,10 @@ def parser() -> argparse.ArgumentParser:
         sub.add_parser("demo", help="the short protocol with 2 runs per model (`run --preset demo`), then its report"), "demo"
     )
     sub.add_parser("models", help="list the model names")
+    pre = sub.add_parser("presets", help="every preset's settings, each with its source (paper text, paper code, ours)")
+    pre.add_argument(
+        "names", nargs="*", metavar="preset", help=f"presets to show, of {', '.join(sorted(PRESETS))} (default: all)"
+    )
     return top
 
 
@@ -92,6 +97,14 @@ def main(argv: list[str] | None = None) -> int:
                 noise = ("stochastic activations" if spec.stochastic_activation else "noisy weights (NoisyNet)" if name.startswith("NN-")
                          else "parameter noise" if name.startswith("PN-") else "deterministic")  # fmt: skip
                 print(f"{name:<10} saac.{spec.algo:<13} {noise}")
+            return 0
+        if ns.command == "presets":
+            for name in ns.names or sorted(PRESETS):
+                validation.choice("preset", name, sorted(PRESETS))
+                print(f"preset {name!r}")
+                for setting, value, source in preset_table(name):
+                    print(f"  {setting:<20} {json.dumps(value):<34} {source}")
+                print()
             return 0
         if ns.command == "report":
             agg = dict(baseline=ns.baseline, score_bounds=ns.score_bounds, reps=ns.reps, seed=ns.bootstrap_seed)

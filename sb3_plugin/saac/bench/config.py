@@ -13,10 +13,11 @@ import gymnasium as gym
 from gymnasium import spaces
 
 from saac import validation
-from saac.bench.models import MODELS, model_spec
+from saac.bench.models import MODELS, ModelSpec, model_spec
 from saac.eval.episodes import parse_scheme
 from saac.paper import PAPER_A3C
 from saac.policies.minatar import MinAtarTrunk
+from saac.policies.trunks import PaperConvTrunk
 
 
 @dataclass
@@ -71,8 +72,12 @@ class ProtocolConfig:
     """MLP trunk widths for vector observations; none for the policy's default."""
     trunk: str | None = None
     """features extractor of every model, one of TRUNKS ('minatar': MinAtar's conv + 128 layer; give no net_arch on top); none for the policy's default."""
+    env_trunk: dict[str, str] = field(default_factory=dict)
+    """per-env features extractor, {env: one of TRUNKS} (JSON); an env not named takes trunk."""
     neg_log_var: float | None = None
     """-log variance of the activation noise; none for the policy's default (6)."""
+    model_policy_kwargs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """per-model policy settings over the common ones, {model: {setting: value}} (JSON), e.g. {"HPA3C": {"crelu": true}}."""
     val_every: int = 10
     """validate every this many updates (protocol step 2; the paper: 100)."""
     val_episodes: int = 32
@@ -85,6 +90,8 @@ class ProtocolConfig:
     """inference schemes tested on stochastic-activation models (Table 3)."""
     table_scheme: str = "vote5"
     """the scheme of Table 2 for stochastic-activation models (the paper: vote over 5)."""
+    env_table_scheme: dict[str, str] = field(default_factory=dict)
+    """per-env scheme of Table 2 over table_scheme, {env: scheme} (JSON; the paper: one sample on Freeway)."""
     seed: int = 0
     """base seed: validation uses it, tests the next test_seeds, runs the blocks above."""
     variance_checkpoints: int = 4
@@ -114,6 +121,14 @@ class ProtocolConfig:
     gradient_steps: int = -1
     """gradient steps per iteration of the off-policy models (-1: as many as env steps collected)."""
 
+    def trunk_of(self, env_id: str) -> str | None:
+        """The features extractor (a TRUNKS name) of ``env_id``'s models; none for the policy's default."""
+        return self.env_trunk.get(env_id, self.trunk)
+
+    def table_scheme_of(self, env_id: str) -> str:
+        """The scheme of Table 2 for the stochastic-activation models on ``env_id``."""
+        return self.env_table_scheme.get(env_id, self.table_scheme)
+
     @property
     def total_updates(self) -> int:
         if self.updates is not None:
@@ -133,7 +148,7 @@ class ProtocolConfig:
         return d
 
 
-TRUNKS: dict[str, type] = {"minatar": MinAtarTrunk}
+TRUNKS: dict[str, type] = {"paper": PaperConvTrunk, "minatar": MinAtarTrunk}
 """Features extractors a config may name (``trunk``)."""
 
 PRESETS: dict[str, dict[str, Any]] = {
@@ -146,6 +161,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         ent_coef=PAPER_A3C.ent_coef, vf_coef=PAPER_A3C.vf_coef, max_grad_norm=PAPER_A3C.max_grad_norm,
         clip_reward=PAPER_A3C.clip_reward, lstm_hidden_size=PAPER_A3C.lstm_hidden_size, head_dim=PAPER_A3C.head_dim,
         net_arch=None, val_every=PAPER_A3C.val_every, val_episodes=1, test_episodes=1,
+        neg_log_var=4.0, model_policy_kwargs={"HPA3C": {"crelu": True}}, env_table_scheme={"saac/Freeway-v0": "sample"},
+        env_trunk={},
     ),
     "ddpg": dict(
         models=["DDPG", "SDDPG", "PN-DDPG"], envs=["saac/BipedalWalker-v0"], env_kwargs={},
@@ -179,6 +196,92 @@ not collapse, and t_max 5, which learns about twice as much per frame as t_max 2
 same training frames/s (benchmarks/minatar_throughput.py). A uniformly random policy scores
 (100 episodes, mean +- s.e.) Breakout 0.52 +- 0.09, Freeway 0.31 +- 0.05, SpaceInvaders
 4.03 +- 0.31. Validation every 1250 updates is every 100k frames."""
+
+
+_PAPER_CODE = "paper code (its public A3C-LSTM code)"
+_OURS = "ours (the paper is silent)"
+
+SOURCES: dict[str, dict[str, str]] = {
+    "paper": {
+        "models": "paper text (section 5: A3C-LSTM, SA3C, FSA3C, HPA3C, NoisyNet-A3C)",
+        "envs": "ours (one of Table 2's games; give the others with --envs)",
+        "env_kwargs": "paper text (section 5.1: frame skip 2-4, cropped, 80x80: saac/<Game>-v0's defaults)",
+        "runs": "paper text (section 5.2, step 1: 3 runs)",
+        **dict.fromkeys(
+            [
+                "updates",
+                "n_envs",
+                "n_steps",
+                "learning_rate",
+                "gamma",
+                "gae_lambda",
+                "ent_coef",
+                "vf_coef",
+                "max_grad_norm",
+                "clip_reward",
+                "lstm_hidden_size",
+                "head_dim",
+                "val_every",
+            ],
+            _PAPER_CODE,
+        ),
+        "net_arch": "paper code (the conv trunk feeds the LSTM directly)",
+        "val_episodes": "paper code (one greedy validation episode)",
+        "test_episodes": "paper text (section 5.2, step 3: one score per test seed)",
+        "test_seeds": "paper text (section 5.2, step 3: 10 other seeds)",
+        "seed": _OURS,
+        "schemes": "paper text (Table 3: MAP, one sample, votes over 5 and 50)",
+        "table_scheme": "paper text (Table 2: vote over 5 sampled activations)",
+        "env_table_scheme": "paper text (Table 2, footnote 2: 1 sample for Freeway)",
+        "neg_log_var": "paper code (s = 4 in its published runs; the layer default stays 6): SA3C, FSA3C and HPA3C's prior",
+        "model_policy_kwargs": "paper text (section 5.2: HPA3C with concatenated ReLU)",
+        "env_trunk": "paper text names a slimmer CNN for Boxing, Breakout and Freeway whose sizes are in an appendix we "
+        "do not have: the paper trunk on every game",
+        "trunk": "paper code (the paper's conv trunk for 3x80x80 frames, the policies' default)",
+        "variance_steps": "paper text (Fig. 4: the first 700 steps)",
+        "variance_samples": "paper text (Fig. 3-4: 5 samples)",
+    },
+    "ddpg": {
+        "models": "paper text (section 5.3: DDPG, SDDPG, parameter-noise DDPG)",
+        "envs": "paper text (Table 4: BipedalWalker)",
+        "runs": "paper text (Fig. 2: 3 runs)",
+        "net_arch": "DDPG paper (Lillicrap et al.: 400, 300)",
+        "solve_at": "BipedalWalker's solved threshold (300)",
+        **dict.fromkeys(["learning_rate", "tau", "batch_size", "buffer_size"], "SB3's DDPG defaults"),
+        "n_steps": "SB2's DDPG (100 env steps per cycle)",
+    },
+    "minatar": {
+        "envs": "MinAtar (Young & Tian 2019): three of its five games",
+        "trunk": "MinAtar's network (16 3x3 filters, a 128 layer)",
+        "lstm_hidden_size": "ours (128, to match MinAtar's network)",
+        "head_dim": "ours (128, to match MinAtar's network)",
+        "gamma": "MinAtar (0.99)",
+        "frames": "MinAtar (5M frames)",
+        "learning_rate": "ours (a sweep of A3C-LSTM on Breakout, see PRESETS' docstring)",
+        "n_steps": "ours (a sweep of A3C-LSTM on Breakout, see PRESETS' docstring)",
+    },
+}
+"""Where each preset's settings come from: the paper's text, its public code, another paper, or
+ours where they are silent (``python -m saac.bench presets`` prints them). A setting a preset does
+not name keeps ``ProtocolConfig``'s default, ours."""
+
+
+def preset_table(preset: str) -> list[tuple[str, Any, str]]:
+    """``(setting, value, source)`` for every setting of ``preset``."""
+    validation.choice("preset", preset, sorted(PRESETS))
+    cfg, given, sources = from_preset(preset), PRESETS[preset], SOURCES.get(preset, {})
+    rows = []
+    for f in dataclasses.fields(ProtocolConfig):
+        if f.name == "frames" and cfg.updates is not None:
+            source = "unused (the budget is given in updates)"
+        elif f.name in sources:
+            source = sources[f.name]
+        elif f.name in given:
+            source = "ours (set by the preset)"
+        else:
+            source = "ours (ProtocolConfig's default)"
+        rows.append((f.name, getattr(cfg, f.name), source))
+    return rows
 
 
 def check_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
@@ -247,6 +350,18 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
         validation.int_list("net_arch", cfg.net_arch, low=1)
     if cfg.trunk is not None:
         validation.choice("trunk", cfg.trunk, tuple(TRUNKS))
+    _check_mapping("env_trunk", cfg.env_trunk)
+    for env_id, trunk in cfg.env_trunk.items():
+        validation.choice(f"env_trunk[{env_id!r}]", trunk, tuple(TRUNKS))
+    _check_mapping("env_table_scheme", cfg.env_table_scheme)
+    for env_id, scheme in cfg.env_table_scheme.items():  # envs not run here may be named (a preset's Freeway)
+        if env_id in cfg.envs and scheme not in cfg.schemes:
+            raise ValueError(f"env_table_scheme[{env_id!r}] must be one of schemes {cfg.schemes}, got {scheme!r}")
+    _check_mapping("model_policy_kwargs", cfg.model_policy_kwargs)
+    for model, kwargs in cfg.model_policy_kwargs.items():
+        validation.choice("model_policy_kwargs: a model", model, sorted(MODELS))
+        if not isinstance(kwargs, dict) or not all(isinstance(k, str) for k in kwargs):
+            raise ValueError(f"model_policy_kwargs[{model!r}] must be a dict of policy settings, got {kwargs!r}")
     validation.number("learning_rate", cfg.learning_rate, low=0.0, low_open=True)
     validation.number("gamma", cfg.gamma, low=0.0, high=1.0)
     validation.number("gae_lambda", cfg.gae_lambda, low=0.0, high=1.0)
@@ -271,8 +386,49 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
                         raise ValueError(
                             f"model {spec.name!r} needs a Box (continuous) action space; env {env_id!r} has {env.action_space}"
                         )
+                    if spec.name in cfg.model_policy_kwargs:
+                        _check_policy(cfg, spec, env_id, env)
             finally:
                 env.close()
+
+
+def policy_kwargs_of(cfg: ProtocolConfig, spec: ModelSpec, env_id: str) -> dict[str, Any]:
+    """The policy settings a model trains with on ``env_id``: its variant's, the protocol's
+    common ones, then the model's own (``model_policy_kwargs``), which win."""
+    kw: dict[str, Any] = dict(spec.policy_kwargs)
+    if cfg.neg_log_var is not None and spec.stochastic_activation:
+        kw["neg_log_var"] = cfg.neg_log_var
+    if spec.recurrent:
+        kw.update(lstm_hidden_size=cfg.lstm_hidden_size, head_dim=cfg.head_dim)
+    elif not spec.off_policy:  # the DDPG actor's SA layer is its last hidden layer (net_arch)
+        kw.update(latent_dim=cfg.head_dim)
+    if cfg.net_arch is not None:
+        kw["net_arch"] = list(cfg.net_arch)
+    trunk = cfg.trunk_of(env_id)
+    if trunk is not None:
+        kw["features_extractor_class"] = TRUNKS[trunk]
+    kw.update(cfg.model_policy_kwargs.get(spec.name, {}))
+    return kw
+
+
+def _check_policy(cfg: ProtocolConfig, spec: ModelSpec, env_id: str, env: gym.Env) -> None:
+    """Builds the policy of a model with its own settings once, so that a setting it does not
+    take fails here, naming model_policy_kwargs."""
+    import saac  # the algorithms import the bench's modules' dependencies; late, as runner does
+
+    algo = getattr(saac, spec.algo)
+    policy = algo.policy_aliases.get(spec.policy) or getattr(saac, spec.policy)
+    try:
+        policy(env.observation_space, env.action_space, lambda _: 1e-3, **policy_kwargs_of(cfg, spec, env_id))
+    except (TypeError, ValueError) as e:
+        raise ValueError(
+            f"model_policy_kwargs[{spec.name!r}] = {cfg.model_policy_kwargs[spec.name]!r} do not fit {spec.policy!r} on {env_id!r}: {e}"
+        ) from None
+
+
+def _check_mapping(name: str, value: Any) -> None:
+    if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+        raise ValueError(f"{name} must be a dict (JSON object) with string keys, got {value!r}")
 
 
 def from_preset(preset: str = "short", **overrides: Any) -> ProtocolConfig:
@@ -285,4 +441,15 @@ def from_preset(preset: str = "short", **overrides: Any) -> ProtocolConfig:
     return ProtocolConfig(**{**PRESETS[preset], **overrides})
 
 
-__all__ = ["MODELS", "PRESETS", "TRUNKS", "ProtocolConfig", "check_env", "from_preset", "validate"]
+__all__ = [
+    "MODELS",
+    "PRESETS",
+    "SOURCES",
+    "TRUNKS",
+    "ProtocolConfig",
+    "preset_table",
+    "check_env",
+    "from_preset",
+    "policy_kwargs_of",
+    "validate",
+]

@@ -55,7 +55,8 @@ def claim_results(cfg: ProtocolConfig, results: Path) -> None:
         identity = json.loads(json.dumps(cfg.identity()))  # as JSON would read it back
         if path.exists():
             saved = read_json(path)
-            old = saved.get("identity", {})
+            # a setting added after the folder was written counts as its default there
+            old = {**json.loads(json.dumps(ProtocolConfig().identity())), **saved.get("identity", {})}
             diff = sorted(k for k in set(old) | set(identity) if old.get(k) != identity.get(k))
             if diff:
                 detail = "; ".join(f"{k}: folder has {old.get(k)!r}, this call {identity.get(k)!r}" for k in diff)

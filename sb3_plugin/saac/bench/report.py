@@ -76,8 +76,10 @@ def collect(results: Path) -> tuple[Any, list[RunRecord]]:
     return cfg, records
 
 
-def table_scheme(cfg: Any, model: str) -> str:
-    return cfg.table_scheme if model_spec(model).stochastic_activation else "map"
+def table_scheme(cfg: Any, model: str, env_id: str) -> str:
+    """The scheme of a model's Table 2 cells on ``env_id``: the env's (``env_table_scheme``, the
+    paper's one sample on Freeway) or ``table_scheme`` for stochastic-activation models, MAP for the others."""
+    return cfg.table_scheme_of(env_id) if model_spec(model).stochastic_activation else "map"
 
 
 def _ordered(values: list[str]) -> list[str]:
@@ -105,7 +107,7 @@ def table2(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
     for env_id in envs:
         cells = [env_id]
         for m in models:
-            scheme = table_scheme(cfg, m)
+            scheme = table_scheme(cfg, m, env_id)
             runs = [r for r in records if r.env == env_id and r.model == m and scheme in r.tests]
             if not runs:
                 cells += ["—", "—"]
@@ -120,10 +122,12 @@ def table2(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
                 "run_means": ";".join(f"{x:.6g}" for x in ba.run_means),
             })  # fmt: skip
         lines.append("| " + " | ".join(cells) + " |")
+    odd = {e: cfg.table_scheme_of(e) for e in envs if cfg.table_scheme_of(e) != cfg.table_scheme}
+    exceptions = "".join(f" On {e}: {_scheme_phrase(s)}." for e, s in odd.items())
     legend = (
         f"Best: the best run's test score, mean ± std over {cfg.test_seeds} test seeds; Avg: mean ± std over the runs' means "
         f"(paper section 5.2, steps 4-5). {_scheme_phrase(cfg.table_scheme)}; the others act greedily "
-        f"(NoisyNet with its mean weights)."
+        f"(NoisyNet with its mean weights).{exceptions}"
     )
     return "\n".join(lines) + "\n\n" + legend + "\n", rows
 
@@ -211,11 +215,25 @@ def _best_run(cfg: Any, records: list[RunRecord], env_id: str, model: str) -> Ru
     runs = [r for r in records if r.env == env_id and r.model == model]
     if not runs:
         return None
-    scheme = table_scheme(cfg, model)
+    scheme = table_scheme(cfg, model, env_id)
     tested = [r for r in runs if scheme in r.tests]
     if tested:
         return max(tested, key=lambda r: float(np.mean(r.tests[scheme])))
     return min(runs, key=lambda r: r.run)
+
+
+def display_frame(obs: np.ndarray) -> np.ndarray:
+    """One observation as an image for Fig. 3: channel-first RGB / gray as it is; MinAtar's boolean
+    channels (one object kind each) as one map of which channel is on; other stacks by their last channel."""
+    if obs.ndim != 3:
+        return obs
+    if obs.shape[0] in (1, 3):
+        return np.moveaxis(obs, 0, -1)
+    if obs.shape[-1] in (1, 3):
+        return obs
+    if np.isin(obs, (0.0, 1.0)).all():
+        return (np.arange(1, obs.shape[0] + 1).reshape(-1, 1, 1) * obs).max(0)
+    return obs[-1]
 
 
 def plot_training_curves(cfg: Any, records: list[RunRecord], env_id: str, path: Path) -> bool:
@@ -297,7 +315,7 @@ def plot_action_votes(run: RunRecord, path: Path, n_actions: int | None = None) 
         if j == 0:
             ax.set_ylabel(f"votes (of {k})")
         if image:
-            frame = np.moveaxis(obs[j], 0, -1) if obs[j].shape[0] in (1, 3, 4) else obs[j]
+            frame = display_frame(obs[j])
             lo, hi = float(frame.min()), float(frame.max())
             axes[0][j].imshow(((frame - lo) / (hi - lo + 1e-8)).squeeze(), cmap="gray")
             axes[0][j].axis("off")
@@ -354,7 +372,7 @@ def report(
     if t4:
         outputs += [("table4.md", "# Table 4\n\n" + t4), ("table4.csv", _csv(rows4))]
     cache = results / RANDOM_SCORES
-    schemes = {m: table_scheme(cfg, m) for m in _ordered([r.model for r in records])}
+    schemes = {(r.env, r.model): table_scheme(cfg, r.model, r.env) for r in records}
     agg = aggregate_report(cfg, records, schemes, make_env, baseline=baseline, score_bounds=score_bounds, reps=reps, seed=seed,
                            random_cache=read_json(cache) if cache.exists() else None, plots=plots)  # fmt: skip
     if agg.random_cache is not None:

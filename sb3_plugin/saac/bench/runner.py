@@ -29,7 +29,7 @@ from filelock import FileLock, Timeout
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecMonitor
 
-from saac.bench.config import TRUNKS, ProtocolConfig
+from saac.bench.config import ProtocolConfig, policy_kwargs_of
 from saac.bench.models import model_spec
 from saac.eval.episodes import play, probe
 from saac.eval.seeds import SeedPlan
@@ -184,19 +184,7 @@ class ProtocolRun:
         return bool(self.cfg.stop_when_solved and self.state.get("solved") is not None)
 
     def policy_kwargs(self) -> dict[str, Any]:
-        c = self.cfg
-        kw: dict[str, Any] = dict(self.spec.policy_kwargs)
-        if c.neg_log_var is not None and self.spec.stochastic_activation:
-            kw["neg_log_var"] = c.neg_log_var
-        if self.spec.recurrent:
-            kw.update(lstm_hidden_size=c.lstm_hidden_size, head_dim=c.head_dim)
-        elif not self.spec.off_policy:  # the DDPG actor's SA layer is its last hidden layer (net_arch)
-            kw.update(latent_dim=c.head_dim)
-        if c.net_arch is not None:
-            kw["net_arch"] = list(c.net_arch)
-        if c.trunk is not None:
-            kw["features_extractor_class"] = TRUNKS[c.trunk]
-        return kw
+        return policy_kwargs_of(self.cfg, self.spec, self.env_id)
 
     def make_train_env(self) -> VecEnv:
         # a partial of the module-level make_env: the workers get the id and kwargs, not this Run

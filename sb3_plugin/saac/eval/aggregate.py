@@ -65,12 +65,12 @@ class ScoreMatrix:
     """per env, the best run score of any model in the folder: (score, model, run)."""
 
 
-def score_matrix(records: Sequence[Any], schemes: Mapping[str, str]) -> ScoreMatrix:
+def score_matrix(records: Sequence[Any], schemes: Mapping[tuple[str, str], str]) -> ScoreMatrix:
     """From a folder's runs (``env``, ``model``, ``run``, ``tests``), one score per (run, env): the
-    mean over test seeds of ``tests[schemes[model]]``."""
+    mean over test seeds of ``tests[schemes[env, model]]``."""
     per_run: dict[tuple[str, str, int], float] = {}
     for r in records:
-        scheme = schemes[r.model]
+        scheme = schemes[r.env, r.model]
         if r.tests.get(scheme):
             per_run[r.env, r.model, r.run] = float(np.mean(r.tests[scheme]))
     envs = tuple(dict.fromkeys(e for e, _, _ in per_run))
@@ -352,10 +352,18 @@ class AggregateReport:
     random_cache: dict[str, Any] | None = None
 
 
+def _schemes_of(schemes: Mapping[tuple[str, str], str], model: str, envs: Sequence[str]) -> str:
+    """``vote5``, or ``saac/Freeway-v0: sample; saac/Pong-v0: vote5`` where the envs' schemes differ."""
+    used = [schemes[e, model] for e in envs]
+    if len(set(used)) == 1:
+        return used[0]
+    return "; ".join(f"{e}: {s}" for e, s in zip(envs, used, strict=True))
+
+
 def aggregate_report(
     cfg: Any,
     records: Sequence[Any],
-    schemes: Mapping[str, str],
+    schemes: Mapping[tuple[str, str], str],
     make_env: Callable[[str, dict[str, Any]], gym.Env],
     *,
     baseline: str | None = None,
@@ -408,7 +416,7 @@ def aggregate_report(
         lines.append(f"| {m} | {_runs(matrix.runs[m])} | {est.point:.3f} | [{est.low:.3f}, {est.high:.3f}] | {poi} |")
     lines += ["", f"Normalisation: {how}.", "", "| env | low | high | source |", "|---|---|---|---|"]
     lines += [f"| {e} | {bounds[e].low:.4g} | {bounds[e].high:.4g} | {bounds[e].source} |" for e in matrix.envs]
-    scheme_note = ", ".join(f"{m}: {schemes[m]}" for m in models)
+    scheme_note = ", ".join(f"{m}: {_schemes_of(schemes, m, matrix.envs)}" for m in models)
     lines += [
         "",
         f"Scores: each run's test score under its model's Table 2 scheme ({scheme_note}), the mean over its "

@@ -106,6 +106,60 @@ class StochasticActivation(nn.Module):
         return f"stochastic={self.stochastic!r}, sigma={self.sigma:.4g}, activation={self.activation!r}"
 
 
+class DropoutActivation(nn.Module):
+    """The appendix's dropout stochastic units in place of the Gaussian SA layer (paper
+    section 4.1 and its appendix; the appendix's own placement is not in the paper text we have:
+    here the mask covers the whole shared activation).
+
+    ``y = act(W h + b)``, output ``y * m / (1 - p)`` with ``m ~ Bernoulli(1 - p)`` elementwise;
+    the policy and value heads read the same masked ``y``. The MAP activation is the
+    expectation over masks, ``E[y * m / (1 - p)] = y`` (no mask). The mask plays the role of the
+    Gaussian layers' ``eps``: ``forward(h, eps=mask)`` replays it, ``last_eps`` holds the one used.
+
+    ``forward(h, eps=None, n_samples=None, deterministic=False)`` as ``StochasticActivation``'s.
+    """
+
+    stochastic = "dropout"
+
+    def __init__(self, in_features: int, out_features: int = 512, p: float = 0.1, activation: str = "leaky_relu") -> None:
+        super().__init__()
+        validation.integer("out_features", out_features, low=2)
+        self.activation = validation.choice("activation", activation, ACTIVATIONS)
+        self.p = validation.probability("p (the dropout rate)", p)
+        if not self.p < 1:
+            raise ValueError(f"p (the dropout rate) must be in [0, 1), got {p!r}")
+        self.linear = _glorot(nn.Linear(in_features, out_features))
+        self.z_features = out_features // 2  # the split _core.stochastic_activation takes; no noise goes there
+        self.noise_enabled = True
+        self.last_eps: torch.Tensor | None = None
+        self.out_features = out_features * (2 if activation == "crelu" else 1)
+
+    @property
+    def noise_features(self) -> int:
+        """Width of one mask (the whole activation)."""
+        return self.out_features
+
+    def forward(
+        self,
+        h: torch.Tensor,
+        eps: torch.Tensor | None = None,
+        n_samples: int | None = None,
+        deterministic: bool = False,
+    ) -> torch.Tensor:
+        validation.optional_integer("n_samples", n_samples, low=1)
+        y, _ = _core.stochastic_activation(
+            h, self.linear.weight, self.linear.bias, self.z_features, 1.0, "none", self.activation, None, n_samples
+        )
+        if deterministic or not self.noise_enabled:
+            self.last_eps = None
+            return y
+        out, self.last_eps = _core.bernoulli_dropout(y, self.p, eps)
+        return out
+
+    def extra_repr(self) -> str:
+        return f"stochastic='dropout', p={self.p:.4g}, activation={self.activation!r}"
+
+
 class HierarchicalPriorActivation(nn.Module):
     """The HPA3C layer (paper section 4.1): learned variance and a prior from the previous sample.
 

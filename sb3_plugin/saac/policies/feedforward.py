@@ -22,11 +22,21 @@ from torch import nn
 
 from saac import validation
 from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
-from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, HierarchicalPriorActivation, NoisyLinear, StochasticActivation, sigma_from
+from saac.nn import (
+    ACTIVATIONS,
+    STOCHASTIC_MODES,
+    DropoutActivation,
+    HierarchicalPriorActivation,
+    NoisyLinear,
+    StochasticActivation,
+    sigma_from,
+)
 from saac.noise_replay import with_auxiliary_loss
 from saac.policies.trunks import PAPER_FRAME_SHAPE, PaperConvTrunk
 
-POLICY_STOCHASTIC = (*STOCHASTIC_MODES, "hp")
+POLICY_STOCHASTIC = (*STOCHASTIC_MODES, "hp", "dropout")
+SharedLayer = StochasticActivation | HierarchicalPriorActivation | DropoutActivation
+"""The shared stochastic layers a policy can read its heads from."""
 
 
 class StochasticLatent(nn.Module):
@@ -44,6 +54,7 @@ class StochasticLatent(nn.Module):
         sigma: float | None,
         neg_log_var: float | None,
         activation: str,
+        dropout_rate: float = 0.1,
     ) -> None:
         super().__init__()
         layers: list[nn.Module] = []
@@ -52,9 +63,11 @@ class StochasticLatent(nn.Module):
             layers += [nn.Linear(width, units), activation_fn()]
             width = units
         self.trunk = nn.Sequential(*layers)
-        self.sa: StochasticActivation | HierarchicalPriorActivation
+        self.sa: SharedLayer
         if stochastic == "hp":
             self.sa = HierarchicalPriorActivation(width, latent_dim, sigma, neg_log_var, activation=activation)
+        elif stochastic == "dropout":
+            self.sa = DropoutActivation(width, latent_dim, dropout_rate, activation)
         else:
             self.sa = StochasticActivation(width, latent_dim, stochastic, sigma, neg_log_var, activation)
         self.latent_dim_pi = self.latent_dim_vf = self.sa.out_features
@@ -103,8 +116,11 @@ class StochasticActPolicy(ActorCriticPolicy):
     ``act(cat[x, z])``.
 
     :param stochastic: ``"half"`` (SA: x deterministic, z noisy), ``"full"`` (FSA: both noisy),
-        ``"none"`` (the deterministic twin, same shapes, for fair baselines) or ``"hp"`` (HPA3C's
-        learned variance; without recurrence the prior is ``N(f_p(0), sigma^2)``).
+        ``"none"`` (the deterministic twin, same shapes, for fair baselines), ``"hp"`` (HPA3C's
+        learned variance; without recurrence the prior is ``N(f_p(0), sigma^2)``) or ``"dropout"``
+        (the appendix's dropout units on the shared activation, rate ``dropout_rate``; MAP is the
+        expectation, no mask).
+    :param dropout_rate: the dropout units' rate p (``stochastic="dropout"`` only).
     :param kl_coef: weight psi of the HP layer's KL, added to the loss (paper: 1e-5).
     :param sigma: noise std; or ``neg_log_var`` = -log(variance) as in the paper's code (default 6).
     :param latent_dim: width of ``cat[x, z]`` (default 512).
@@ -139,11 +155,15 @@ class StochasticActPolicy(ActorCriticPolicy):
         inference: str = "map",
         n_votes: int = 5,
         kl_coef: float = 1e-5,
+        dropout_rate: float = 0.1,
         features_extractor_class: type | None = None,
         **kwargs: Any,
     ) -> None:
         validation.choice("stochastic", stochastic, POLICY_STOCHASTIC)
         validation.number("kl_coef", kl_coef, low=0.0)
+        dropout_rate = validation.probability("dropout_rate", dropout_rate)
+        if not dropout_rate < 1:
+            raise ValueError(f"dropout_rate must be in [0, 1), got {dropout_rate!r}")
         validation.choice("inference", inference, INFERENCE_MODES)
         validation.integer("n_votes", n_votes, low=1)
         validation.choice("activation", activation, ACTIVATIONS)
@@ -163,7 +183,7 @@ class StochasticActPolicy(ActorCriticPolicy):
         self.stochastic, self.sigma, self.neg_log_var = stochastic, sigma, neg_log_var
         self.latent_dim, self.activation = latent_dim, activation
         self.inference, self.n_votes = inference, n_votes
-        self.kl_coef = float(kl_coef)
+        self.kl_coef, self.dropout_rate = float(kl_coef), dropout_rate
         self.last_aux_loss: torch.Tensor | None = None
         self._pinned: torch.Tensor | None = None
         self._shared: tuple[Any, int, torch.Tensor | None] | None = None
@@ -177,7 +197,7 @@ class StochasticActPolicy(ActorCriticPolicy):
     def _build_mlp_extractor(self) -> None:
         self.mlp_extractor = StochasticLatent(
             self.features_dim, list(self.net_arch), self.activation_fn, self.latent_dim,
-            self.stochastic, self.sigma, self.neg_log_var, self.activation,
+            self.stochastic, self.sigma, self.neg_log_var, self.activation, self.dropout_rate,
         )  # fmt: skip
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
@@ -185,12 +205,13 @@ class StochasticActPolicy(ActorCriticPolicy):
         data.update(
             stochastic=self.stochastic, sigma=self.sigma, neg_log_var=self.neg_log_var, latent_dim=self.latent_dim,
             activation=self.activation, inference=self.inference, n_votes=self.n_votes, kl_coef=self.kl_coef,
+            dropout_rate=self.dropout_rate,
         )  # fmt: skip
         return data
 
     # --- noise protocol -----------------------------------------------------------------
     @property
-    def sa(self) -> StochasticActivation | HierarchicalPriorActivation:
+    def sa(self) -> SharedLayer:
         return self.mlp_extractor.sa
 
     @property

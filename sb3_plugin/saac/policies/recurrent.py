@@ -3,7 +3,8 @@ stochastic head layer -> policy and value heads on ``act(cat[x, z])``.
 
 Variants: ``A3C-LSTM`` (z = mu), ``SA3C`` (half stochastic, fixed sigma), ``FSA3C`` (both
 channels), ``HPA3C`` (learned variance, KL to ``N(f_p(z_{t-1}), sigma^2)``; ``z_{t-1}`` is part of
-the recurrent state), ``NN-A3C`` (NoisyNet policy and value heads).
+the recurrent state), ``NN-A3C`` (NoisyNet policy and value heads), ``Dropout-A3C`` (the
+appendix's dropout units, ``stochastic="dropout"`` of the feed-forward policy, on the head layer).
 """
 
 from __future__ import annotations
@@ -22,11 +23,11 @@ from torch import nn
 
 from saac import validation
 from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
-from saac.nn import HierarchicalPriorActivation, NoisyLinear, StochasticActivation
+from saac.nn import DropoutActivation, HierarchicalPriorActivation, NoisyLinear, StochasticActivation
 from saac.paper import PAPER_A3C
 from saac.policies.feedforward import NoisePerUpdate, default_extractor
 
-VARIANTS = ("A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C")
+VARIANTS = ("A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C", "Dropout-A3C")
 
 
 class RecurrentState(NamedTuple):
@@ -68,13 +69,14 @@ def _normalized_columns(layer: nn.Linear, std: float) -> nn.Linear:
 class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
     """The paper's A3C-LSTM architecture with a stochastic activation layer after the LSTM.
 
-    :param variant: one of ``A3C-LSTM``, ``SA3C``, ``FSA3C``, ``HPA3C``, ``NN-A3C``.
+    :param variant: one of ``A3C-LSTM``, ``SA3C``, ``FSA3C``, ``HPA3C``, ``NN-A3C``, ``Dropout-A3C``.
     :param lstm_hidden_size: LSTMCell width (paper: 512).
     :param head_dim: width of ``cat[x, z]`` read by the heads (paper: 1024, half of it z).
     :param sigma: noise std, or ``neg_log_var`` = -log variance (paper code default 6; runs used 4);
         for HPA3C it is the prior's std.
     :param crelu: HPA3C's CReLU option on the prior's input and the heads' input.
     :param kl_coef: HPA3C's KL weight psi (paper: 1e-5).
+    :param dropout_rate: Dropout-A3C's rate p (its MAP activation is the expectation, no mask).
     :param inference: ``predict(deterministic=True)``: ``"map"``, ``"sample"`` or ``"vote"``.
     :param n_votes: samples for ``"vote"``; trunk and LSTM run once.
     :param net_arch: MLP trunk widths for vector observations (default ``[128]``).
@@ -93,6 +95,7 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         neg_log_var: float | None = None,
         crelu: bool = False,
         kl_coef: float = PAPER_A3C.kl_coef,
+        dropout_rate: float = 0.1,
         inference: str = "map",
         n_votes: int = 5,
         net_arch: list[int] | None = None,
@@ -112,6 +115,9 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         validation.integer("lstm_hidden_size", lstm_hidden_size, low=2)
         validation.integer("head_dim", head_dim, low=2)
         validation.number("kl_coef", kl_coef, low=0.0)
+        dropout_rate = validation.probability("dropout_rate", dropout_rate)
+        if not dropout_rate < 1:
+            raise ValueError(f"dropout_rate must be in [0, 1), got {dropout_rate!r}")
         crelu = validation.boolean("crelu", crelu)
         factorised = validation.boolean("factorised", factorised)
         if net_arch is not None:
@@ -129,6 +135,7 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         self.variant, self.lstm_hidden_size, self.head_dim = variant, lstm_hidden_size, head_dim
         self.sigma, self.neg_log_var, self.crelu, self.kl_coef = sigma, neg_log_var, bool(crelu), float(kl_coef)
         self.inference, self.n_votes, self.factorised, self.sigma0 = inference, n_votes, bool(factorised), sigma0
+        self.dropout_rate = dropout_rate
         if net_arch is None:
             net_arch = [128] if features_extractor_class is FlattenExtractor else []
         self.net_arch, self.activation_fn = list(net_arch), activation_fn
@@ -144,11 +151,14 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         for name, p in self.lstm.named_parameters():
             nn.init.zeros_(p) if "bias" in name else nn.init.xavier_uniform_(p)
         if variant == "HPA3C":
-            self.head: StochasticActivation | HierarchicalPriorActivation = HierarchicalPriorActivation(
+            self.head: StochasticActivation | HierarchicalPriorActivation | DropoutActivation = HierarchicalPriorActivation(
                 lstm_hidden_size, head_dim, sigma, neg_log_var, crelu_prior=self.crelu,
                 activation="crelu" if self.crelu else "leaky_relu",
             )  # fmt: skip
             self.z_dim = self.head.z_features
+        elif variant == "Dropout-A3C":
+            self.head = DropoutActivation(lstm_hidden_size, head_dim, dropout_rate)
+            self.z_dim = 0
         else:
             mode = {"A3C-LSTM": "none", "SA3C": "half", "FSA3C": "full", "NN-A3C": "none"}[variant]
             self.head = StochasticActivation(lstm_hidden_size, head_dim, mode, sigma, neg_log_var)
@@ -177,7 +187,8 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         data = super()._get_constructor_parameters()
         data.update(
             variant=self.variant, lstm_hidden_size=self.lstm_hidden_size, head_dim=self.head_dim, sigma=self.sigma,
-            neg_log_var=self.neg_log_var, crelu=self.crelu, kl_coef=self.kl_coef, inference=self.inference,
+            neg_log_var=self.neg_log_var, crelu=self.crelu, kl_coef=self.kl_coef, dropout_rate=self.dropout_rate,
+            inference=self.inference,
             n_votes=self.n_votes, net_arch=self.net_arch, activation_fn=self.activation_fn,
             factorised=self.factorised, sigma0=self.sigma0,
         )  # fmt: skip
@@ -342,6 +353,9 @@ SA3CPolicy = _variant("SA3C", "SA3C (Algorithm 1): half deterministic, half stoc
 FSA3CPolicy = _variant("FSA3C", "FSA3C: both channels of the head layer carry fixed Gaussian noise.")
 HPA3CPolicy = _variant("HPA3C", "HPA3C: learned variance, KL to the prior N(f_p(z_{t-1}), sigma^2), weight psi.")
 NNA3CPolicy = _variant("NN-A3C", "NoisyNet-A3C: NoisyLinear policy and value heads, noise resampled once per update.")
+DropoutA3CPolicy = _variant(
+    "Dropout-A3C", "Dropout-A3C (the appendix's dropout units): act(W h + b) * m / (1 - p), m ~ Bernoulli(1 - p); MAP: no mask."
+)
 
 POLICY_ALIASES: dict[str, type[RecurrentStochasticPolicy]] = {
     "A3C-LSTM": A3CLSTMPolicy,
@@ -349,5 +363,6 @@ POLICY_ALIASES: dict[str, type[RecurrentStochasticPolicy]] = {
     "FSA3C": FSA3CPolicy,
     "HPA3C": HPA3CPolicy,
     "NN-A3C": NNA3CPolicy,
+    "Dropout-A3C": DropoutA3CPolicy,
 }
 """The variant names ``saac.RecurrentA2C`` accepts as its ``policy``."""
