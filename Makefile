@@ -11,7 +11,7 @@ TORCH_LIB = $(shell $(BIN)/python -c "import os, torch; print(os.path.join(os.pa
 export VIRTUAL_ENV := $(VENV)
 export PATH := $(BIN):$(PATH)
 
-.PHONY: setup demo test test-rust test-python bench lint wheel wheel-check clean
+.PHONY: setup demo test test-rust test-python bench lint docs wheel wheel-check clean
 
 setup: $(DEPS_STAMP)
 	maturin develop --release -q
@@ -49,6 +49,10 @@ lint: setup
 	mypy || status=1; \
 	python -m mypy.stubtest saac._core --mypy-config-file pyproject.toml || status=1; \
 	exit $$status
+
+# The documentation site (mkdocs.yml, docs/) into site/, offline; --strict makes every warning an error.
+docs: setup
+	NO_MKDOCS_2_WARNING=1 mkdocs build --strict --site-dir site
 
 # A wheel of a few MB for `pip install`: libtorch stays in the torch package (see [tool.maturin] in pyproject.toml).
 # `maturin develop` writes this venv's absolute rpaths into cargo's copy of the extension (a hard link), so the

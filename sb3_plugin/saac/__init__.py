@@ -14,7 +14,8 @@ import importlib.metadata
 import torch  # noqa: F401  (libtorch must be loaded before the extension links against it)
 
 from saac import _core
-from saac.algos import A2C, DDPG, PPO, TD3, NoiseRolloutBuffer, RecurrentA2C
+from saac.algos import A2C, ACER, DDPG, PPO, TD3, NoiseRolloutBuffer, RecurrentA2C
+from saac.callbacks import ActivationProbe
 from saac.envs import (
     CropResize,
     CueRecall,
@@ -31,17 +32,21 @@ from saac.eval import value_variance
 from saac.paper import PAPER_A3C
 from saac.policies import (
     A3CLSTMPolicy,
+    ACERPolicy,
     DeterministicActorPolicy,
+    DropoutA3CPolicy,
     FSA3CPolicy,
     FullyStochasticActPolicy,
     HPA3CPolicy,
     MinAtarTrunk,
     NNA3CPolicy,
+    NNACERPolicy,
     NoisyNetPolicy,
     PaperConvTrunk,
     ParamNoisePolicy,
     RecurrentStochasticPolicy,
     SA3CPolicy,
+    SACERPolicy,
     StochasticActor,
     StochasticActorPolicy,
     StochasticActPolicy,
@@ -55,6 +60,10 @@ __version__ = importlib.metadata.version("saac")  # the wheel's, i.e. Cargo.toml
 
 __all__ = [
     "A2C",
+    "ACER",
+    "ACERPolicy",
+    "NNACERPolicy",
+    "SACERPolicy",
     "DDPG",
     "TD3",
     "DeterministicActorPolicy",
@@ -64,6 +73,7 @@ __all__ = [
     "PAPER_A3C",
     "RecurrentA2C",
     "A3CLSTMPolicy",
+    "DropoutA3CPolicy",
     "FSA3CPolicy",
     "HPA3CPolicy",
     "NNA3CPolicy",
@@ -89,6 +99,7 @@ __all__ = [
     "StochasticFrameSkip",
     "make_car_racing",
     "register_envs",
+    "ActivationProbe",
 ]
 
 register_envs()

@@ -260,3 +260,25 @@ def test_reward_clipping_leaves_the_truncation_bootstrap_whole():
     rewards = model.rollout_buffer.rewards[:, 0]
     # the env's 5 is clipped to 1; the truncated last step adds gamma * V(s_T) unclipped (not clipped to 1)
     np.testing.assert_allclose(rewards, [1.0, 1.0, 1.0 + 0.95 * 40.0], rtol=1e-6)
+
+
+def test_a_continued_learn_keeps_the_recurrent_state_and_a_fresh_one_restarts_it():
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    seen: list[torch.Tensor] = []
+
+    class StateAtRollout(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            seen.append(self.model._last_state.h.clone())
+
+        def _on_step(self) -> bool:
+            return True
+
+    model = saac.RecurrentA2C("SA3C", cue_env(n_envs=4, delay=6), n_steps=3, seed=0, policy_kwargs=SMALL)
+    model.learn(12)  # one rollout of 3 steps: mid-episode (episodes last 8 steps)
+    end = model._last_state.h.clone()
+    assert end.abs().sum() > 0
+    model.learn(12, callback=StateAtRollout(), reset_num_timesteps=False)  # SB3 passes this positionally
+    torch.testing.assert_close(seen[0], end, rtol=0, atol=0)
+    model.learn(12, callback=StateAtRollout(), reset_num_timesteps=True)
+    assert seen[1].abs().sum() == 0

@@ -2,10 +2,11 @@
 (``algos/<name>/<name>.py``, as SB3 lays them out)."""
 
 from saac.algos.a2c import A2C
+from saac.algos.acer import ACER
 from saac.algos.ddpg import DDPG
 from saac.algos.ppo import PPO
 from saac.algos.recurrent_a2c import RecurrentA2C
 from saac.algos.td3 import TD3
 from saac.noise_replay import NoiseRolloutBuffer
 
-__all__ = ["A2C", "DDPG", "PPO", "NoiseRolloutBuffer", "RecurrentA2C", "TD3"]
+__all__ = ["A2C", "ACER", "DDPG", "PPO", "NoiseRolloutBuffer", "RecurrentA2C", "TD3"]

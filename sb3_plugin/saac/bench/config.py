@@ -120,6 +120,8 @@ class ProtocolConfig:
     """target-network soft-update rate of the off-policy models."""
     gradient_steps: int = -1
     """gradient steps per iteration of the off-policy models (-1: as many as env steps collected)."""
+    replay_ratio: float = 4.0
+    """replayed updates per on-policy update of the ACER family (a Poisson draw)."""
 
     def trunk_of(self, env_id: str) -> str | None:
         """The features extractor (a TRUNKS name) of ``env_id``'s models; none for the policy's default."""
@@ -171,6 +173,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         net_arch=[400, 300], val_every=10, val_episodes=1, test_episodes=1, solve_at=300.0,
         schemes=["map", "sample", "vote5"], table_scheme="map", variance_checkpoints=0, vote_states=0,
     ),
+    "acer": dict(
+        models=["ACER", "SACER", "NN-ACER"], envs=["saac/CarRacing-v0"], env_kwargs={}, runs=3, updates=10_000, n_envs=1,
+        n_steps=20, learning_rate=7e-4, gamma=0.99, ent_coef=0.01, max_grad_norm=10.0, buffer_size=50_000,
+        learning_starts=1_000, replay_ratio=4.0, net_arch=None, head_dim=512, val_every=100, val_episodes=10, test_episodes=1,
+        solve_at=900.0, stop_when_solved=True, schemes=["map", "sample", "vote5"], table_scheme="vote5", variance_checkpoints=0,
+        vote_states=0,
+    ),
     "minatar": dict(
         models=["A3C-LSTM", "SA3C", "NN-A3C"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-Freeway-v0", "saac/MinAtar-SpaceInvaders-v0"],
         env_kwargs={}, runs=3, frames=5_000_000, n_envs=16, n_steps=5, learning_rate=1e-3, gamma=0.99,
@@ -183,6 +192,11 @@ steps (SB2's DDPG collected 100 steps per cycle), SB3's DDPG defaults for the le
 for actor and critic), tau and batch, the DDPG paper's [400, 300] actor and critic, 10k random
 steps first, a greedy validation episode every 10 iterations, 10k iterations (1M frames) as the
 budget within which Table 4 reports the median iteration of solving (validation >= 300).
+
+The ``acer`` preset: Table 4's right half, ACER, SACER and NN-ACER on ``saac/CarRacing-v0`` (the
+discrete action table), 10k iterations of one env x 20 steps, stopped once the validation mean of
+10 greedy episodes reaches 900; ACER's common defaults (Wang et al. 2017 and its reimplementations:
+RMSprop 7e-4, replay ratio 4, c = 10, delta = 1, a 50k-transition buffer filled from 1000 on).
 
 The ``minatar`` preset: the A3C family on three MinAtar games (``saac/MinAtar-<Game>-v0``) with
 MinAtar's network as the trunk (``trunk="minatar"``: 16 3x3 filters, a 128 layer; no ``net_arch``
@@ -249,6 +263,19 @@ SOURCES: dict[str, dict[str, str]] = {
         "solve_at": "BipedalWalker's solved threshold (300)",
         **dict.fromkeys(["learning_rate", "tau", "batch_size", "buffer_size"], "SB3's DDPG defaults"),
         "n_steps": "SB2's DDPG (100 env steps per cycle)",
+    },
+    "acer": {
+        "models": "paper text (section 4.2: ACER, SACER, NoisyNet-ACER)",
+        "envs": "paper text (Table 4: CarRacing with discretised actions)",
+        "updates": "paper text (Table 4: the median best score within 10K iterations)",
+        "solve_at": "paper text (Table 4: training stops once the validation average over 10 runs reaches 900)",
+        "stop_when_solved": "paper text (Table 4)",
+        "val_episodes": "paper text (Table 4: the validation average over 10 runs)",
+        **dict.fromkeys(
+            ["learning_rate", "n_steps", "gamma", "ent_coef", "max_grad_norm", "buffer_size", "learning_starts", "replay_ratio"],
+            "ACER's common defaults (Wang et al. 2017; the paper's appendix is not in our text)",
+        ),
+        "table_scheme": "paper text (SACER follows SA3C's protocol: vote over 5)",
     },
     "minatar": {
         "envs": "MinAtar (Young & Tian 2019): three of its five games",
@@ -334,6 +361,7 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
     validation.integer("batch_size", cfg.batch_size, low=1)
     validation.integer("learning_starts", cfg.learning_starts, low=0)
     validation.number("tau", cfg.tau, low=0.0, low_open=True, high=1.0)
+    validation.number("replay_ratio", cfg.replay_ratio, low=0.0)
     if cfg.gradient_steps != -1:
         validation.integer("gradient_steps (-1, or an int >= 1)", cfg.gradient_steps, low=1)
     if cfg.solve_at is not None:
@@ -385,6 +413,10 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
                     if spec.off_policy and not isinstance(env.action_space, spaces.Box):
                         raise ValueError(
                             f"model {spec.name!r} needs a Box (continuous) action space; env {env_id!r} has {env.action_space}"
+                        )
+                    if spec.discrete_only and not isinstance(env.action_space, spaces.Discrete):
+                        raise ValueError(
+                            f"model {spec.name!r} needs a Discrete action space; env {env_id!r} has {env.action_space}"
                         )
                     if spec.name in cfg.model_policy_kwargs:
                         _check_policy(cfg, spec, env_id, env)

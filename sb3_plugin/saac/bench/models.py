@@ -1,6 +1,7 @@
 """The models the protocol compares (paper sections 4-5): the recurrent A3C-LSTM family on
-``saac.RecurrentA2C``, the feed-forward policies on ``saac.A2C``, and the DDPG family
-(DDPG, SDDPG, PN-DDPG) on ``saac.DDPG`` with its TD3 twins on ``saac.TD3``."""
+``saac.RecurrentA2C``, the feed-forward policies on ``saac.A2C``, the DDPG family
+(DDPG, SDDPG, PN-DDPG) on ``saac.DDPG`` with its TD3 twins on ``saac.TD3``, and the ACER family
+(ACER, SACER, NN-ACER) on ``saac.ACER``."""
 
 from __future__ import annotations
 
@@ -9,10 +10,11 @@ from typing import Any
 
 from saac import validation
 
-ALGOS = ("RecurrentA2C", "A2C", "DDPG", "TD3")
+ALGOS = ("RecurrentA2C", "A2C", "DDPG", "TD3", "ACER")
 """The saac algorithms a model can be trained by."""
 ON_POLICY = ("RecurrentA2C", "A2C")
 OFF_POLICY = ("DDPG", "TD3")
+DISCRETE_ONLY = ("ACER",)
 
 
 @dataclass(frozen=True)
@@ -42,6 +44,11 @@ class ModelSpec:
         return self.algo in OFF_POLICY
 
     @property
+    def discrete_only(self) -> bool:
+        """Trained on Discrete action spaces only (the ACER family, Table 4's right half)."""
+        return self.algo in DISCRETE_ONLY
+
+    @property
     def probes(self) -> bool:
         """Fig. 3-5's probes apply: sampled activations read by a value head (on-policy models)."""
         return self.stochastic_activation and not self.off_policy
@@ -68,6 +75,9 @@ MODELS: dict[str, ModelSpec] = {
         ModelSpec("TD3", "TD3", "TD3"),
         ModelSpec("SA-TD3", "TD3", "SA-TD3", stochastic_activation=True),
         ModelSpec("PN-TD3", "TD3", "PN-TD3"),
+        ModelSpec("ACER", "ACER", "ACER"),
+        ModelSpec("SACER", "ACER", "SACER", stochastic_activation=True),
+        ModelSpec("NN-ACER", "ACER", "NN-ACER"),
     )
 }
 """Every model name ``saac.bench`` accepts."""

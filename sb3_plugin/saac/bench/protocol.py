@@ -174,6 +174,50 @@ def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = N
     return summaries
 
 
+RAY_PROBE_TIMEOUT_S = 5.0
+"""How long ``--address`` waits for the head's port to answer before giving up."""
+
+
+class RayUnreachable(ConnectionError, RuntimeError):
+    """No Ray head answers at the ``--address`` given (the CLI prints it after ``error:``)."""
+
+
+def _head_endpoint(address: str) -> tuple[str, int]:
+    """``(host, port)`` of a ``host:port``, ``[v6]:port`` or ``ray://host:port`` address."""
+    rest = address.split("://", 1)[1] if "://" in address else address
+    host, sep, port = rest.rstrip("/").rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise ValueError(
+            f"address must be host:port (the head's GCS port, 6379 unless `ray start --head --port` says), got {address!r}"
+        )
+    return host.strip("[]"), int(port)
+
+
+def _join_ray(address: str, init: dict[str, Any]) -> None:
+    """``ray.init(address=...)``, failing within seconds where no head answers (Ray itself
+    retries a dead address for minutes). ``"auto"`` is left to Ray, which fails at once when it
+    finds no cluster on this machine."""
+    import socket
+
+    import ray
+
+    port = _head_endpoint(address)[1] if address != "auto" else 6379
+    hint = (
+        f"start the head on that machine with `ray start --head --port {port} --num-cpus <n>` (and `ray start "
+        f"--address <head ip>:{port}` on each other node), check that the port is reachable from here, "
+        "or leave --address out to run on a local Ray"
+    )
+    if address != "auto":
+        try:
+            socket.create_connection(_head_endpoint(address), timeout=RAY_PROBE_TIMEOUT_S).close()
+        except OSError as e:
+            raise RayUnreachable(f"no Ray head answers at {address!r} ({e.strerror or type(e).__name__}); {hint}") from None
+    try:
+        ray.init(address=address, **init)
+    except ConnectionError as e:
+        raise RayUnreachable(f"could not join the Ray cluster at {address!r} ({e}); {hint}") from None
+
+
 def _run_on_ray(
     cfg_dict: dict[str, Any], todo: list, kwargs: dict[str, Any], opts: RunOptions, progress: _Progress, failures: list[str]
 ) -> list[dict[str, Any]]:
@@ -183,7 +227,7 @@ def _run_on_ray(
     if not ray.is_initialized():
         init: dict[str, Any] = dict(include_dashboard=False, log_to_driver=False, configure_logging=True, logging_level="warning")
         if opts.address:
-            ray.init(address=opts.address, **init)
+            _join_ray(opts.address, init)
         else:
             ray.init(num_cpus=opts.num_cpus, **init)
         started = True
@@ -210,4 +254,4 @@ def _run_on_ray(
             ray.shutdown()
 
 
-__all__ = ["ConfigMismatch", "RunOptions", "claim_results", "load_config", "run"]
+__all__ = ["ConfigMismatch", "RayUnreachable", "RunOptions", "claim_results", "load_config", "run"]

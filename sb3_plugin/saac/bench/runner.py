@@ -169,7 +169,9 @@ class ProtocolRun:
         """The saac algorithm class of this model (the families' constructors take different keywords)."""
         import saac
 
-        return {"RecurrentA2C": saac.RecurrentA2C, "A2C": saac.A2C, "DDPG": saac.DDPG, "TD3": saac.TD3}[self.spec.algo]
+        return {"RecurrentA2C": saac.RecurrentA2C, "A2C": saac.A2C, "DDPG": saac.DDPG, "TD3": saac.TD3, "ACER": saac.ACER}[
+            self.spec.algo
+        ]
 
     @property
     def frames_per_update(self) -> int:
@@ -219,6 +221,12 @@ class ProtocolRun:
             return self.algo_class()(
                 self.spec.policy, env, vf_coef=c.vf_coef, max_grad_norm=c.max_grad_norm, clip_reward=c.clip_reward, **common
             )
+        if self.spec.discrete_only:  # ACER: its replay buffer (transitions) fills from learning_starts on
+            common.pop("gae_lambda")
+            return self.algo_class()(
+                self.spec.policy, env, max_grad_norm=c.max_grad_norm, buffer_size=c.buffer_size, replay_start=c.learning_starts,
+                replay_ratio=c.replay_ratio, **common,
+            )  # fmt: skip
         return self.algo_class()(self.spec.policy, env, **common)
 
     def load_model(self, rel: str, env: VecEnv | None) -> Any:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from saac.envs.atari import ENTRY_POINT as ATARI_ENTRY_POINT
 from saac.envs.atari import SaacAtariEnv, rom_ids, seed_split
 from saac.envs.bipedal_walker import make_bipedal_walker
 from saac.envs.car_racing import make_car_racing
@@ -56,7 +57,7 @@ def register_envs() -> None:
     for rom in rom_ids():
         env_id = f"saac/{rom_id_to_name(rom)}-v0"
         if env_id not in gym.registry:
-            gym.register(env_id, entry_point="saac.envs.atari:SaacAtariEnv", kwargs={"game": rom})
+            gym.register(env_id, entry_point=ATARI_ENTRY_POINT, kwargs={"game": rom})
     if "saac/CarRacing-v0" not in gym.registry:
         gym.register("saac/CarRacing-v0", entry_point="saac.envs.car_racing:make_car_racing", max_episode_steps=1000)
     if "saac/CueRecall-v0" not in gym.registry:

@@ -176,3 +176,12 @@ def _rom_name(rom_id: str) -> str:
     from ale_py.registration import rom_id_to_name
 
     return rom_id_to_name(rom_id)
+
+
+PaperAtari = SaacAtariEnv
+"""``SaacAtariEnv`` under the name that ``saac/<Game>-v0`` is registered with (``ENTRY_POINT``)."""
+
+ENTRY_POINT = "saac.envs.atari:PaperAtari"
+"""The entry point of ``saac/<Game>-v0``. It avoids the substring ``AtariEnv`` on purpose: rl-zoo3
+takes any env whose entry point contains it for ALE's and applies its Atari block (AtariWrapper,
+4-frame stacking) to it, which would turn saac's normalised 3x80x80 frames into stacked 84x84 grey ones."""

@@ -1,18 +1,41 @@
 """A vectorised env of several envs per worker process: ``n_envs`` envs over ``n_workers``
 processes (SB3's SubprocVecEnv runs one process per env, which on a few cores costs more in
-processes than it gains)."""
+processes than it gains). Each worker's envs are a *step group* that can be stepped on its own,
+so a rollout can step one group while the network computes the other's actions
+(``saac.RecurrentA2C(..., async_rollout=True)``; EnvPool's async mode is the model)."""
 
 from __future__ import annotations
 
 import multiprocessing as mp
 from collections.abc import Callable, Sequence
-from multiprocessing import shared_memory
-from typing import Any
+from multiprocessing import resource_tracker, shared_memory
+from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
-from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper, VecEnvIndices
+from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper, VecEnvIndices, VecEnvStepReturn
+
+
+@runtime_checkable
+class GroupSteppingVecEnv(Protocol):
+    """A VecEnv whose envs form contiguous *step groups* that step independently of each other.
+
+    ``step_groups`` lists each group's env indices (contiguous, in env order, covering all envs);
+    ``step_async_group(g, actions)`` starts group ``g``'s step with one action per env of the group
+    and returns at once; ``step_wait_group(g)`` returns that step's ``(obs, rewards, dones, infos)``
+    for the group's envs, as ``step_wait`` does for all of them (auto-reset included). Each group
+    has at most one step in flight; different groups may be in flight together.
+    """
+
+    num_envs: int
+
+    @property
+    def step_groups(self) -> list[range]: ...
+
+    def step_async_group(self, group: int, actions: np.ndarray) -> None: ...
+
+    def step_wait_group(self, group: int) -> VecEnvStepReturn: ...
 
 
 def _worker(remote: Any, parent: Any, fns: CloudpickleWrapper) -> None:
@@ -58,6 +81,8 @@ def _worker(remote: Any, parent: Any, fns: CloudpickleWrapper) -> None:
 class GroupedSubprocVecEnv(VecEnv):
     """``n_workers`` processes, each stepping its share of the envs in a ``DummyVecEnv``; Box
     observations come back through shared memory, so the pipes carry only rewards and infos.
+    Each worker's envs are one step group (:class:`GroupSteppingVecEnv`): ``step_async_group`` /
+    ``step_wait_group`` step one worker's envs while the others wait or step on their own.
 
     :param env_fns: one callable per env (as for SB3's vec envs).
     :param n_workers: worker processes; the envs are split into contiguous groups.
@@ -71,6 +96,9 @@ class GroupedSubprocVecEnv(VecEnv):
         bounds = np.linspace(0, n, n_workers + 1).astype(int)
         self.groups = [list(range(bounds[i], bounds[i + 1])) for i in range(n_workers)]
         ctx = mp.get_context(start_method or ("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"))
+        # forked workers must share this process's resource tracker: one of their own would unlink
+        # the shared observations when the worker exits, before close() does
+        resource_tracker.ensure_running()
         self.remotes, self.processes = [], []
         for group in self.groups:
             remote, work = ctx.Pipe()
@@ -98,6 +126,11 @@ class GroupedSubprocVecEnv(VecEnv):
             for remote in self.remotes:
                 remote.recv()
 
+    @property
+    def step_groups(self) -> list[range]:
+        """The env indices of each worker, in env order."""
+        return [range(group[0], group[-1] + 1) for group in self.groups]
+
     def step_async(self, actions: np.ndarray) -> None:
         for remote, group in zip(self.remotes, self.groups):
             remote.send(("step", actions[group[0] : group[-1] + 1]))
@@ -109,6 +142,26 @@ class GroupedSubprocVecEnv(VecEnv):
         dones = np.concatenate([r[2] for r in results])
         infos = [info for r in results for info in r[3]]
         return obs, rews, dones, infos
+
+    def step_async_group(self, group: int, actions: np.ndarray) -> None:
+        """Start the step of worker ``group``'s envs (``actions``: one per env of the group)."""
+        envs = self._group(group)
+        if len(actions) != len(envs):
+            raise ValueError(f"step group {group} has {len(envs)} envs, got {len(actions)} actions")
+        self.remotes[group].send(("step", actions))
+
+    def step_wait_group(self, group: int) -> VecEnvStepReturn:
+        """``(obs, rewards, dones, infos)`` of the step started by ``step_async_group(group, ...)``."""
+        envs = self._group(group)
+        obs, rews, dones, infos = self.remotes[group].recv()
+        if self._obs is not None:
+            obs = self._obs[envs.start : envs.stop].copy()  # the worker overwrites it at its next step
+        return obs, rews, dones, infos
+
+    def _group(self, group: int) -> range:
+        if not isinstance(group, (int, np.integer)) or not 0 <= group < len(self.groups):
+            raise ValueError(f"group must be an int in [0, {len(self.groups)}), got {group!r}")
+        return self.step_groups[group]
 
     def reset(self) -> np.ndarray:
         for remote, group in zip(self.remotes, self.groups):
@@ -153,3 +206,6 @@ class GroupedSubprocVecEnv(VecEnv):
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
         return self._call(indices, "env_is_wrapped", wrapper_class)
+
+
+__all__ = ["GroupSteppingVecEnv", "GroupedSubprocVecEnv"]

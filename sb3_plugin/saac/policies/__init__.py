@@ -1,6 +1,7 @@
 """SB3 policies: feed-forward actor-critic with stochastic activations, NoisyNet heads, and the
 A3C-LSTM family; each family's name aliases sit beside it (``POLICY_ALIASES``)."""
 
+from saac.policies.acer import ACER_POLICY_ALIASES, ACER_VARIANTS, ACERPolicy, NNACERPolicy, SACERPolicy
 from saac.policies.ddpg import (
     DDPG_POLICY_ALIASES,
     DDPG_VARIANTS,
@@ -25,6 +26,7 @@ from saac.policies.recurrent import (
 from saac.policies.recurrent import (
     VARIANTS,
     A3CLSTMPolicy,
+    DropoutA3CPolicy,
     FSA3CPolicy,
     HPA3CPolicy,
     NNA3CPolicy,
@@ -35,7 +37,13 @@ from saac.policies.recurrent import (
 from saac.policies.trunks import PaperConvTrunk
 
 __all__ = [
+    "ACER_POLICY_ALIASES",
+    "ACER_VARIANTS",
+    "ACERPolicy",
+    "NNACERPolicy",
+    "SACERPolicy",
     "A3CLSTMPolicy",
+    "DropoutA3CPolicy",
     "DDPG_POLICY_ALIASES",
     "DDPG_VARIANTS",
     "DeterministicActorPolicy",

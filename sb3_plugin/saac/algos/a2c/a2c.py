@@ -8,11 +8,12 @@ from stable_baselines3 import A2C as SB3A2C
 from stable_baselines3.common.policies import BasePolicy
 
 from saac import validation
+from saac.callbacks import LiveProbeMixin
 from saac.noise_replay import NoiseReplayMixin
 from saac.policies import POLICY_ALIASES
 
 
-class A2C(NoiseReplayMixin, SB3A2C):
+class A2C(LiveProbeMixin, NoiseReplayMixin, SB3A2C):
     """Advantage actor-critic (SB3's A2C, synchronous A3C) for stochastic activation policies.
 
     Same arguments as ``stable_baselines3.A2C`` and every SB3 policy works. What differs: the
@@ -24,6 +25,10 @@ class A2C(NoiseReplayMixin, SB3A2C):
 
     Policy aliases: ``"StochasticActPolicy"``, ``"FullyStochasticActPolicy"``, ``"NoisyNetPolicy"``
     next to SB3's ``"MlpPolicy"``, ``"CnnPolicy"``, ``"MultiInputPolicy"``.
+
+    :param bool probe: with a ``tensorboard_log``, log the ``saac/`` scalars (value variance, policy
+        disagreement, noise scales; ``saac.callbacks``) on a fixed probe batch; False: off.
+    :param int probe_every: iterations (rollout + update) between probes (default 100).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {**SB3A2C.policy_aliases, **POLICY_ALIASES}
@@ -31,7 +36,7 @@ class A2C(NoiseReplayMixin, SB3A2C):
     def __init__(self, policy: Any, env: Any, *args: Any, rollout_buffer_class: type | None = None, **kwargs: Any) -> None:
         validation.policy_class(policy, self.policy_aliases, BasePolicy)
         # rollout_buffer_class is keyword-only here, so *args never reaches its position
-        super().__init__(policy, env, *args, rollout_buffer_class=self._buffer_class(rollout_buffer_class), **kwargs)  # type: ignore[misc]
+        super().__init__(policy, env, *args, rollout_buffer_class=self._buffer_class(rollout_buffer_class), **kwargs)
 
 
 __all__ = ["A2C"]

@@ -14,6 +14,7 @@ from stable_baselines3.td3.policies import TD3Policy
 
 from saac import validation
 from saac.algos.ddpg.param_noise import ParamNoiseMixin
+from saac.callbacks import LiveProbeMixin
 from saac.policies.ddpg import DDPG_POLICY_ALIASES, DDPG_VARIANTS, StochasticActorPolicy
 
 VARIANT_DEFAULT = "variant"
@@ -70,7 +71,7 @@ class BehaviourActorMixin(ParamNoiseMixin):
             self._variant_action_noise = False
 
 
-class DDPG(BehaviourActorMixin, SB3DDPG):
+class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
     """Deep deterministic policy gradient (SB3's DDPG) with the paper's variants (section 4.2):
 
     =============  ==========================================  ==================================
@@ -99,13 +100,17 @@ class DDPG(BehaviourActorMixin, SB3DDPG):
         ``TD3Policy`` subclass (``saac.policies.ddpg``'s, or SB3's own ``MlpPolicy``).
     :param action_noise: an SB3 ``ActionNoise`` (added to the behaviour actions of any variant),
         None, or ``"variant"``: the table's default (OU noise unless the policy explores by itself).
-    :param policy_kwargs: the policy's (``StochasticActorPolicy``'s ``stochastic``, ``sigma`` /
+    :param dict policy_kwargs: the policy's (``StochasticActorPolicy``'s ``stochastic``, ``sigma`` /
         ``neg_log_var``, ``inference``, ``net_arch``, ...; ``ParamNoisePolicy``'s ``sigma0``,
         ``delta``, ``adapt_every``); settings a variant cannot use raise ValueError.
+    :param bool probe: with a ``tensorboard_log``, log the ``saac/`` scalars (``saac/q_variance``,
+        ``saac/action_std`` over sampled actor activations; ``saac.callbacks``); False: off.
+    :param int probe_every: iterations (rollout + gradient steps) between probes (default 1000).
     Other arguments as ``stable_baselines3.DDPG`` (``n_critics`` is 1 unless given).
     """
 
     VARIANTS: ClassVar[tuple[str, ...]] = DDPG_VARIANTS
+    probe_every_default: ClassVar[int] = 1000
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = dict(DDPG_POLICY_ALIASES)
 
     @staticmethod

@@ -8,25 +8,32 @@ from stable_baselines3 import PPO as SB3PPO
 from stable_baselines3.common.policies import BasePolicy
 
 from saac import validation
+from saac.callbacks import LiveProbeMixin
 from saac.noise_replay import NoiseReplayMixin
 from saac.policies import POLICY_ALIASES
 
 
-class PPO(NoiseReplayMixin, SB3PPO):
+class PPO(LiveProbeMixin, NoiseReplayMixin, SB3PPO):
     """Proximal policy optimisation (SB3's PPO) for stochastic activation policies.
 
     Same arguments as ``stable_baselines3.PPO``. The noise behind each stored action is
     replayed in every epoch (``saac.noise_replay``), so with an unchanged policy every ratio is
     1 (the clipped objective then measures the change of the policy, not of the noise).
     NoisyNet noise is fixed for the whole update.
+
+    :param bool probe: with a ``tensorboard_log``, log the ``saac/`` scalars (value variance, policy
+        disagreement, noise scales; ``saac.callbacks``) on a fixed probe batch; False: off.
+    :param int probe_every: iterations (rollout + epochs of updates) between probes (default 10).
     """
+
+    probe_every_default: ClassVar[int] = 10
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {**SB3PPO.policy_aliases, **POLICY_ALIASES}
 
     def __init__(self, policy: Any, env: Any, *args: Any, rollout_buffer_class: type | None = None, **kwargs: Any) -> None:
         validation.policy_class(policy, self.policy_aliases, BasePolicy)
         # rollout_buffer_class is keyword-only here, so *args never reaches its position
-        super().__init__(policy, env, *args, rollout_buffer_class=self._buffer_class(rollout_buffer_class), **kwargs)  # type: ignore[misc]
+        super().__init__(policy, env, *args, rollout_buffer_class=self._buffer_class(rollout_buffer_class), **kwargs)
 
 
 __all__ = ["PPO"]

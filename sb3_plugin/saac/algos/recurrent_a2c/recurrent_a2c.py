@@ -3,12 +3,13 @@ algorithm of the A3C-LSTM family, which SB3 and sb3-contrib lack."""
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, cast
+from typing import Any, ClassVar, NamedTuple, cast
 
 import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.distributions import CategoricalDistribution
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
@@ -16,6 +17,9 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs
 
 from saac import validation
+from saac.callbacks import LiveProbeMixin
+from saac.envs.vec import GroupSteppingVecEnv
+from saac.nn import DropoutActivation, HierarchicalPriorActivation
 from saac.noise_replay import NoiseStore
 from saac.paper import PAPER_A3C
 from saac.policies.recurrent import POLICY_ALIASES, RecurrentState, RecurrentStochasticPolicy
@@ -93,7 +97,40 @@ def _obs_tensor(obs: VecEnvObs | None, device: torch.device) -> torch.Tensor:
     return cast(torch.Tensor, obs_as_tensor(cast(np.ndarray, obs), device))
 
 
-class RecurrentA2C(OnPolicyAlgorithm):
+class StepDraws(NamedTuple):
+    """The randomness of one rollout step for all envs, drawn at once in the shapes and order the
+    units and SB3's samplers draw it: the head's noise (None if it draws none) and the action
+    sampler's (``Exp(1)`` per logit for discrete actions, ``N(0, 1)`` per dimension for Box). Any
+    split of the batch that slices these rows acts with the noise the whole batch would have."""
+
+    eps: torch.Tensor | None
+    actions: torch.Tensor
+
+
+class StepOutput(NamedTuple):
+    """One rollout step of some envs: actions, values, log-probs, the recurrent state after the
+    step and the head noise used (None if none)."""
+
+    actions: torch.Tensor
+    values: torch.Tensor
+    log_probs: torch.Tensor
+    state: RecurrentState
+    eps: torch.Tensor | None
+
+    @staticmethod
+    def cat(parts: list[StepOutput]) -> StepOutput:
+        """The steps of consecutive env ranges as one step of all of them."""
+        eps = None if parts[0].eps is None else torch.cat([p.eps for p in parts if p.eps is not None])
+        state = RecurrentState(*(torch.cat(column) for column in zip(*(p.state for p in parts))))
+        actions, values, log_probs = (torch.cat(column) for column in zip(*((p.actions, p.values, p.log_probs) for p in parts)))
+        return StepOutput(actions, values, log_probs, state, eps)
+
+
+def _rows(state: RecurrentState, rows: slice) -> RecurrentState:
+    return RecurrentState(state.h[rows], state.c[rows], state.z[rows])
+
+
+class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
     """Synchronous batched A2C with an LSTM, the paper's A3C-LSTM training (section 3).
 
     ``n_envs`` environments step together for ``n_steps`` (t_max) steps; the update runs
@@ -125,6 +162,15 @@ class RecurrentA2C(OnPolicyAlgorithm):
         ``"NN-A3C"``) or a ``RecurrentStochasticPolicy`` subclass.
     :param clip_reward: clip rewards to ``[-clip_reward, clip_reward]`` for the update (the paper: 1
         on Atari), or None.
+    :param async_rollout: step half of the envs while the network computes the other half's
+        actions (EnvPool's async mode): the env must step in groups
+        (``saac.envs.vec.GroupSteppingVecEnv``, e.g. ``saac.GroupedSubprocVecEnv`` with
+        ``n_workers >= 2``). Each env sees exactly the trajectory of the synchronous rollout: the
+        step's noise is drawn for all envs at once and sliced (``StepDraws``).
+    :param probe: with a ``tensorboard_log``, log the ``saac/`` scalars (value variance, policy
+        disagreement, HPA3C's sigma, NoisyNet's |sigma|; ``saac.callbacks``) on a fixed probe
+        batch; False: off.
+    :param probe_every: iterations (rollout + update) between probes (default 100).
     Other arguments as SB3's A2C.
     """
 
@@ -145,12 +191,15 @@ class RecurrentA2C(OnPolicyAlgorithm):
         vf_coef: float = PAPER_A3C.vf_coef,
         max_grad_norm: float = PAPER_A3C.max_grad_norm,
         clip_reward: float | None = None,
+        async_rollout: bool = False,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
         verbose: int = 0,
         seed: int | None = None,
         device: torch.device | str = "auto",
+        probe: bool = True,
+        probe_every: int | None = None,
         _init_setup_model: bool = True,
     ) -> None:
         validation.policy_class(policy, self.policy_aliases, RecurrentStochasticPolicy)
@@ -158,13 +207,16 @@ class RecurrentA2C(OnPolicyAlgorithm):
             clip_reward = validation.number("clip_reward", clip_reward, low=0.0, low_open=True)
         validation.integer("n_steps", n_steps, low=1)
         super().__init__(
-            policy, env, learning_rate=learning_rate, n_steps=n_steps, gamma=gamma, gae_lambda=gae_lambda,  # type: ignore[arg-type]  # see policy above
+            policy, env, learning_rate=learning_rate, n_steps=n_steps, gamma=gamma, gae_lambda=gae_lambda,
             ent_coef=ent_coef, vf_coef=vf_coef, max_grad_norm=max_grad_norm, use_sde=False, sde_sample_freq=-1,
             stats_window_size=stats_window_size, tensorboard_log=tensorboard_log, policy_kwargs=policy_kwargs,
             verbose=verbose, seed=seed, device=device, _init_setup_model=False,
-            supported_action_spaces=(spaces.Discrete, spaces.Box),
+            supported_action_spaces=(spaces.Discrete, spaces.Box), probe=probe, probe_every=probe_every,
         )  # fmt: skip
         self.clip_reward = clip_reward
+        self.async_rollout = validation.boolean("async_rollout", async_rollout)
+        if self.async_rollout and self.env is not None:
+            self._async_halves(self.env)  # refuse an env that cannot step in groups now, not at learn()
         self._last_state: RecurrentState | None = None
         if _init_setup_model:
             self._setup_model()
@@ -177,6 +229,9 @@ class RecurrentA2C(OnPolicyAlgorithm):
         if not isinstance(self.policy, RecurrentStochasticPolicy):
             raise ValueError(f"policy must be a RecurrentStochasticPolicy (or a variant name), got {type(self.policy).__name__}")
         self.policy = self.policy.to(self.device)
+        # conv weights in channels_last: oneDNN's convolutions then run the paper's trunk about
+        # twice as fast on CPU, forward and backward (benchmarks/atari_throughput.py); 2-d layers are untouched
+        self.policy.features_extractor.to(memory_format=torch.channels_last)
         action_shape = () if isinstance(self.action_space, spaces.Discrete) else self.action_space.shape
         self.rollout_buffer = SequenceBuffer(self.n_steps, self.n_envs, self.observation_space.shape, action_shape, self.device)  # type: ignore[arg-type]  # gymnasium types shape as optional
         self._last_state = self.policy.initial_state(self.n_envs)
@@ -184,55 +239,191 @@ class RecurrentA2C(OnPolicyAlgorithm):
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_last_state"]
 
-    def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
-        out = super()._setup_learn(*args, **kwargs)
-        if self._last_state is None or self._last_state.h.shape[0] != self.n_envs or kwargs.get("reset_num_timesteps", True):
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: Any = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> Any:
+        # SB3's learn() passes these positionally; the envs restart when the step count does or when
+        # there is no last observation (a loaded model), and the recurrent state restarts with them
+        fresh_envs = reset_num_timesteps or self._last_obs is None
+        out = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+        if fresh_envs or self._last_state is None or self._last_state.h.shape[0] != self.n_envs:
             self._last_state = self.policy.initial_state(self.n_envs)
         return out
+
+    def _async_halves(self, env: VecEnv) -> tuple[list[int], list[int]]:
+        """The env's step groups in two halves of about equal env counts (``async_rollout``)."""
+        groups = env.step_groups if isinstance(env, GroupSteppingVecEnv) else []
+        if len(groups) < 2:
+            raise ValueError(
+                "async_rollout=True needs a VecEnv that steps its envs in at least two groups "
+                "(saac.envs.vec.GroupSteppingVecEnv, e.g. saac.GroupedSubprocVecEnv with n_workers >= 2), "
+                f"got {type(env).__name__} with {len(groups)} group(s); use async_rollout=False for this env"
+            )
+        ends = np.cumsum([len(g) for g in groups])
+        k = int(np.argmin(np.abs(ends[:-1] - env.num_envs / 2))) + 1
+        return list(range(k)), list(range(k, len(groups)))
+
+    def _draw_step(self, n_envs: int) -> StepDraws:
+        """The step's noise for all envs (see ``StepDraws``); torch's generator, on the device."""
+        head, dev = self.policy.head, self.device
+        eps = None
+        if head.noise_enabled:
+            if isinstance(head, DropoutActivation):  # the unit's own draw: a Bernoulli(1 - p) mask
+                eps = torch.empty(n_envs, head.noise_features, device=dev).bernoulli_(1.0 - head.p)
+            elif isinstance(head, HierarchicalPriorActivation):
+                eps = torch.randn(n_envs, head.z_features, device=dev)
+            elif head.noise_features:
+                eps = torch.randn(n_envs, head.noise_features, device=dev)
+        if isinstance(self.action_space, spaces.Discrete):  # torch.multinomial(probs, 1) draws Exp(1) per logit
+            return StepDraws(eps, torch.empty(n_envs, int(self.action_space.n), device=dev).exponential_())
+        return StepDraws(eps, torch.randn(n_envs, int(np.prod(cast(tuple[int, ...], self.action_space.shape))), device=dev))
+
+    def _act(self, obs: np.ndarray, state: RecurrentState, starts: np.ndarray, draws: StepDraws, rows: slice) -> StepOutput:
+        """``policy.act`` on the envs ``rows``, with their rows of the step's draws (no grad)."""
+        policy = self.policy
+        starts_t = torch.as_tensor(starts, dtype=torch.float32, device=self.device)
+        rec = policy.recur(policy.features(_obs_tensor(obs, self.device)), state, starts_t)
+        out = policy.head_step(rec, eps=None if draws.eps is None else draws.eps[rows])
+        dist = policy.distribution(out.latent)
+        noise = draws.actions[rows]
+        if isinstance(dist, CategoricalDistribution):  # argmax p / q, q ~ Exp(1): what torch.multinomial(p, 1) computes
+            actions = torch.argmax(dist.distribution.probs / noise, dim=-1)
+        else:  # Normal.rsample: mean + std * N(0, 1)
+            actions = dist.distribution.mean + dist.distribution.stddev * noise
+        return StepOutput(actions, policy.value_net(out.latent).flatten(), dist.log_prob(actions), out.state, out.eps)
+
+    def _env_actions(self, actions: torch.Tensor) -> np.ndarray:
+        acts = actions.cpu().numpy()
+        if isinstance(self.action_space, spaces.Box):
+            return np.clip(acts, self.action_space.low, self.action_space.high)
+        return acts
+
+    def _bootstrap_truncated(self, rewards: np.ndarray, dones: np.ndarray, infos: list[dict], state: RecurrentState) -> None:
+        """Add ``gamma V(s_T)`` to the reward of episodes a time limit cut, ``V`` of their last
+        observation under the MAP activation (no draw: the noise stream does not depend on
+        which envs were cut, so the async rollout keeps the synchronous one's)."""
+        cut = [i for i, done in enumerate(dones) if done and infos[i].get("terminal_observation") is not None
+               and infos[i].get("TimeLimit.truncated", False)]  # fmt: skip
+        if not cut:
+            return
+        obs = cast(torch.Tensor, self.policy.obs_to_tensor(np.stack([infos[i]["terminal_observation"] for i in cut]))[0])
+        index = torch.as_tensor(cut, device=self.device)
+        rows = RecurrentState(state.h[index], state.c[index], state.z[index])
+        with torch.no_grad():
+            rec = self.policy.recur(self.policy.features(obs), rows, torch.zeros(len(cut), device=self.device))
+            values = self.policy.value_net(self.policy.head_step(rec, deterministic=True).latent).flatten()
+        rewards[cut] += self.gamma * values.cpu().numpy()
+
+    def _record_step(
+        self, env: VecEnv, callback: BaseCallback, rollout_buffer: SequenceBuffer, step: StepOutput,
+        new_obs: np.ndarray, rewards: np.ndarray, dones: np.ndarray, infos: list[dict],
+    ) -> bool:  # fmt: skip
+        """SB3's per-step bookkeeping once every env has stepped: callbacks (``_last_obs`` and
+        ``_last_state`` are still the step's inputs), episode infos, reward clipping, the
+        truncation bootstrap and the buffer."""
+        actions, values, log_probs = step.actions, step.values, step.log_probs  # for callback.locals
+        self.num_timesteps += env.num_envs
+        callback.update_locals(locals())
+        if not callback.on_step():
+            return False
+        self._update_info_buffer(infos, dones)
+        rewards = rewards.astype(np.float32)
+        if self.clip_reward is not None:  # the env's reward only: a truncation's bootstrap below stays whole
+            rewards = np.clip(rewards, -self.clip_reward, self.clip_reward)
+        self._bootstrap_truncated(rewards, dones, infos, step.state)
+        # as SB3's collect_rollouts: _setup_learn has set both, and the observations are one array
+        obs, starts = cast(np.ndarray, self._last_obs), cast(np.ndarray, self._last_episode_starts)
+        rollout_buffer.add(obs, step.actions.cpu().numpy(), rewards, starts, values, log_probs, step.eps)
+        return True
 
     def collect_rollouts(self, env: VecEnv, callback: BaseCallback, rollout_buffer: SequenceBuffer, n_rollout_steps: int) -> bool:  # type: ignore[override]
         assert self._last_obs is not None and self._last_state is not None
         self.policy.set_training_mode(False)
         rollout_buffer.reset(self._last_state)
         callback.on_rollout_start()
-        dones = np.zeros(env.num_envs, dtype=bool)
-        for _ in range(n_rollout_steps):
-            with torch.no_grad():
-                obs_t = _obs_tensor(self._last_obs, self.device)
-                starts = torch.as_tensor(self._last_episode_starts, dtype=torch.float32, device=self.device)
-                actions, values, log_probs, state, eps = self.policy.act(obs_t, self._last_state, starts)
-            acts = actions.cpu().numpy()
-            env_actions = acts
-            if isinstance(self.action_space, spaces.Box):
-                env_actions = np.clip(acts, self.action_space.low, self.action_space.high)
-            new_obs, rewards, dones, infos = env.step(env_actions)
-            self.num_timesteps += env.num_envs
-            callback.update_locals(locals())
-            if not callback.on_step():
-                return False
-            self._update_info_buffer(infos, dones)
-            rewards = rewards.astype(np.float32)
-            if self.clip_reward is not None:  # the env's reward only: a truncation's bootstrap below stays whole
-                rewards = np.clip(rewards, -self.clip_reward, self.clip_reward)
-            for i, done in enumerate(dones):
-                # bootstrap truncated episodes with the value of their last observation
-                if done and infos[i].get("terminal_observation") is not None and infos[i].get("TimeLimit.truncated", False):
-                    term = cast(torch.Tensor, self.policy.obs_to_tensor(infos[i]["terminal_observation"])[0])
-                    one = RecurrentState(state.h[i : i + 1], state.c[i : i + 1], state.z[i : i + 1])
-                    with torch.no_grad():
-                        rewards[i] += self.gamma * float(self.policy.value(term, one, torch.zeros(1, device=self.device))[0])
-            # as SB3's collect_rollouts: _setup_learn has set both, and the observations are one array
-            rollout_buffer.add(self._last_obs, acts, rewards, self._last_episode_starts, values, log_probs, eps)  # type: ignore[arg-type]
-            self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, state  # type: ignore[assignment]
+        step_all = self._collect_async if self.async_rollout else self._collect_sync
+        if not step_all(env, callback, rollout_buffer, n_rollout_steps):
+            return False
+        dones = self._last_episode_starts
         with torch.no_grad():
             last_values = self.policy.value(
-                _obs_tensor(new_obs, self.device),
+                _obs_tensor(self._last_obs, self.device),
                 self._last_state,
                 torch.as_tensor(dones, dtype=torch.float32, device=self.device),
             )
-        rollout_buffer.compute_returns_and_advantage(last_values, dones, self.gamma, self.gae_lambda)
+        rollout_buffer.compute_returns_and_advantage(last_values, dones, self.gamma, self.gae_lambda)  # type: ignore[arg-type]
         callback.update_locals(locals())
         callback.on_rollout_end()
+        return True
+
+    def _collect_sync(self, env: VecEnv, callback: BaseCallback, rollout_buffer: SequenceBuffer, n_rollout_steps: int) -> bool:
+        """All envs act, then all step, ``n_rollout_steps`` times."""
+        for _ in range(n_rollout_steps):
+            obs, starts, state = cast(np.ndarray, self._last_obs), cast(np.ndarray, self._last_episode_starts), self._last_state
+            assert state is not None
+            with torch.no_grad():
+                step = self._act(obs, state, starts, self._draw_step(env.num_envs), slice(None))
+            new_obs, rewards, dones, infos = env.step(self._env_actions(step.actions))
+            if not self._record_step(env, callback, rollout_buffer, step, cast(np.ndarray, new_obs), rewards, dones, infos):
+                return False
+            self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, step.state  # type: ignore[assignment]
+        return True
+
+    def _collect_async(self, env: VecEnv, callback: BaseCallback, rollout_buffer: SequenceBuffer, n_rollout_steps: int) -> bool:
+        """Two halves of the envs in turn: while one half steps, the network computes the other's
+        actions, and the bookkeeping of a step runs while both halves take the next one."""
+        halves = self._async_halves(env)
+        assert isinstance(env, GroupSteppingVecEnv)  # checked by _async_halves
+        spans = [env.step_groups[h[0]].start for h in halves] + [env.num_envs]
+        rows = [slice(spans[k], spans[k + 1]) for k in range(len(halves))]
+        n = env.num_envs
+
+        def launch(k: int, obs: np.ndarray, starts: np.ndarray, state: RecurrentState, draws: StepDraws) -> StepOutput:
+            with torch.no_grad():
+                part = self._act(obs[rows[k]], _rows(state, rows[k]), starts[rows[k]], draws, rows[k])
+            acts = self._env_actions(part.actions)
+            for g in halves[k]:
+                r = env.step_groups[g]
+                env.step_async_group(g, acts[r.start - rows[k].start : r.stop - rows[k].start])
+            return part
+
+        def wait(half: list[int], obs: np.ndarray, rewards: np.ndarray, dones: np.ndarray, infos: list[dict]) -> None:
+            for g in half:
+                r = env.step_groups[g]
+                o, rewards[r.start : r.stop], dones[r.start : r.stop], infos[r.start : r.stop] = env.step_wait_group(g)
+                obs[r.start : r.stop] = o
+
+        obs, starts, state = cast(np.ndarray, self._last_obs), cast(np.ndarray, self._last_episode_starts), self._last_state
+        assert state is not None
+        draws = self._draw_step(n)
+        step = StepOutput.cat([launch(k, obs, starts, state, draws) for k in range(len(halves))])
+        for t in range(n_rollout_steps):
+            new_obs, rewards = np.empty_like(obs), np.empty(n, np.float32)
+            dones = np.empty(n, bool)
+            infos: list[dict] = [{} for _ in range(n)]
+            parts = []
+            for k, half in enumerate(halves):
+                wait(half, new_obs, rewards, dones, infos)  # the half's step t, then at once its step t + 1
+                if t + 1 < n_rollout_steps:
+                    draws = self._draw_step(n) if k == 0 else draws  # once per step, for all envs, before any half acts
+                    parts.append(launch(k, new_obs, dones, step.state, draws))
+            if not self._record_step(env, callback, rollout_buffer, step, new_obs, rewards, dones, infos):
+                if parts:  # the next step is in flight: let it land so that the envs and _last_obs agree
+                    for half in halves:
+                        wait(half, new_obs, rewards, dones, infos)
+                    self._update_info_buffer(infos, dones)
+                    step = StepOutput.cat(parts)
+                self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, step.state
+                return False
+            self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, step.state
+            obs = new_obs
+            if parts:
+                step = StepOutput.cat(parts)
         return True
 
     def train(self) -> None:

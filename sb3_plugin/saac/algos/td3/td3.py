@@ -10,10 +10,11 @@ from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
 from stable_baselines3.common.policies import BasePolicy
 
 from saac.algos.ddpg.ddpg import BehaviourActorMixin
+from saac.callbacks import LiveProbeMixin
 from saac.policies.ddpg import TD3_POLICY_ALIASES, TD3_VARIANTS
 
 
-class TD3(BehaviourActorMixin, SB3TD3):
+class TD3(BehaviourActorMixin, LiveProbeMixin, SB3TD3):
     """Twin delayed DDPG (Fujimoto et al.; SB3's TD3) with the actors of ``saac.DDPG``:
 
     ============  =============================================  ===============================
@@ -30,10 +31,13 @@ class TD3(BehaviourActorMixin, SB3TD3):
 
     :param policy: a variant name (``TD3.VARIANTS``) or a ``TD3Policy`` subclass.
     :param action_noise: an SB3 ``ActionNoise``, None, or ``"variant"`` (the table's default).
+    :param bool probe: the live ``saac/`` scalars, as for ``saac.DDPG``.
+    :param int probe_every: iterations between probes (default 1000).
     Other arguments as ``stable_baselines3.TD3``; ``policy_kwargs`` as for ``saac.DDPG``.
     """
 
     VARIANTS: ClassVar[tuple[str, ...]] = TD3_VARIANTS
+    probe_every_default: ClassVar[int] = 1000
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = dict(TD3_POLICY_ALIASES)
 
     @staticmethod

@@ -1,0 +1,62 @@
+site_name: saac
+site_description: Stochastic activation actor-critic methods for Gymnasium and stable-baselines3
+docs_dir: docs
+site_dir: site
+strict: true
+
+theme:
+  name: material
+  font: false            # system fonts: the built site loads nothing from the internet
+  features:
+    - navigation.sections
+    - content.code.copy
+
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [sb3_plugin]
+          options:
+            docstring_style: sphinx
+            docstring_options:
+              warn_unknown_params: false   # classes document the keywords their **kwargs pass on
+            show_source: false
+            show_root_heading: true
+            heading_level: 3
+            members_order: source
+            show_signature_annotations: true
+            separate_signature: true
+            filters: ["!^_"]
+
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.highlight
+  - pymdownx.superfences
+
+validation:
+  omitted_files: info
+  absolute_links: warn
+  unrecognized_links: warn
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Environments: environments.md
+  - Algorithms:
+      - A3C family: algorithms/a3c.md
+      - Feed-forward A2C / PPO: algorithms/feedforward.md
+      - DDPG family: algorithms/ddpg.md
+  - Stochastic weights and activations: stochastic-weights.md
+  - Live TensorBoard: live-tensorboard.md
+  - The protocol tool: protocol.md
+  - Ray cluster: cluster.md
+  - The rl-zoo3 route: zoo.md
+  - Results:
+      - results.md
+      - DDPG on BipedalWalker: results/ddpg_bipedal/README.md
+  - API reference: api.md
