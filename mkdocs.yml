@@ -59,4 +59,5 @@ nav:
   - Results:
       - results.md
       - DDPG on BipedalWalker: results/ddpg_bipedal/README.md
+      - A3C family on MinAtar: results/minatar/README.md
   - API reference: api.md

@@ -36,6 +36,8 @@ libs = [n for n in names if re.search(r"\.so(\.|$)", n)]
 assert len(libs) == 1 and re.fullmatch(r"saac/_core\..*\.so", libs[0]), f"expected only saac/_core*.so, found {libs}"
 bundled = [n for n in names if re.search(r"libtorch|libc10|nvidia|\.libs/", n)]
 assert not bundled, f"torch libraries bundled into the wheel: {bundled[:5]}"
+ymls = {n.split("/")[-1] for n in names if n.startswith("saac/hyperparams/") and n.endswith(".yml")}
+assert {"saac_a2c.yml", "recurrent_a2c.yml", "saac_acer.yml"} <= ymls, f"saac.zoo's hyperparameter files missing from the wheel: {sorted(ymls)}"
 ext = zipfile.ZipFile(wheel).extract(libs[0], out)
 dynamic = subprocess.run(["readelf", "-d", ext], check=True, capture_output=True, text=True).stdout
 paths = [p for line in dynamic.splitlines() if "RUNPATH" in line or "RPATH" in line for p in line.split("[")[1].rstrip("]").split(":")]
