@@ -297,8 +297,7 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
             actions = dist.distribution.mean + dist.distribution.stddev * noise
         return StepOutput(actions, policy.value_net(out.latent).flatten(), dist.log_prob(actions), out.state, out.eps)
 
-    def _env_actions(self, actions: torch.Tensor) -> np.ndarray:
-        acts = actions.cpu().numpy()
+    def _env_actions(self, acts: np.ndarray) -> np.ndarray:
         if isinstance(self.action_space, spaces.Box):
             return np.clip(acts, self.action_space.low, self.action_space.high)
         return acts
@@ -320,12 +319,12 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
         rewards[cut] += self.gamma * values.cpu().numpy()
 
     def _record_step(
-        self, env: VecEnv, callback: BaseCallback, rollout_buffer: SequenceBuffer, step: StepOutput,
+        self, env: VecEnv, callback: BaseCallback, rollout_buffer: SequenceBuffer, step: StepOutput, acts: np.ndarray,
         new_obs: np.ndarray, rewards: np.ndarray, dones: np.ndarray, infos: list[dict],
     ) -> bool:  # fmt: skip
         """SB3's per-step bookkeeping once every env has stepped: callbacks (``_last_obs`` and
         ``_last_state`` are still the step's inputs), episode infos, reward clipping, the
-        truncation bootstrap and the buffer."""
+        truncation bootstrap and the buffer. ``acts``: the step's actions, already on the host."""
         actions, values, log_probs = step.actions, step.values, step.log_probs  # for callback.locals
         self.num_timesteps += env.num_envs
         callback.update_locals(locals())
@@ -338,7 +337,7 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
         self._bootstrap_truncated(rewards, dones, infos, step.state)
         # as SB3's collect_rollouts: _setup_learn has set both, and the observations are one array
         obs, starts = cast(np.ndarray, self._last_obs), cast(np.ndarray, self._last_episode_starts)
-        rollout_buffer.add(obs, step.actions.cpu().numpy(), rewards, starts, values, log_probs, step.eps)
+        rollout_buffer.add(obs, acts, rewards, starts, values, log_probs, step.eps)
         return True
 
     def collect_rollouts(self, env: VecEnv, callback: BaseCallback, rollout_buffer: SequenceBuffer, n_rollout_steps: int) -> bool:  # type: ignore[override]
@@ -368,8 +367,9 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
             assert state is not None
             with torch.no_grad():
                 step = self._act(obs, state, starts, self._draw_step(env.num_envs), slice(None))
-            new_obs, rewards, dones, infos = env.step(self._env_actions(step.actions))
-            if not self._record_step(env, callback, rollout_buffer, step, cast(np.ndarray, new_obs), rewards, dones, infos):
+            acts = step.actions.cpu().numpy()  # the one copy to the host the envs need
+            new_obs, rewards, dones, infos = env.step(self._env_actions(acts))
+            if not self._record_step(env, callback, rollout_buffer, step, acts, cast(np.ndarray, new_obs), rewards, dones, infos):
                 return False
             self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, step.state  # type: ignore[assignment]
         return True
@@ -383,14 +383,20 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
         rows = [slice(spans[k], spans[k + 1]) for k in range(len(halves))]
         n = env.num_envs
 
-        def launch(k: int, obs: np.ndarray, starts: np.ndarray, state: RecurrentState, draws: StepDraws) -> StepOutput:
+        def launch(
+            k: int, obs: np.ndarray, starts: np.ndarray, state: RecurrentState, draws: StepDraws
+        ) -> tuple[StepOutput, np.ndarray]:
             with torch.no_grad():
                 part = self._act(obs[rows[k]], _rows(state, rows[k]), starts[rows[k]], draws, rows[k])
-            acts = self._env_actions(part.actions)
+            acts = part.actions.cpu().numpy()  # the one copy to the host the envs need
+            env_acts = self._env_actions(acts)
             for g in halves[k]:
                 r = env.step_groups[g]
-                env.step_async_group(g, acts[r.start - rows[k].start : r.stop - rows[k].start])
-            return part
+                env.step_async_group(g, env_acts[r.start - rows[k].start : r.stop - rows[k].start])
+            return part, acts
+
+        def joined(parts: list[tuple[StepOutput, np.ndarray]]) -> tuple[StepOutput, np.ndarray]:
+            return StepOutput.cat([p for p, _ in parts]), np.concatenate([a for _, a in parts])
 
         def wait(half: list[int], obs: np.ndarray, rewards: np.ndarray, dones: np.ndarray, infos: list[dict]) -> None:
             for g in half:
@@ -401,7 +407,7 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
         obs, starts, state = cast(np.ndarray, self._last_obs), cast(np.ndarray, self._last_episode_starts), self._last_state
         assert state is not None
         draws = self._draw_step(n)
-        step = StepOutput.cat([launch(k, obs, starts, state, draws) for k in range(len(halves))])
+        step, acts = joined([launch(k, obs, starts, state, draws) for k in range(len(halves))])
         for t in range(n_rollout_steps):
             new_obs, rewards = np.empty_like(obs), np.empty(n, np.float32)
             dones = np.empty(n, bool)
@@ -412,18 +418,18 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
                 if t + 1 < n_rollout_steps:
                     draws = self._draw_step(n) if k == 0 else draws  # once per step, for all envs, before any half acts
                     parts.append(launch(k, new_obs, dones, step.state, draws))
-            if not self._record_step(env, callback, rollout_buffer, step, new_obs, rewards, dones, infos):
+            if not self._record_step(env, callback, rollout_buffer, step, acts, new_obs, rewards, dones, infos):
                 if parts:  # the next step is in flight: let it land so that the envs and _last_obs agree
                     for half in halves:
                         wait(half, new_obs, rewards, dones, infos)
                     self._update_info_buffer(infos, dones)
-                    step = StepOutput.cat(parts)
+                    step, acts = joined(parts)
                 self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, step.state
                 return False
             self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, step.state
             obs = new_obs
             if parts:
-                step = StepOutput.cat(parts)
+                step, acts = joined(parts)
         return True
 
     def train(self) -> None:
