@@ -40,6 +40,7 @@ bench: setup
 	python benchmarks/ddpg_overhead.py
 	python benchmarks/atari_throughput.py
 	python benchmarks/minatar_throughput.py
+	python benchmarks/acer_throughput.py
 
 # Every check runs, so that one report shows all findings; the target fails if any did.
 lint: setup

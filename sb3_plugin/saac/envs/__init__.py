@@ -17,7 +17,7 @@ from saac.envs.games import GAMES, PAPER_GAMES, GameFacts, facts
 from saac.envs.memory import CueRecall
 from saac.envs.minatar import MinAtarEnv
 from saac.envs.minatar import env_ids as minatar_env_ids
-from saac.envs.vec import GroupedSubprocVecEnv
+from saac.envs.vec import GroupedSubprocVecEnv, GroupSteppingVecEnv
 from saac.envs.wrappers import CropResize, DiscretizeActions, ObservationNormalizer, StochasticFrameSkip
 
 __all__ = [
@@ -28,6 +28,7 @@ __all__ = [
     "DiscretizeActions",
     "GameFacts",
     "GroupedSubprocVecEnv",
+    "GroupSteppingVecEnv",
     "MinAtarEnv",
     "ObservationNormalizer",
     "SaacAtariEnv",
