@@ -53,7 +53,9 @@ def test_wrapper_flags_refuse_strings():
 def test_recurrent_a2c_names_its_variants_for_a_missing_or_unknown_policy():
     env = make_vec_env("saac/CueRecall-v0", n_envs=1)
     for bad in (None, "SA4C", saac.StochasticActPolicy):
-        with pytest.raises(ValueError, match=r"policy must be one of \('A3C-LSTM', 'SA3C', 'FSA3C', 'HPA3C', 'NN-A3C', 'Dropout-A3C'\)"):
+        with pytest.raises(
+            ValueError, match=r"policy must be one of \('A3C-LSTM', 'SA3C', 'FSA3C', 'HPA3C', 'NN-A3C', 'Dropout-A3C'\)"
+        ):
             saac.RecurrentA2C(bad, env)
 
 

@@ -80,7 +80,7 @@ def test_acer_loss_backpropagates_g_through_the_softmax():
     g = torch.tensor([-1.0, 0.1])
     jacobian = torch.diag(f0) - torch.outer(f0, f0)  # d softmax / d logits
     torch.testing.assert_close(logits.grad[0, 0], -(jacobian @ g), atol=1e-5, rtol=1e-5)
-    assert out.rho == pytest.approx(0.5)
+    assert out.rho == pytest.approx(0.5, abs=1e-5)  # rho = f / (mu + 1e-6)
 
 
 def test_kl_gradient_is_the_derivative_of_kl_avg_to_f():
@@ -284,3 +284,24 @@ def test_nn_acer_draws_noise_per_update_and_keeps_the_rollouts_for_the_on_policy
     # ... and every rollout and every replayed update has a noise sample of its own
     draws = [*model.rollout_noise, *replayed]
     assert all(not torch.equal(a, b) for i, a in enumerate(draws) for b in draws[i + 1 :])
+
+
+def test_a_behaviour_probability_that_underflowed_to_zero_keeps_the_loss_finite():
+    """A near-deterministic behaviour policy stores mu = 0 for untaken actions (softmax underflow):
+    f / mu would be 0 / 0 there; the loss and its gradient stay finite."""
+    logits = torch.tensor([[[30.0, -80.0, -80.0]]], requires_grad=True)
+    logits_next = torch.zeros(1, 1, 3)
+    q = torch.zeros(2, 1, 3)
+    mu = torch.softmax(torch.tensor([[[120.0, 0.0, 0.0]]]), -1)
+    assert (mu == 0).any()  # the underflow this guards against
+    out = acer_loss(torch.cat([logits, logits_next]), q, torch.zeros(1, 1, 3), torch.tensor([[0]]), col(1.0), col(0.0), mu,
+                    gamma=0.99, c=10.0, delta=1.0, q_coef=0.5, ent_coef=0.01)  # fmt: skip
+    out.loss.backward()
+    assert torch.isfinite(out.loss) and torch.isfinite(logits.grad).all()
+
+
+def test_a_diverged_network_raises_a_clear_error():
+    logits = torch.full((2, 1, 2), float("nan"), requires_grad=True)
+    with pytest.raises(FloatingPointError, match="diverged"):
+        acer_loss(logits, torch.zeros(2, 1, 2), None, torch.tensor([[0]]), col(1.0), col(0.0), torch.full((1, 1, 2), 0.5),
+                  gamma=0.99, c=10.0, delta=1.0, q_coef=0.5, ent_coef=0.01)  # fmt: skip

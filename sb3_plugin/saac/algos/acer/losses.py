@@ -63,7 +63,7 @@ def acer_policy_objective(
     expectation's weight), ``V = sum_b f(b) Q(b)``."""
     f_const, q_const = f.detach(), q.detach()
     v = (f_const * q_const).sum(-1)
-    rho = f_const / behaviour_probs
+    rho = f_const / (behaviour_probs + LOG_EPS)  # an untaken action's mu can underflow to 0 (0 / 0 = nan)
     rho_bar, correction = truncated_importance_weights(rho, c)
     a = actions.long().unsqueeze(-1)
     log_f = torch.log(f + LOG_EPS)
@@ -122,7 +122,7 @@ def acer_loss(
     with torch.no_grad():
         values = (f * q_t).sum(-1)
         bootstrap = (torch.softmax(logits[n_steps], -1) * q[n_steps]).sum(-1)
-        rho_taken = (f / behaviour_probs).gather(-1, actions.long().unsqueeze(-1)).squeeze(-1)
+        rho_taken = (f / (behaviour_probs + LOG_EPS)).gather(-1, actions.long().unsqueeze(-1)).squeeze(-1)
     q_taken = q_t.gather(-1, actions.long().unsqueeze(-1)).squeeze(-1)
     q_ret = retrace_targets(rewards, dones, q_taken, values, rho_taken, bootstrap, gamma)
     objective = acer_policy_objective(f, actions, q_t, behaviour_probs, q_ret, c)
@@ -137,6 +137,11 @@ def acer_loss(
     entropy = -(f * torch.log(f + LOG_EPS)).sum(-1).mean()
     q_loss = 0.5 * (q_ret - q_taken).pow(2).mean()
     loss = surrogate - ent_coef * entropy + q_coef * q_loss
+    if not torch.isfinite(loss):
+        raise FloatingPointError(
+            f"ACER's loss is not finite (policy {surrogate.item()}, Q {q_loss.item()}, entropy {entropy.item()}): the network "
+            "diverged; lower learning_rate or max_grad_norm, or scale the rewards"
+        )
     return ACERLoss(loss, -objective.mean().item(), q_loss.item(), entropy.item(), rho_taken.mean().item(), active.item())
 
 
