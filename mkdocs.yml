@@ -60,4 +60,5 @@ nav:
       - results.md
       - DDPG on BipedalWalker: results/ddpg_bipedal/README.md
       - A3C family on MinAtar: results/minatar/README.md
+      - ACER family on CarRacing: results/acer_carracing/README.md
   - API reference: api.md

@@ -164,7 +164,7 @@ def table3(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
 
 
 def table4(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]]]:
-    """Table 4's left half: per model, the median over runs of the first iteration whose
+    """Table 4 (its left half for the DDPG family, its right half for the ACER family): per model, the median over runs of the first iteration whose
     validation mean reached ``solve_at`` (an unsolved run counts as never: if half the runs or
     more did not solve, the median is "not solved"), with the runs solved and the median best
     validation score."""
@@ -194,7 +194,7 @@ def table4(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
     legend = (
         f"Solved: the validation mean reached {cfg.solve_at:g}. One iteration is {cfg.n_envs} env(s) x {cfg.n_steps} steps = "
         f"{per_iteration} env steps (for the off-policy models, followed by their gradient steps); validation every "
-        f"{cfg.val_every} iterations over {cfg.val_episodes} greedy episode(s) (paper Table 4, left half)."
+        f"{cfg.val_every} iterations over {cfg.val_episodes} greedy episode(s) (paper Table 4: DDPG's left half, ACER's right half)."
     )
     return "\n".join(lines) + "\n\n" + legend + "\n", rows
 
