@@ -40,6 +40,7 @@ from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import ACTIVATIONS, NoisyLinear, StochasticActivation, sigma_from
 from saac.paper import PAPER_A3C
 from saac.policies.feedforward import NoisePerUpdate, default_extractor
+from saac.policies.recurrent import episode_starts_in
 
 ACER_VARIANTS = ("ACER", "SACER", "NN-ACER")
 """The variant names ``saac.ACER`` takes as its ``policy``."""
@@ -374,9 +375,7 @@ class ACERPolicy(NoisePerUpdate, BasePolicy):
         return ACERState(*(torch.as_tensor(s, dtype=torch.float32, device=self.device) for s in state))
 
     def _starts_in(self, episode_start: np.ndarray | torch.Tensor | None, n: int) -> torch.Tensor:
-        if episode_start is None:
-            return torch.zeros(n, device=self.device)
-        return torch.as_tensor(np.asarray(episode_start, dtype=np.float32).reshape(n), device=self.device)
+        return episode_starts_in(episode_start, n, self.device)
 
     def sample_latents(
         self,

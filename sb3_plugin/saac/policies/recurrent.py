@@ -66,6 +66,13 @@ def _normalized_columns(layer: nn.Linear, std: float) -> nn.Linear:
     return layer
 
 
+def episode_starts_in(episode_start: np.ndarray | torch.Tensor | None, n: int, device: torch.device) -> torch.Tensor:
+    """``predict``'s ``episode_start`` as ``n`` floats on ``device`` (zeros if None: no episode starts)."""
+    if episode_start is None:
+        return torch.zeros(n, device=device)
+    return torch.as_tensor(np.asarray(episode_start, dtype=np.float32).reshape(n), device=device)
+
+
 class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
     """The paper's A3C-LSTM architecture with a stochastic activation layer after the LSTM.
 
@@ -279,9 +286,7 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         return RecurrentState(*(torch.as_tensor(s, dtype=torch.float32, device=self.device) for s in state))
 
     def _starts_in(self, episode_start: np.ndarray | torch.Tensor | None, n: int) -> torch.Tensor:
-        if episode_start is None:
-            return torch.zeros(n, device=self.device)
-        return torch.as_tensor(np.asarray(episode_start, dtype=np.float32).reshape(n), device=self.device)
+        return episode_starts_in(episode_start, n, self.device)
 
     def sample_latents(
         self,
