@@ -18,6 +18,8 @@ __all__ = [
     "ActionTable",
     "Palette",
     "AtariCore",
+    "MinAtarCore",
+    "MinAtarVecCore",
     "gaussian_activation",
     "stochastic_activation",
     "hierarchical_prior",
@@ -157,6 +159,67 @@ class AtariCore:
         """The running normaliser's (mean, std, count) before bias correction, or None."""
     def reset_stats(self) -> None:
         """Forget the running normaliser's statistics."""
+
+@final
+class MinAtarCore:
+    """One MinAtar game (``minatar`` 1.0.15's rules) with the package's ``Environment`` semantics:
+    sticky actions and one generator, numpy's legacy ``RandomState`` seeded with ``seed``."""
+
+    def __new__(cls, game: str, sticky_action_prob: float, difficulty_ramping: bool, seed: int) -> Self:
+        """``game`` one of Asterix, Breakout, Freeway, Seaquest, SpaceInvaders; ``seed`` in [0, 2**32)."""
+    def reset(self) -> None:
+        """A new episode (the generator and the sticky action carry over)."""
+    def act(self, action: int) -> tuple[int, bool]:
+        """One step with an action of the full set (0..6): (reward, terminal)."""
+    def state(self) -> npt.NDArray[np.float32]:
+        """The state, float32 (C, 10, 10) in {0, 1}."""
+    def difficulty_ramp(self) -> int | None:
+        """The difficulty ramp's level; None for Breakout and Freeway."""
+    @property
+    def channels(self) -> int:
+        """Observation channels C."""
+    @property
+    def minimal_action_set(self) -> list[int]:
+        """The minimal action set, as indices into the full set."""
+
+@final
+class MinAtarVecCore:
+    """``len(seeds)`` MinAtar games of one kind stepped in one call (the GIL released), with
+    auto-reset, a step limit and the finished episodes' returns and lengths."""
+
+    def __new__(
+        cls,
+        game: str,
+        seeds: list[int],
+        sticky_action_prob: float = 0.1,
+        difficulty_ramping: bool = True,
+        max_episode_steps: int | None = None,
+    ) -> Self:
+        """Env ``i`` is ``MinAtarCore(game, ..., seeds[i])`` after a reset."""
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def channels(self) -> int: ...
+    def reset(self, seeds: list[int | None]) -> npt.NDArray[np.float32]:
+        """Resets every env (None: its next episode; an int: a fresh env with that seed);
+        returns the observations, (n, C, 10, 10)."""
+    def observe(self) -> npt.NDArray[np.float32]:
+        """The current observations, (n, C, 10, 10), without stepping."""
+    def step(
+        self, actions: npt.NDArray[np.int64]
+    ) -> tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float32],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.int64],
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.int64],
+    ]:
+        """One step of every env with one minimal-set index each: (obs, rewards, terminated,
+        truncated) for all envs, then (indices, final observations, returns, lengths) of the
+        envs whose episode ended (and which were reset)."""
 
 def gaussian_activation(mu: torch.Tensor, sigma: float, eps: torch.Tensor | None = None) -> torch.Tensor:
     """z = mu + sigma * eps computed by libtorch through tch; autograd flows into mu."""

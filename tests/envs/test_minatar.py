@@ -10,7 +10,7 @@ import torch
 from stable_baselines3.common.env_util import make_vec_env
 
 import saac
-from saac.envs.minatar import GAMES, MAX_EPISODE_STEPS, MinAtarEnv, env_ids, minatar_environment, minatar_seed
+from saac.envs.minatar import GAMES, MAX_EPISODE_STEPS, MinAtarEnv, env_ids, minatar_seed
 from saac.policies.minatar import MinAtarTrunk
 
 IDS = env_ids()
@@ -79,12 +79,13 @@ def test_same_seed_gives_the_same_frames_and_another_seed_differs(env_id):
     assert not (len(a[0]) == len(c[0]) and all(np.array_equal(x, y) for x, y in zip(a[0], c[0])))
 
 
+@pytest.mark.parametrize("backend", ["native", "minatar"])
 @pytest.mark.parametrize("env_id", IDS)
-def test_frames_rewards_terminals_equal_minatars_environment_with_the_derived_seed(env_id):
+def test_frames_rewards_terminals_equal_minatars_environment_with_the_derived_seed(env_id, backend):
     game, seed = game_of(env_id), 3
-    frames, rewards, terminals, actions = rollout(gym.make(env_id), seed, 400)
-    ref = minatar_environment(game, seed=seed)
-    assert isinstance(ref, minatar.Environment) and ref.sticky_action_prob == 0.1
+    frames, rewards, terminals, actions = rollout(gym.make(env_id, backend=backend), seed, 400)
+    ref = minatar.Environment(GAMES[game].module, sticky_action_prob=0.1, difficulty_ramping=True)
+    ref.seed(minatar_seed(seed))
     ref.reset()
     minimal = ref.minimal_action_set()
     ref_frames, ref_rewards, ref_terminals = [ref.state()], [], []
@@ -111,9 +112,20 @@ def test_the_derived_seed_is_one_32_bit_word_of_the_seed_sequence():
 
 def test_sticky_actions_and_ramping_default_to_minatars_and_are_settable():
     default = gym.make("saac/MinAtar-Seaquest-v0").unwrapped
-    assert default._env.sticky_action_prob == 0.1 and default._env.env.ramping is True
-    env = gym.make("saac/MinAtar-Seaquest-v0", sticky_action_prob=0.0, difficulty_ramping=False).unwrapped
-    assert env._env.sticky_action_prob == 0.0 and env._env.env.ramping is False
+    assert (default.sticky_action_prob, default.difficulty_ramping, default.backend) == (0.1, True, "native")
+    package = gym.make("saac/MinAtar-Seaquest-v0", backend="minatar").unwrapped
+    assert package._env._env.sticky_action_prob == 0.1 and package._env._env.env.ramping is True
+    env = gym.make("saac/MinAtar-Seaquest-v0", sticky_action_prob=0.0, difficulty_ramping=False, backend="minatar").unwrapped
+    assert env._env._env.sticky_action_prob == 0.0 and env._env._env.env.ramping is False
+    # without ramping the native game's difficulty stays at 0 where the ramping one climbs
+    for ramping, climbs in ((True, True), (False, False)):
+        native, rng, highest = MinAtarEnv("Asterix", difficulty_ramping=ramping), np.random.default_rng(0), 0
+        native.reset(seed=0)
+        for _ in range(3000):
+            if native.step(int(rng.integers(5)))[2]:
+                native.reset()
+            highest = max(highest, native.difficulty_ramp())
+        assert (highest > 0) == climbs
 
 
 def test_max_episode_steps_truncates():
@@ -142,6 +154,7 @@ def test_render_draws_each_channel_in_its_colour():
         ({"game": "Breakout", "sticky_action_prob": 1.5}, "sticky_action_prob"),
         ({"game": "Breakout", "difficulty_ramping": "yes"}, "difficulty_ramping"),
         ({"game": "Breakout", "render_mode": "human"}, "render_mode"),
+        ({"game": "Breakout", "backend": "ale"}, "backend"),
     ],
 )
 def test_bad_settings_raise_naming_the_parameter(kwargs, name):

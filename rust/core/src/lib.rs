@@ -8,6 +8,7 @@
 pub mod actions;
 pub mod error;
 pub mod frameskip;
+pub mod minatar;
 pub mod preprocess;
 pub mod screens;
 pub mod units;

@@ -17,6 +17,7 @@ from saac.envs.games import GAMES, PAPER_GAMES, GameFacts, facts
 from saac.envs.memory import CueRecall
 from saac.envs.minatar import MinAtarEnv
 from saac.envs.minatar import env_ids as minatar_env_ids
+from saac.envs.minatar_vec import MinAtarVecEnv
 from saac.envs.vec import GroupedSubprocVecEnv, GroupSteppingVecEnv
 from saac.envs.wrappers import CropResize, DiscretizeActions, ObservationNormalizer, StochasticFrameSkip
 
@@ -30,6 +31,7 @@ __all__ = [
     "GroupedSubprocVecEnv",
     "GroupSteppingVecEnv",
     "MinAtarEnv",
+    "MinAtarVecEnv",
     "ObservationNormalizer",
     "SaacAtariEnv",
     "StochasticFrameSkip",

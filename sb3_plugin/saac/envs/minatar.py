@@ -1,10 +1,13 @@
 """MinAtar 1.0.15 (Young & Tian 2019), the field's CPU-sized Atari, as Gymnasium environments.
 
-``saac/MinAtar-<Game>-v0`` wraps ``minatar.Environment`` directly (Gymnasium 1.4 does not load
-MinAtar's own entry point): channel-first float32 ``(C, 10, 10)`` frames in {0, 1}, the minimal
-action set of MinAtar's ``-v1`` ids, MinAtar's sticky actions (0.1) and difficulty ramping.
-The step limit is Gymnasium's ``TimeLimit`` from the registration (``MAX_EPISODE_STEPS``);
-``gym.make(id, max_episode_steps=n)`` changes it and ``-1`` removes it.
+``saac/MinAtar-<Game>-v0`` runs the five games in saac's Rust core (``backend="native"``, the
+default), which follows the ``minatar`` package's rules and its random draws exactly: one seed
+gives the package's trajectory step for step (``backend="minatar"`` steps the package itself,
+the reference the tests compare against). Channel-first float32 ``(C, 10, 10)`` frames in
+{0, 1}, the minimal action set of MinAtar's ``-v1`` ids, MinAtar's sticky actions (0.1) and
+difficulty ramping. The step limit is Gymnasium's ``TimeLimit`` from the registration
+(``MAX_EPISODE_STEPS``); ``gym.make(id, max_episode_steps=n)`` changes it and ``-1`` removes it.
+:class:`saac.MinAtarVecEnv` steps many envs of one game in one native call.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from saac import validation
+from saac import _core, validation
 from saac.envs import _checks
 
 
@@ -56,6 +59,18 @@ def env_ids() -> list[str]:
     return [f"saac/MinAtar-{g}-v0" for g in GAMES]
 
 
+BACKENDS = ("native", "minatar")
+"""``native``: saac's Rust core; ``minatar``: the ``minatar`` package (the reference)."""
+
+
+def render_state(state: np.ndarray) -> np.ndarray:
+    """A ``(C, 10, 10)`` state as a ``(160, 160, 3)`` uint8 image: each cell the colour of its
+    last set channel (as MinAtar's display), black where none is set."""
+    c = state.shape[0]
+    cell = np.max((state > 0) * np.arange(1, c + 1, dtype=np.uint8)[:, None, None], axis=0)
+    return np.repeat(np.repeat(PALETTE[cell], CELL_PIXELS, axis=0), CELL_PIXELS, axis=1)
+
+
 def minatar_seed(seed: int | None) -> int:
     """A ``reset`` seed -> the seed of MinAtar's ``RandomState`` (one 32-bit word of
     ``SeedSequence(seed)``, so any non-negative int works); None draws fresh entropy."""
@@ -78,6 +93,29 @@ def minatar_environment(
     return env
 
 
+class _PackageGame:
+    """The ``minatar`` package's ``Environment`` behind the native core's interface."""
+
+    def __init__(self, game: str, sticky_action_prob: float, difficulty_ramping: bool, seed: int | None) -> None:
+        self._env = minatar_environment(game, sticky_action_prob, difficulty_ramping, seed)
+        self.minimal_action_set = [int(a) for a in self._env.minimal_action_set()]
+        self.channels = int(self._env.state_shape()[2])
+
+    def reset(self) -> None:
+        self._env.reset()
+
+    def act(self, action: int) -> tuple[int, bool]:
+        reward, terminal = self._env.act(action)
+        return int(reward), bool(terminal)
+
+    def state(self) -> np.ndarray:
+        return np.ascontiguousarray(self._env.state().transpose(2, 0, 1), dtype=np.float32)
+
+    def difficulty_ramp(self) -> int | None:
+        ramp = self._env.env.difficulty_ramp()
+        return None if ramp is None else int(ramp)
+
+
 class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
     """A MinAtar game with Gymnasium's API.
 
@@ -86,6 +124,8 @@ class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
     :param difficulty_ramping: MinAtar's speed-up as an episode goes on (MinAtar: on; Breakout and
         Freeway have none and ignore it).
     :param render_mode: None or ``"rgb_array"`` (a ``(160, 160, 3)`` uint8 image of the grid).
+    :param backend: ``"native"`` (saac's Rust core, the default) or ``"minatar"`` (the package);
+        both give the same frames, rewards and ends for the same seed and actions.
 
     ``reset(seed=s)`` starts a fresh MinAtar ``Environment`` seeded with ``minatar_seed(s)``, so
     one seed gives the same frames whatever came before; ``reset()`` continues its stream (the
@@ -95,26 +135,38 @@ class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(
-        self, game: str, sticky_action_prob: float = 0.1, difficulty_ramping: bool = True, render_mode: str | None = None
+        self,
+        game: str,
+        sticky_action_prob: float = 0.1,
+        difficulty_ramping: bool = True,
+        render_mode: str | None = None,
+        backend: str = "native",
     ) -> None:
         self.game = validation.choice("game", game, tuple(GAMES))
+        self.backend = validation.choice("backend", backend, BACKENDS)
         self.sticky_action_prob = validation.probability("sticky_action_prob", sticky_action_prob)
         self.difficulty_ramping = validation.boolean("difficulty_ramping", difficulty_ramping)
         if render_mode is not None:
             validation.choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
         self.render_mode = render_mode
         self._env = self._new(None)
-        self.actions = [int(a) for a in self._env.minimal_action_set()]  # our action i is MinAtar's actions[i]
-        c = int(self._env.state_shape()[2])
+        self.actions = list(self._env.minimal_action_set)  # our action i is MinAtar's actions[i]
+        c = int(self._env.channels)
         self.observation_space = spaces.Box(0.0, 1.0, (c, 10, 10), np.float32)
         self._discrete = spaces.Discrete(len(self.actions))
         self.action_space = self._discrete
 
     def _new(self, seed: int | None) -> Any:
-        return minatar_environment(self.game, self.sticky_action_prob, self.difficulty_ramping, seed)
+        if self.backend == "minatar":
+            return _PackageGame(self.game, self.sticky_action_prob, self.difficulty_ramping, seed)
+        return _core.MinAtarCore(self.game, self.sticky_action_prob, self.difficulty_ramping, minatar_seed(seed))
 
     def _obs(self) -> np.ndarray:
-        return np.ascontiguousarray(self._env.state().transpose(2, 0, 1), dtype=np.float32)
+        return self._env.state()
+
+    def difficulty_ramp(self) -> int | None:
+        """The level of the game's difficulty ramp (None for Breakout and Freeway, which have none)."""
+        return self._env.difficulty_ramp()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
@@ -131,12 +183,11 @@ class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
             return None
-        state = self._env.state()
-        cell = np.max(state * np.arange(1, state.shape[2] + 1, dtype=np.uint8), axis=2)
-        return np.repeat(np.repeat(PALETTE[cell], CELL_PIXELS, axis=0), CELL_PIXELS, axis=1)
+        return render_state(self._env.state())
 
 
 __all__ = [
+    "BACKENDS",
     "CELL_PIXELS",
     "GAMES",
     "MAX_EPISODE_STEPS",
@@ -145,4 +196,5 @@ __all__ = [
     "env_ids",
     "minatar_environment",
     "minatar_seed",
+    "render_state",
 ]

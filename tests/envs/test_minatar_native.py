@@ -1,0 +1,253 @@
+"""The MinAtar games of saac's Rust core against the ``minatar`` package (1.0.15) itself, step for
+step, and ``saac.MinAtarVecEnv`` against SB3's ``DummyVecEnv`` of the same ids."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import minatar
+import numpy as np
+import pytest
+import torch
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import saac
+from saac import _core
+from saac.envs.minatar import GAMES, MinAtarEnv, minatar_seed
+from saac.envs.minatar_vec import MinAtarVecEnv
+
+CHANNEL_NAMES = {
+    "Asterix": ["player", "enemy", "trail", "gold"],
+    "Breakout": ["paddle", "ball", "trail", "brick"],
+    "Freeway": ["chicken", "car", "speed1", "speed2", "speed3", "speed4", "speed5"],
+    "Seaquest": ["sub_front", "sub_back", "friendly_bullet", "trail", "enemy_bullet", "enemy_fish", "enemy_sub",
+                 "oxygen_guage", "diver_guage", "diver"],
+    "SpaceInvaders": ["cannon", "alien", "alien_left", "alien_right", "friendly_bullet", "enemy_bullet"],
+}  # fmt: skip
+
+
+def scripted_action(game: str, state: np.ndarray, actions: list[int], rng: np.random.Generator) -> int:
+    """Random actions mixed with a simple player (for Breakout, Freeway and SpaceInvaders), so
+    that 10k steps reach what uniform random play never does: Breakout's brick refill, Freeway's
+    crossings, SpaceInvaders' cleared waves (its ramp)."""
+    explore = 0.02 if game == "Breakout" else 0.3
+    if rng.random() < explore or game in ("Asterix", "Seaquest"):
+        return int(actions[rng.integers(len(actions))])
+    if game == "Breakout":  # the paddle follows the ball
+        ball, paddle = np.argwhere(state[:, :, 1]), np.flatnonzero(state[9, :, 0])
+        bx, px = ball[0][1], paddle[0]
+        return 1 if bx < px else 3 if bx > px else 0
+    if game == "Freeway":
+        return 2
+    # SpaceInvaders: dodge a bullet coming down, else walk to the nearest alien's column (not into a bullet's) and fire
+    px, bullets = np.flatnonzero(state[9, :, 0])[0], state[:, :, 5]
+    if bullets[5:9, px].any():
+        for step, action in ((1, 3), (-1, 1)):
+            if 0 <= px + step <= 9 and not bullets[5:9, px + step].any():
+                return action
+    aliens = np.flatnonzero(state[:, :, 1].any(axis=0))
+    target = aliens[np.argmin(np.abs(aliens - px))]
+    if target == px:
+        return 5
+    step, action = (-1, 1) if target < px else (1, 3)
+    return 0 if bullets[4:10, px + step].any() else action
+
+
+def first_difference(step: int, game: str, ours: np.ndarray, theirs: np.ndarray) -> str:
+    c, r, x = np.argwhere(ours != theirs)[0]
+    return (
+        f"{game} step {step}: channel {c} ({CHANNEL_NAMES[game][c]}) cell (row {r}, col {x}): "
+        f"native {ours[c, r, x]:.0f}, package {theirs[c, r, x]:.0f}"
+    )
+
+
+@pytest.mark.parametrize("game", list(GAMES))
+def test_native_game_follows_the_package_step_for_step_over_10k_steps(game):
+    seed = 11
+    ref = minatar.Environment(GAMES[game].module, sticky_action_prob=0.1, difficulty_ramping=True)
+    ref.seed(seed)
+    ref.reset()
+    native = _core.MinAtarCore(game, 0.1, True, seed)
+    native.reset()
+    actions = [int(a) for a in ref.minimal_action_set()]
+    assert native.minimal_action_set == actions and native.channels == ref.state_shape()[2] == len(CHANNEL_NAMES[game])
+    rng = np.random.default_rng(0)
+    episodes, max_ramp, score, refills, scores = 0, 0, 0, 0, []
+    for t in range(10_000):
+        before = ref.state()
+        a = scripted_action(game, before, actions, rng)
+        r_ref, term_ref = ref.act(a)
+        r_nat, term_nat = native.act(a)
+        theirs = ref.state().transpose(2, 0, 1).astype(np.float32)
+        ours = native.state()
+        assert ours.dtype == np.float32 and ours.shape == theirs.shape
+        if not np.array_equal(ours, theirs):
+            pytest.fail(first_difference(t, game, ours, theirs))
+        assert (r_nat, term_nat) == (int(r_ref), bool(term_ref)), f"{game} step {t}: reward/terminal"
+        assert native.difficulty_ramp() == ref.env.difficulty_ramp(), f"{game} step {t}: difficulty ramp"
+        max_ramp = max(max_ramp, native.difficulty_ramp() or 0)
+        refills += game == "Breakout" and theirs[3].sum() > before[:, :, 3].sum()
+        score += r_nat
+        if term_nat:
+            episodes, scores, score = episodes + 1, [*scores, score], 0
+            ref.reset()
+            native.reset()
+    assert episodes >= 3, f"{game}: only {episodes} episodes"
+    if game in ("Asterix", "Seaquest", "SpaceInvaders"):
+        assert max_ramp >= 1, f"{game}: the difficulty ramp was never reached"
+    if game == "Breakout":
+        assert refills >= 1, "Breakout: the bricks never refilled"
+    if game == "Freeway":
+        assert max(scores) >= 10  # crossings re-draw the cars' speeds
+
+
+@pytest.mark.parametrize("game", ["Breakout", "Seaquest"])
+def test_native_and_package_backends_of_the_gym_id_agree(game):
+    a = gym.make(f"saac/MinAtar-{game}-v0")
+    b = gym.make(f"saac/MinAtar-{game}-v0", backend="minatar")
+    assert a.unwrapped.backend == "native" and b.unwrapped.backend == "minatar"
+    oa, _ = a.reset(seed=5)
+    ob, _ = b.reset(seed=5)
+    rng = np.random.default_rng(1)
+    for _ in range(2000):
+        np.testing.assert_array_equal(oa, ob)
+        act = int(rng.integers(a.action_space.n))
+        oa, ra, ta, ua, _ = a.step(act)
+        ob, rb, tb, ub, _ = b.step(act)
+        assert (ra, ta, ua) == (rb, tb, ub)
+        if ta or ua:
+            oa, _ = a.reset()
+            ob, _ = b.reset()
+    assert a.unwrapped.difficulty_ramp() == b.unwrapped.difficulty_ramp()
+
+
+def test_sticky_actions_repeat_the_previous_action_at_the_set_rate():
+    # Freeway at sticky 1.0: the first action (n, the initial last action) repeats forever, so 'up' never moves
+    def steps_off_the_start_row(p: float) -> int:
+        env = MinAtarEnv("Freeway", sticky_action_prob=p)
+        env.reset(seed=0)
+        return sum(env.step(1)[0][0, 9, 4] == 0.0 for _ in range(200))
+
+    assert steps_off_the_start_row(1.0) == 0
+    assert steps_off_the_start_row(0.0) > 50
+
+
+def infos_without_time(infos: list[dict]) -> list[dict]:
+    out = []
+    for info in infos:
+        info = dict(info)
+        if "episode" in info:
+            info["episode"] = {k: v for k, v in info["episode"].items() if k != "t"}
+        info.pop("terminal_observation", None)
+        out.append(info)
+    return out
+
+
+@pytest.mark.parametrize("game", list(GAMES))
+def test_vec_env_equals_dummy_vec_env_of_the_ids_with_the_same_seeds_and_actions(game):
+    n, limit = 6, 12 if game == "Breakout" else 40  # some episodes end, some are cut
+    ours = MinAtarVecEnv(game, n, seed=3, max_episode_steps=limit)
+    theirs = make_vec_env(f"saac/MinAtar-{game}-v0", n_envs=n, seed=3, env_kwargs={"max_episode_steps": limit})
+    assert isinstance(theirs, DummyVecEnv) and ours.observation_space == theirs.observation_space
+    assert ours.action_space == theirs.action_space
+    np.testing.assert_array_equal(ours.reset(), theirs.reset())
+    rng = np.random.default_rng(0)
+    ended = truncated = 0
+    for t in range(1500):
+        actions = rng.integers(ours.action_space.n, size=n)
+        o1, r1, d1, i1 = ours.step(actions)
+        o2, r2, d2, i2 = theirs.step(actions)
+        assert o1.dtype == np.float32 and r1.dtype == np.float32 and d1.dtype == bool
+        np.testing.assert_array_equal(o1, o2, err_msg=f"step {t}")
+        np.testing.assert_array_equal(r1, r2)
+        np.testing.assert_array_equal(d1, d2)
+        assert infos_without_time(i1) == infos_without_time(i2), f"step {t}"
+        for a, b in zip(i1, i2):
+            assert ("terminal_observation" in a) == ("terminal_observation" in b)
+            if "terminal_observation" in a:
+                np.testing.assert_array_equal(a["terminal_observation"], b["terminal_observation"])
+                ended += 1
+                truncated += a["TimeLimit.truncated"]
+    assert ended > 0 and truncated > 0  # episodes ended both ways
+    # reset() without new seeds continues every env's stream, as DummyVecEnv's envs do
+    np.testing.assert_array_equal(ours.reset(), theirs.reset())
+
+
+def test_recurrent_a2c_trains_bit_for_bit_the_same_on_the_vec_env_and_on_dummy_vec_env():
+    torch.set_num_threads(1)
+
+    def train(env):
+        model = saac.RecurrentA2C(
+            "SA3C", env, n_steps=5, seed=0, learning_rate=1e-3,
+            policy_kwargs={"features_extractor_class": saac.MinAtarTrunk, "lstm_hidden_size": 32, "head_dim": 32},
+        )  # fmt: skip
+        model.learn(8 * 5 * 30)
+        return model
+
+    a = train(MinAtarVecEnv("Breakout", 8))
+    b = train(make_vec_env("saac/MinAtar-Breakout-v0", n_envs=8))
+    for (name, p), q in zip(a.policy.state_dict().items(), b.policy.state_dict().values()):
+        assert torch.equal(p, q), name
+    assert [e["r"] for e in a.ep_info_buffer] == [e["r"] for e in b.ep_info_buffer] and len(a.ep_info_buffer) > 0
+
+
+def test_vec_env_attributes_methods_images_and_wrapper_answers():
+    venv = MinAtarVecEnv("saac/MinAtar-Seaquest-v0", 3, seed=0, render_mode="rgb_array")
+    obs = venv.reset()
+    assert venv.get_attr("game") == ["Seaquest"] * 3 and venv.get_attr("render_mode", indices=[1]) == ["rgb_array"]
+    assert venv.get_attr("actions", 0) == [[0, 1, 2, 3, 4, 5]]
+    images = venv.get_images()
+    assert len(images) == 3 and images[0].shape == (160, 160, 3)
+    np.testing.assert_array_equal(images[2][8::16, 8::16].any(axis=2), obs[2].any(axis=0))
+    assert venv.env_method("render", indices=0)[0].shape == (160, 160, 3)
+    assert venv.env_is_wrapped(Monitor) == [True] * 3
+    with pytest.raises(AttributeError, match="settable"):
+        venv.set_attr("game", "Breakout")
+    assert MinAtarVecEnv("Breakout", 2).get_images() == [None, None]
+
+
+def test_vec_env_reset_seeds_match_single_envs_and_seed_none_draws_fresh_entropy():
+    venv = MinAtarVecEnv("Asterix", 2)
+    venv.seed(10)
+    obs = venv.reset()
+    single = MinAtarEnv("Asterix")
+    for i in range(2):
+        np.testing.assert_array_equal(obs[i], single.reset(seed=10 + i)[0])
+    assert _core.MinAtarCore("Asterix", 0.1, True, minatar_seed(10)).channels == 4
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"game": "Pong"}, "game must be one of .*Asterix.*Breakout.*Freeway.*Seaquest.*SpaceInvaders"),
+        ({"game": "Breakout", "n_envs": 0}, "n_envs"),
+        ({"game": "Breakout", "n_envs": 2.5}, "n_envs"),
+        ({"game": "Breakout", "max_episode_steps": 0}, "max_episode_steps"),
+        ({"game": "Breakout", "sticky_action_prob": -0.1}, "sticky_action_prob"),
+        ({"game": "Breakout", "render_mode": "human"}, "render_mode"),
+    ],
+)
+def test_bad_vec_env_settings_raise_naming_the_parameter(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        MinAtarVecEnv(**kwargs)
+
+
+def test_bad_actions_raise_naming_the_argument_and_step_nothing():
+    venv = MinAtarVecEnv("Breakout", 2, seed=0)
+    obs = venv.reset()
+    with pytest.raises(ValueError, match=r"actions.*0\.\.3"):
+        venv.step(np.array([0, 3]))
+    with pytest.raises(ValueError, match=r"actions.*0\.\.3"):
+        venv.step(np.array([-1, 0]))
+    with pytest.raises(ValueError, match=r"actions.*shape"):
+        venv.step(np.array([0, 1, 2]))
+    with pytest.raises(ValueError, match="actions"):
+        venv.step(np.array([0.5, 1.0]))
+    np.testing.assert_array_equal(venv._core.observe(), obs)  # nothing stepped
+    with pytest.raises(ValueError, match="game"):
+        _core.MinAtarCore("Pong", 0.1, True, 0)
+    with pytest.raises(ValueError, match="action"):
+        _core.MinAtarCore("Breakout", 0.1, True, 0).act(6)
+    with pytest.raises(OverflowError):
+        _core.MinAtarCore("Breakout", 0.1, True, -1)
