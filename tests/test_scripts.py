@@ -16,7 +16,8 @@ SCRIPTS = [
     (["benchmarks/ddpg_overhead.py", "--net-arch", "16,16", "--batch-size", "8", "--warmup", "60", "--train-steps", "50",
       "--rounds", "1"], "PN-DDPG / DDPG"),
     (["benchmarks/atari_throughput.py", "--n-envs", "2", "--n-workers", "1", "--n-steps", "2", "--updates", "1"], "of floor"),
-    (["benchmarks/minatar_throughput.py", "--n-envs", "2", "--n-steps", "2", "--updates", "1", "--rounds", "1"], "env share"),
+    (["benchmarks/minatar_throughput.py", "--games", "Breakout,Seaquest", "--wide-envs", "4", "--narrow-envs", "2",
+      "--n-steps", "2", "--env-steps", "20", "--updates", "1", "--rounds", "1"], "env share"),
     (["-m", "saac.demo", "--frames", "640", "--runs", "1", "--n-envs", "4", "--val-every", "4", "--test-seeds", "2",
       "--test-episodes", "1", "--schemes", "map,vote5", "--variance-steps", "10", "--results", "{tmp}"], "Best"),
 ]  # fmt: skip

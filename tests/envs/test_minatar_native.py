@@ -140,6 +140,8 @@ def infos_without_time(infos: list[dict]) -> list[dict]:
         if "episode" in info:
             info["episode"] = {k: v for k, v in info["episode"].items() if k != "t"}
         info.pop("terminal_observation", None)
+        if info == {"TimeLimit.truncated": False} and "episode" not in info:
+            info = {}  # an env that goes on: DummyVecEnv's info says TimeLimit.truncated False, ours is empty
         out.append(info)
     return out
 

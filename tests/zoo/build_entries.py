@@ -42,6 +42,7 @@ def main(log_folder: str) -> None:
                 "built", algo, env_id, type(model).__name__, type(model.policy).__name__, type(trunk).__name__, shape, flush=True
             )
             assert model.env is not None
+            print("env", algo, env_id, type(model.env.unwrapped).__name__, flush=True)
             model.env.close()
 
 

@@ -109,6 +109,10 @@ def test_every_shipped_entry_builds_its_model_through_rl_zoo3(tmp_path):
     assert built[("a2c", "saac/Pong-v0")] == ["A2C", "StochasticActPolicy", "PaperConvTrunk", "3,80,80"]
     algos = {a for a, _ in built}
     assert algos == {*SAAC_ALGOS, "a2c", *(["saac_acer"] if hasattr(saac, "ACER") else [])}
+    vec_envs = {(a, e): v for a, e, v in (line.split()[1:] for line in out.stdout.splitlines() if line.startswith("env "))}
+    for (algo, env_id), vec_env in vec_envs.items():  # the MinAtar ids train on the native vector, the others on DummyVecEnv
+        assert vec_env == ("MinAtarVecEnv" if "MinAtar" in env_id else "DummyVecEnv"), (algo, env_id)
+    assert sum("MinAtar" in e for _, e in vec_envs) == 4  # one shared entry in each of the four files that have them
 
 
 def test_recurrent_a2c_trains_and_enjoy_plays_it_with_its_state(cue_logs):

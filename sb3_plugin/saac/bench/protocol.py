@@ -35,7 +35,7 @@ class RunOptions:
     gpus_per_run: float = 0.0
     """Ray GPUs per run (the run then trains on cuda)."""
     vec_env: str = "dummy"
-    """training VecEnv: 'dummy' (in-process), 'subproc' (SB3) or 'grouped' (saac.GroupedSubprocVecEnv)."""
+    """training VecEnv: 'dummy' (in-process), 'subproc' (SB3) or 'grouped' (saac.GroupedSubprocVecEnv); MinAtar ids always train on saac.MinAtarVecEnv (one native call per step) unless env_kwargs set backend 'minatar'."""
     workers: int = 2
     """worker processes of the 'grouped' VecEnv."""
     progress: bool = True

@@ -32,6 +32,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 from saac.bench.config import ProtocolConfig, policy_kwargs_of
 from saac.bench.models import model_spec
 from saac.eval.episodes import play, probe
+from saac.envs.minatar_vec import MinAtarVecEnv, is_minatar_id
 from saac.eval.seeds import SeedPlan
 
 METRICS_FIELDS = ("update", "frames", "val_mean", "val_std", "wall_s")
@@ -189,6 +190,10 @@ class ProtocolRun:
         return policy_kwargs_of(self.cfg, self.spec, self.env_id)
 
     def make_train_env(self) -> VecEnv:
+        if is_minatar_id(self.env_id) and self.cfg.env_kwargs.get("backend", "native") == "native":
+            # the MinAtar games step in one native call (its infos carry Monitor's episode stats already)
+            kwargs = {k: v for k, v in self.cfg.env_kwargs.items() if k != "backend"}
+            return MinAtarVecEnv(self.env_id, self.cfg.n_envs, **kwargs)
         # a partial of the module-level make_env: the workers get the id and kwargs, not this Run
         fns: list[Callable[[], gym.Env]] = [
             functools.partial(make_env, self.env_id, self.cfg.env_kwargs) for _ in range(self.cfg.n_envs)

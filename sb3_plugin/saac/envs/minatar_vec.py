@@ -49,7 +49,9 @@ class MinAtarVecEnv(VecEnv):
     as float32 and dones as bool; an env whose episode ended is reset at once, its info holding
     ``terminal_observation``, ``TimeLimit.truncated`` and ``episode`` (``r``, ``l``, ``t``, as
     SB3's ``Monitor``), so ``ep_info_buffer``, the logger and ``saac.bench``'s curves work
-    unchanged. Every info has ``TimeLimit.truncated``, as ``DummyVecEnv``'s.
+    unchanged. The infos of envs that go on are empty (``DummyVecEnv`` also puts
+    ``TimeLimit.truncated: False`` there; SB3 reads the key only when an episode ends, with
+    ``.get(..., False)``), which keeps a 64-env step free of 64 small dicts.
 
     Seeding as SB3's vec envs: ``seed(s)`` gives env ``i`` the seed ``s + i`` at the next
     ``reset()``, which starts it afresh exactly as ``MinAtarEnv.reset(seed=s + i)``; later
@@ -126,6 +128,9 @@ class MinAtarVecEnv(VecEnv):
         return self._last_obs.copy()
 
     def step_async(self, actions: np.ndarray) -> None:
+        if isinstance(actions, np.ndarray) and actions.dtype == np.int64 and actions.shape == (self.num_envs,):
+            self._actions = actions  # SB3's own actions: read (and range-checked) by the core in step_wait
+            return
         a = np.asarray(actions)
         if a.shape not in ((self.num_envs,), (self.num_envs, 1)):
             raise ValueError(f"invalid actions: shape {a.shape}; allowed: ({self.num_envs},), one action per env")
@@ -136,12 +141,15 @@ class MinAtarVecEnv(VecEnv):
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, terminated, truncated, ended, final_obs, returns, lengths = self._core.step(self._actions)
         self._last_obs = obs
-        infos: list[dict[str, Any]] = [{"TimeLimit.truncated": t} for t in truncated.tolist()]
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if len(ended):
             t = round(time.time() - self._t_start, 6)
             for j, i in enumerate(ended.tolist()):
-                infos[i]["terminal_observation"] = final_obs[j]
-                infos[i]["episode"] = {"r": float(returns[j]), "l": int(lengths[j]), "t": t}
+                infos[i] = {
+                    "TimeLimit.truncated": bool(truncated[i]),
+                    "terminal_observation": final_obs[j],
+                    "episode": {"r": float(returns[j]), "l": int(lengths[j]), "t": t},
+                }
         return obs, rewards, terminated | truncated, infos
 
     def close(self) -> None:
@@ -177,6 +185,39 @@ class MinAtarVecEnv(VecEnv):
         return [wrapped for _ in self._indices(indices)]
 
 
+def native_minatar(venv: VecEnv) -> VecEnv:
+    """``venv``'s MinAtar envs (say rl-zoo3's ``DummyVecEnv`` of a ``saac/MinAtar-<Game>-v0`` id)
+    as one :class:`MinAtarVecEnv` with the same game, settings, step limit, render mode and the
+    seeds ``venv`` holds for its next reset; ``venv`` is closed. A vec env of anything else comes
+    back unchanged. rl-zoo3's ``vec_env_wrapper`` hyperparameter takes it (saac's shipped files
+    set it for the MinAtar ids)."""
+    if isinstance(venv, MinAtarVecEnv):
+        return venv
+    try:
+        units = venv.get_attr("unwrapped")
+    except AttributeError:
+        return venv
+    if not units or not all(isinstance(u, MinAtarEnv) and u.backend == "native" for u in units):
+        return venv
+    first: MinAtarEnv = units[0]
+    if any(
+        (u.game, u.sticky_action_prob, u.difficulty_ramping) != (first.game, first.sticky_action_prob, first.difficulty_ramping)
+        for u in units
+    ):
+        return venv
+    try:
+        limit = venv.get_attr("_max_episode_steps")[0]
+    except AttributeError:
+        limit = None
+    native = MinAtarVecEnv(
+        first.game, venv.num_envs, max_episode_steps=limit, sticky_action_prob=first.sticky_action_prob,
+        difficulty_ramping=first.difficulty_ramping, render_mode=first.render_mode,
+    )  # fmt: skip
+    native._seeds = list(venv._seeds)
+    venv.close()
+    return native
+
+
 def game_of(game_or_id: str) -> str:
     """``"Breakout"`` from ``"Breakout"``, ``"saac/MinAtar-Breakout-v0"`` or ``"saac:saac/MinAtar-Breakout-v0"``."""
     if not isinstance(game_or_id, str):
@@ -193,4 +234,4 @@ def is_minatar_id(env_id: str) -> bool:
     return name.startswith("saac/MinAtar-") and name.endswith("-v0") and game_of(name) in GAMES
 
 
-__all__ = ["MinAtarVecEnv", "game_of", "is_minatar_id"]
+__all__ = ["MinAtarVecEnv", "game_of", "is_minatar_id", "native_minatar"]

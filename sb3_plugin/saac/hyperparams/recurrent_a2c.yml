@@ -41,6 +41,8 @@ saac/CarRacing-v0:
 # eval()s a string policy_kwargs with only torch, nn and numpy in scope), LSTM and heads 128.
 saac/MinAtar-Breakout-v0: &minatar
   n_envs: 16
+  # the envs step in saac's native vector (one call per step), seeded as rl-zoo3 seeded its DummyVecEnv
+  vec_env_wrapper: saac.envs.minatar_vec.native_minatar
   n_timesteps: !!float 5e6
   policy: SA3C
   n_steps: 5

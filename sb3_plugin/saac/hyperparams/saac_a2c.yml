@@ -54,6 +54,8 @@ saac/BipedalWalker-v0:
 # policy_kwargs with only torch, nn and numpy in scope (a mapping cannot name a class).
 saac/MinAtar-Breakout-v0: &minatar
   n_envs: 16
+  # the envs step in saac's native vector (one call per step), seeded as rl-zoo3 seeded its DummyVecEnv
+  vec_env_wrapper: saac.envs.minatar_vec.native_minatar
   n_timesteps: !!float 5e6
   policy: StochasticActPolicy
   gamma: 0.99

@@ -38,6 +38,8 @@ saac/CarRacing-v0:
 # with only torch, nn and numpy in scope).
 saac/MinAtar-Breakout-v0: &minatar
   n_envs: 16
+  # the envs step in saac's native vector (one call per step), seeded as rl-zoo3 seeded its DummyVecEnv
+  vec_env_wrapper: saac.envs.minatar_vec.native_minatar
   n_timesteps: !!float 5e6
   policy: SACER
   policy_kwargs: "dict(features_extractor_class=__import__('saac').MinAtarTrunk, latent_dim=128)"

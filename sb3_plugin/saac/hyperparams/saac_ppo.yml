@@ -68,6 +68,8 @@ saac/BipedalWalker-v0:
 # MinAtar's reference network as the trunk (a string: see saac_a2c.yml).
 saac/MinAtar-Breakout-v0: &minatar
   n_envs: 16
+  # the envs step in saac's native vector (one call per step), seeded as rl-zoo3 seeded its DummyVecEnv
+  vec_env_wrapper: saac.envs.minatar_vec.native_minatar
   n_timesteps: !!float 5e6
   policy: StochasticActPolicy
   n_steps: 128
