@@ -144,11 +144,12 @@ class MinAtarVecEnv(VecEnv):
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if len(ended):
             t = round(time.time() - self._t_start, 6)
-            for j, i in enumerate(ended.tolist()):
+            cut = truncated[ended].tolist()
+            for j, (i, r, length) in enumerate(zip(ended.tolist(), returns.tolist(), lengths.tolist())):
                 infos[i] = {
-                    "TimeLimit.truncated": bool(truncated[i]),
+                    "TimeLimit.truncated": cut[j],
                     "terminal_observation": final_obs[j],
-                    "episode": {"r": float(returns[j]), "l": int(lengths[j]), "t": t},
+                    "episode": {"r": r, "l": length, "t": t},
                 }
         return obs, rewards, terminated | truncated, infos
 

@@ -45,6 +45,19 @@ impl Grid<'_> {
         self.out[channel * CELLS + row as usize * 10 + col as usize] = 1.0;
     }
 
+    /// A channel given as ten rows of bits (bit `c` is column `c`): only the set cells are written.
+    pub(crate) fn bits(&mut self, channel: usize, rows: &[u16; 10]) {
+        let out = &mut self.out[channel * CELLS..(channel + 1) * CELLS];
+        for (r, &row) in rows.iter().enumerate() {
+            let mut b = row;
+            while b != 0 {
+                let c = b.trailing_zeros() as usize;
+                out[r * 10 + c] = 1.0;
+                b &= b - 1;
+            }
+        }
+    }
+
     pub(crate) fn plane(&mut self, channel: usize, p: &Plane) {
         let out = &mut self.out[channel * CELLS..(channel + 1) * CELLS];
         for (r, row) in p.iter().enumerate() {
