@@ -38,6 +38,7 @@ bench: setup
 	python benchmarks/env_throughput.py
 	python benchmarks/overhead.py
 	python benchmarks/ddpg_overhead.py
+	python benchmarks/dqn_overhead.py
 	python benchmarks/atari_throughput.py
 	python benchmarks/minatar_throughput.py
 	python benchmarks/acer_throughput.py

@@ -51,6 +51,8 @@ nav:
       - A3C family: algorithms/a3c.md
       - Feed-forward A2C / PPO: algorithms/feedforward.md
       - DDPG family: algorithms/ddpg.md
+      - ACER family: algorithms/acer.md
+      - DQN family: algorithms/dqn.md
   - Stochastic weights and activations: stochastic-weights.md
   - Live TensorBoard: live-tensorboard.md
   - The protocol tool: protocol.md
@@ -60,5 +62,6 @@ nav:
       - results.md
       - DDPG on BipedalWalker: results/ddpg_bipedal/README.md
       - A3C family on MinAtar: results/minatar/README.md
+      - MinAtar, 16 or 64 envs: results/minatar_batch/README.md
       - ACER family on CarRacing: results/acer_carracing/README.md
   - API reference: api.md

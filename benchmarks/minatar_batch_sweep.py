@@ -51,6 +51,8 @@ class Args:
     """runs trained at once (one torch thread each)."""
     out: str = "results/minatar_batch"
     """folder of the curves and the table."""
+    report_only: bool = False
+    """only tabulate the curves already in --out (configs without curves are listed as not run)."""
 
 
 class Curve(BaseCallback):
@@ -113,22 +115,27 @@ def main() -> None:
     jobs = [
         (args.game, c, s, args.frames if i == 0 else args.wide_frames, str(out)) for i, c in enumerate(configs) for s in seeds
     ]
-    t0 = time.time()
-    with mp.get_context("spawn").Pool(args.processes) as pool:
-        paths = pool.map(train, jobs, chunksize=1)
-    curves = {(j[1], j[2]): read(p) for j, p in zip(jobs, paths)}
+    if args.report_only:
+        paths = [out / f"{j[1].replace(':', '_')}_seed{j[2]}.csv" for j in jobs]
+    else:
+        with mp.get_context("spawn").Pool(args.processes) as pool:
+            paths = pool.map(train, jobs, chunksize=1)
+    curves = {(j[1], j[2]): read(p) for j, p in zip(jobs, paths) if p.exists()}
     ref_wall = float(np.median([curves[(configs[0], s)][-1, 1] for s in seeds]))
     lines = [
         f"A3C-LSTM on saac/MinAtar-{args.game}-v0, the minatar preset's network, seeds {args.seeds}; score: mean "
         f"return of the last 100 training episodes; equal wall time: {ref_wall:.0f} s, the reference's median "
-        f"(runs {args.processes} at a time, one torch thread each; total {time.time() - t0:.0f} s)",
+        f"(runs {args.processes} at a time, one torch thread each)",
         "",
         f"| n_envs | lr | t_max | score at {args.frames:,} frames | score at {ref_wall:.0f} s | frames at {ref_wall:.0f} s | frames/s |",
         "|---|---|---|---|---|---|---|",
     ]
     for c in configs:
         n, lr, t = c.split(":")
-        cs = [curves[(c, s)] for s in seeds]
+        cs = [curves[(c, s)] for s in seeds if (c, s) in curves]
+        if not cs:
+            lines.append(f"| {n} | {lr} | {t} | not run | not run | | |")
+            continue
         eq_f = [at(x, 0, args.frames) for x in cs]
         eq_w = [at(x, 1, ref_wall) for x in cs]
         fr_w = [x[x[:, 1] <= ref_wall][-1, 0] if (x[:, 1] <= ref_wall).any() else 0 for x in cs]

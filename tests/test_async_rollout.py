@@ -109,13 +109,30 @@ class _StopAt(BaseCallback):
         return self.n_calls < self.stop_at
 
 
-def test_a_callback_stopping_an_async_rollout_leaves_the_envs_and_the_last_observation_in_step(one_torch_thread):
-    model = saac.RecurrentA2C("SA3C", grouped_cue_env(), seed=0, n_steps=6, policy_kwargs=SMALL, async_rollout=True)
+def stopped_then_continued(async_rollout: bool, stop_at: int) -> tuple[int, np.ndarray, dict[str, np.ndarray]]:
+    """A learn stopped by a callback at step ``stop_at``, then one more rollout: the steps done,
+    the observation the stop left, and the continued rollout's buffer."""
+    model = saac.RecurrentA2C("SA3C", grouped_cue_env(), seed=0, n_steps=6, policy_kwargs=SMALL, async_rollout=async_rollout)
     try:
-        model.learn(1000, callback=_StopAt(3))
-        assert model.num_timesteps == 3 * model.n_envs
-        # the step in flight when the callback stopped has landed: another learn goes on from it
+        model.learn(1000, callback=_StopAt(stop_at))
+        stopped, last_obs = model.num_timesteps, np.copy(model._last_obs)
         model.learn(model.n_envs * model.n_steps, reset_num_timesteps=False)
         assert model.rollout_buffer.pos == model.n_steps
+        buf = model.rollout_buffer
+        return stopped, last_obs, {k: np.copy(getattr(buf, k)) for k in ("obs", "actions", "rewards", "episode_starts", "noise")}
     finally:
         model.env.close()
+
+
+@pytest.mark.parametrize(("stop_at", "in_flight"), [(3, True), (6, False)], ids=["mid-rollout", "last-step"])
+def test_a_callback_stopping_an_async_rollout_leaves_the_envs_and_the_last_observation_in_step(
+    one_torch_thread, stop_at, in_flight
+):
+    """Stopped at step 3 of 6, the envs' step 4 is in flight: it lands and counts, and the run goes
+    on as a synchronous run stopped at step 4; at a rollout's last step nothing is in flight."""
+    stopped, last_obs, buffer = stopped_then_continued(True, stop_at)
+    sync_stopped, sync_obs, sync_buffer = stopped_then_continued(False, stop_at + in_flight)
+    assert stopped == sync_stopped == (stop_at + in_flight) * 8
+    np.testing.assert_array_equal(last_obs, sync_obs)
+    for k, v in sync_buffer.items():  # the continued rollout, step for step
+        np.testing.assert_array_equal(buffer[k], v, err_msg=k)

@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 import saac
@@ -33,17 +34,62 @@ def cartpole(n_envs: int = 16):  # 16 envs x 5 steps: the first rollout fills th
     return make_vec_env("CartPole-v1", n_envs=n_envs, seed=0)
 
 
+class BeforeEachProbe(BaseCallback):
+    """Ahead of the probe in the callback list: at every rollout's end keeps the weights and torch's
+    generator as the probe finds them, so that a probe can be recomputed afterwards."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.moments: list[tuple[dict[str, torch.Tensor], torch.Tensor]] = []
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        self.moments.append(({k: v.clone() for k, v in self.model.policy.state_dict().items()}, torch.get_rng_state()))
+
+
+def recomputed(model, probe: ActivationProbe, moment) -> tuple[np.ndarray, float]:
+    """At a probe's moment: ``saac.eval.value_variance`` on the probe batch, and the fraction of
+    states whose 5 sampled greedy actions are not all one action, counted state by state."""
+    weights, rng = moment
+    model.policy.load_state_dict(weights)
+    batch = probe.batch
+    state = {} if batch.state is None else {"state": batch.state, "episode_start": batch.episode_start}
+    torch.set_rng_state(rng)
+    variance = saac.value_variance(model, batch.obs, 5, **state)
+    torch.set_rng_state(rng)
+    with torch.no_grad():
+        latents = model.policy.sample_latents(model.policy.obs_to_tensor(batch.obs)[0], 5, **state)
+        greedy = torch.stack([model.policy.action_net(z) for z in latents]).argmax(-1).numpy()  # (5, B)
+    disagree = sum(len(set(greedy[:, i].tolist())) > 1 for i in range(greedy.shape[1])) / greedy.shape[1]
+    return variance, disagree
+
+
 def test_sa3c_on_cue_recall_logs_value_variance_and_disagreement(tmp_path):
     env = make_vec_env("saac/CueRecall-v0", n_envs=16, seed=0)
-    model = saac.RecurrentA2C("SA3C", env, n_steps=5, seed=0, tensorboard_log=str(tmp_path), probe_every=2,
+    model = saac.RecurrentA2C("SA3C", env, n_steps=5, seed=0, tensorboard_log=str(tmp_path),
                               policy_kwargs=dict(SMALL_RECURRENT, neg_log_var=0.0))  # fmt: skip
-    model.learn(16 * 5 * 10)  # 10 iterations: probes after 1, 3, 5, 7, 9
+    before, probe = BeforeEachProbe(), ActivationProbe(probe_every=2)
+    model.learn(16 * 5 * 10, callback=[before, probe])  # 10 iterations: probes after 1, 3, 5, 7, 9
     scalars = saac_scalars(tmp_path)
-    assert set(scalars) == VALUE
-    assert all(len(v) == 5 for v in scalars.values())
-    assert all(v > 0 for v in scalars["saac/value_variance"])  # sigma 1: the 5 sampled values differ
-    assert all(0.0 <= v <= 1.0 for v in scalars["saac/policy_disagreement"])
-    assert all(m >= v for m, v in zip(scalars["saac/value_variance_max"], scalars["saac/value_variance"]))
+    assert set(scalars) == VALUE and all(len(v) == 5 for v in scalars.values())
+    # each logged scalar is what value_variance and a count of the votes give at that moment
+    for k, moment in enumerate(before.moments[::2]):
+        variance, disagree = recomputed(model, probe, moment)
+        assert scalars["saac/value_variance"][k] == pytest.approx(float(variance.mean()), rel=1e-5)
+        assert scalars["saac/value_variance_max"][k] == pytest.approx(float(variance.max()), rel=1e-5)
+        assert scalars["saac/policy_disagreement"][k] == pytest.approx(disagree, abs=1e-7)
+    assert min(scalars["saac/value_variance"]) > 1e-4  # sigma 1: the 5 sampled values differ
+    assert 0.0 < max(scalars["saac/policy_disagreement"]) < 1.0  # some states split the vote, not all
+
+
+def test_a3c_lstm_logs_a_value_variance_of_exactly_zero(tmp_path):
+    model = saac.RecurrentA2C("A3C-LSTM", cartpole(), n_steps=5, seed=0, tensorboard_log=str(tmp_path), probe_every=1,
+                              policy_kwargs=SMALL_RECURRENT)  # fmt: skip
+    model.learn(16 * 5 * 3)
+    scalars = saac_scalars(tmp_path)
+    assert scalars["saac/value_variance"] == [0.0] * 3 and scalars["saac/policy_disagreement"] == [0.0] * 3
 
 
 def test_feed_forward_sa_a2c_logs_the_same_scalars(tmp_path):
@@ -57,14 +103,21 @@ def test_feed_forward_sa_a2c_logs_the_same_scalars(tmp_path):
 
 @pytest.mark.parametrize("variant", ["SACER", "NN-ACER"])
 def test_the_acer_family_logs_value_variance_and_its_noise(tmp_path, variant):
-    model = saac.ACER(variant, cartpole(), n_steps=5, seed=0, replay_start=80, tensorboard_log=str(tmp_path), probe_every=1,
+    model = saac.ACER(variant, cartpole(), n_steps=5, seed=0, replay_start=80, tensorboard_log=str(tmp_path),
                       policy_kwargs=dict(SMALL_FF, neg_log_var=0.0) if variant == "SACER" else SMALL_FF)  # fmt: skip
-    model.learn(16 * 5 * 4)
+    before, probe = BeforeEachProbe(), ActivationProbe(probe_every=1)
+    model.learn(16 * 5 * 4, callback=[before, probe])
     scalars = saac_scalars(tmp_path)
     assert set(scalars) == (VALUE if variant == "SACER" else VALUE | {"saac/noisy_sigma_abs_mean"})
     assert len(scalars["saac/value_variance"]) == 4
+    for k, moment in enumerate(before.moments):
+        variance, disagree = recomputed(model, probe, moment)
+        assert scalars["saac/value_variance"][k] == pytest.approx(float(variance.mean()), rel=1e-5, abs=1e-12)
+        assert scalars["saac/policy_disagreement"][k] == pytest.approx(disagree, abs=1e-7)
     if variant == "SACER":
-        assert scalars["saac/value_variance"][-1] > 0  # V = sum pi Q differs over sampled activations
+        assert min(scalars["saac/value_variance"]) > 0  # V = sum pi Q differs over sampled activations
+    else:  # NoisyNet's weight noise is fixed between updates: the sampled activations are the same
+        assert scalars["saac/value_variance"] == [0.0] * 4
 
 
 @pytest.mark.parametrize("family", ["recurrent", "feed-forward"])
@@ -106,8 +159,21 @@ def test_sddpg_logs_q_variance_and_action_spread(tmp_path):
                       policy_kwargs=dict(net_arch=[32, 32], neg_log_var=0.0))  # fmt: skip
     model.learn(120)
     scalars = saac_scalars(tmp_path)
-    assert set(scalars) == {"saac/q_variance", "saac/action_std"}
+    assert set(scalars) == {"saac/q_variance", "saac/action_std", "saac/behaviour_action_std"}
     assert scalars["saac/action_std"][-1] > 0 and scalars["saac/q_variance"][-1] > 0
+    assert scalars["saac/behaviour_action_std"][-1] > 0  # no action noise: the sampled activations alone
+
+
+@pytest.mark.parametrize("dt,stationary", [(1e-2, 0.365), (1.0, 0.380)])
+def test_ddpgs_behaviour_action_std_is_its_ou_noises_stationary_std(tmp_path, dt, stationary):
+    noise = OrnsteinUhlenbeckActionNoise(np.zeros(1), 0.2 * np.ones(1), theta=0.15, dt=dt)
+    model = saac.DDPG("DDPG", "Pendulum-v1", seed=0, learning_starts=1000, tensorboard_log=str(tmp_path), probe_every=20,
+                      action_noise=noise, policy_kwargs=dict(net_arch=[32, 32]))  # fmt: skip
+    model.learn(70)  # the probe batch fills at step 64, before any update
+    scalars = saac_scalars(tmp_path)
+    # the untrained MAP action near 0 plus the noise's stationary marginal (5 draws x 64 states), hardly clipped
+    assert scalars["saac/behaviour_action_std"][0] == pytest.approx(stationary, rel=0.12)
+    assert set(scalars["saac/action_std"]) == {0.0}  # the activations alone do not vary
 
 
 def test_no_probe_without_tensorboard_or_when_opted_out(tmp_path):
@@ -129,9 +195,13 @@ def test_no_probe_without_tensorboard_or_when_opted_out(tmp_path):
         lambda **kw: saac.A2C("NoisyNetPolicy", cartpole(), seed=3, policy_kwargs=SMALL_FF, **kw),
         lambda **kw: saac.RecurrentA2C("HPA3C", cartpole(), n_steps=5, seed=3, policy_kwargs=SMALL_RECURRENT, **kw),
         lambda **kw: saac.DDPG("SDDPG", "Pendulum-v1", seed=3, learning_starts=20, policy_kwargs=dict(net_arch=[16, 16]), **kw),
+        lambda **kw: saac.DDPG("PN-DDPG", "Pendulum-v1", seed=3, learning_starts=20, policy_kwargs=dict(net_arch=[16, 16]), **kw),
+        lambda **kw: saac.DDPG(
+            "DDPG", "Pendulum-v1", seed=3, learning_starts=20, defaults="lillicrap", policy_kwargs=dict(net_arch=[16, 16]), **kw
+        ),
         lambda **kw: saac.ACER("SACER", cartpole(), n_steps=5, seed=3, replay_start=80, policy_kwargs=SMALL_FF, **kw),
     ],
-    ids=["SA-A2C", "NoisyNet-A2C", "HPA3C", "SDDPG", "SACER"],
+    ids=["SA-A2C", "NoisyNet-A2C", "HPA3C", "SDDPG", "PN-DDPG", "DDPG-OU", "SACER"],
 )
 def test_training_with_the_probe_gives_the_same_parameters(tmp_path, make):
     params = []

@@ -3,8 +3,8 @@
 The paper's Atari / CarRacing / BipedalWalker environments (section 5.1) and MinAtar on a native
 core, registered with Gymnasium on import; the stochastic activation policies and the algorithms
 that train them: ``A2C`` / ``PPO`` with noise replay, ``RecurrentA2C`` (the A3C-LSTM family),
-``DDPG`` / ``TD3`` (SDDPG, PN-DDPG, SA-TD3); ``saac.eval`` for inference and ``saac.bench`` for
-the paper's protocol.
+``DDPG`` / ``TD3`` (SDDPG, PN-DDPG, SA-TD3), ``ACER`` (SACER, NN-ACER), ``DQN`` / ``QRDQN``
+(SA-DQN, NN-DQN); ``saac.eval`` for inference and ``saac.bench`` for the paper's protocol.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import importlib.metadata
 import torch  # noqa: F401  (libtorch must be loaded before the extension links against it)
 
 from saac import _core
-from saac.algos import A2C, ACER, DDPG, PPO, TD3, NoiseRolloutBuffer, RecurrentA2C
+from saac.algos import A2C, ACER, DDPG, DQN, PPO, QRDQN, TD3, NoiseRolloutBuffer, RecurrentA2C
 from saac.callbacks import ActivationProbe
 from saac.envs import (
     CropResize,
@@ -36,14 +36,17 @@ from saac.policies import (
     A3CLSTMPolicy,
     ACERPolicy,
     DeterministicActorPolicy,
+    DeterministicQPolicy,
     DropoutA3CPolicy,
     FSA3CPolicy,
     FullyStochasticActPolicy,
     HPA3CPolicy,
+    MinAtarConvTrunk,
     MinAtarTrunk,
     NNA3CPolicy,
     NNACERPolicy,
     NoisyNetPolicy,
+    NoisyQPolicy,
     PaperConvTrunk,
     ParamNoisePolicy,
     RecurrentStochasticPolicy,
@@ -52,6 +55,7 @@ from saac.policies import (
     StochasticActor,
     StochasticActorPolicy,
     StochasticActPolicy,
+    StochasticQPolicy,
 )
 
 CAR_RACING_ACTIONS = _core.ActionTable.car_racing().values
@@ -68,6 +72,11 @@ __all__ = [
     "SACERPolicy",
     "DDPG",
     "TD3",
+    "DQN",
+    "QRDQN",
+    "DeterministicQPolicy",
+    "NoisyQPolicy",
+    "StochasticQPolicy",
     "DeterministicActorPolicy",
     "ParamNoisePolicy",
     "StochasticActor",
@@ -85,6 +94,7 @@ __all__ = [
     "FullyStochasticActPolicy",
     "NoiseRolloutBuffer",
     "NoisyNetPolicy",
+    "MinAtarConvTrunk",
     "MinAtarTrunk",
     "PaperConvTrunk",
     "StochasticActPolicy",

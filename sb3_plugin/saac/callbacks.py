@@ -6,10 +6,16 @@ and, every ``probe_every`` iterations (one rollout and the update after it), log
 - ``saac/value_variance`` (and ``_max``): the sample variance of ``V(s)`` over 5 activation
   samples, ``sigma_v^2 = 1/(N-1) sum_i (f_V(k, z)_i - mean f_V)^2``, averaged (maximised) over the
   probe states: Fig. 4-5's quantity, live. The DDPG family has no V head: ``saac/q_variance`` is
-  the variance of ``Q_1(s, pi(s))`` over 5 sampled actor activations instead;
+  the variance of ``Q_1(s, pi(s))`` over 5 sampled actor activations instead, and for the DQN
+  family (``saac.DQN``, ``saac.QRDQN``) the variance of ``max_a Q(s, a)`` over 5 draws of the
+  Q-network's noise (SA-DQN's activations, NN-DQN's weights; ``saac/q_variance_max`` too);
 - ``saac/policy_disagreement``: the fraction of probe states where the greedy actions of 5
   sampled policies are not all the same (Fig. 3's quantity); ``saac/action_std`` for Box actions
   (the std of the 5 sampled mean actions, averaged over states and action dimensions);
+- ``saac/behaviour_action_std`` (the DDPG family): how much the behaviour actions vary at a
+  state, over 5 independent draws of all the exploration (sampled activations, a perturbed
+  actor, the action noise from its stationary distribution; ``saac.eval.exploration``):
+  ``sqrt(mean variance)`` over states and action dimensions;
 - ``saac/hp_sigma_mean`` / ``_min`` / ``_max``: HPA3C's learned ``sigma_t(h) = exp(log var_t / 2)``
   on the probe states, over states and units (models with a ``HierarchicalPriorActivation``);
 - ``saac/noisy_sigma_abs_mean``: NoisyNet's mean ``|sigma|`` over the weights and biases of
@@ -37,11 +43,13 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.distributions import CategoricalDistribution
 from stable_baselines3.common.logger import TensorBoardOutputFormat
+from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import MaybeCallback
 from torch import nn
 
 from saac import validation
-from saac.eval.inference import SamplingPolicy, sampled_values
+from saac.eval.exploration import behaviour_action_std
+from saac.eval.inference import QSamplingPolicy, SamplingPolicy, sampled_values
 from saac.nn import HierarchicalPriorActivation, NoisyLinear
 
 PROBE_SAMPLES = 5
@@ -108,9 +116,12 @@ def noisy_sigma_abs_mean(policy: nn.Module) -> float | None:
     return float(torch.cat(sigmas).mean()) if sigmas else None
 
 
-def probe_scalars(policy: Any, batch: ProbeBatch, n: int = PROBE_SAMPLES) -> dict[str, float]:
+def probe_scalars(
+    policy: Any, batch: ProbeBatch, n: int = PROBE_SAMPLES, action_noise: ActionNoise | None = None
+) -> dict[str, float]:
     """The ``saac/`` scalars of ``policy`` on ``batch`` (see the module docstring); computed
-    without gradients, without touching training randomness."""
+    without gradients, without touching training randomness. ``action_noise``: the algorithm's
+    (the DDPG family's behaviour actions carry it)."""
     out: dict[str, float] = {}
     obs_t, _ = policy.obs_to_tensor(batch.obs)
     with torch.no_grad(), untouched_randomness(policy), _sa_inputs(policy) as inputs:
@@ -121,6 +132,15 @@ def probe_scalars(policy: Any, batch: ProbeBatch, n: int = PROBE_SAMPLES) -> dic
             q = policy.critic.q1_forward(obs_t.repeat(n, *([1] * (obs_t.dim() - 1))), actions.reshape(n * b, -1))
             out["saac/q_variance"] = float(q.reshape(n, b).var(0, unbiased=True).mean())
             out["saac/action_std"] = float(actions.std(0, unbiased=True).mean())
+            if hasattr(policy, "behaviour_samples"):
+                rng = np.random.default_rng(0)  # not numpy's global generator, which SB3's action noise draws from
+                out["saac/behaviour_action_std"] = behaviour_action_std(policy, obs_t, action_noise, n, rng)
+        elif isinstance(policy, QSamplingPolicy):  # the DQN family: V(s) = max_a Q(s, a) over draws of its noise
+            q = policy.sample_q_values(obs_t, n)  # (n, B, A)
+            var = q.max(-1).values.var(0, unbiased=True)
+            out["saac/q_variance"], out["saac/q_variance_max"] = float(var.mean()), float(var.max())
+            greedy = q.argmax(-1)
+            out["saac/policy_disagreement"] = float((greedy != greedy[0]).any(0).float().mean())
         elif isinstance(policy, SamplingPolicy):
             state: dict[str, Any] = {}
             if batch.state is not None:
@@ -202,7 +222,9 @@ class ActivationProbe(BaseCallback):
         if self.batch is None or self._iterations < self._next:
             return
         self._next = self._iterations + self.probe_every
-        self.last_scalars = probe_scalars(self.model.policy, self.batch, self.n_samples)
+        self.last_scalars = probe_scalars(
+            self.model.policy, self.batch, self.n_samples, getattr(self.model, "action_noise", None)
+        )
         writers = [f.writer for f in self.logger.output_formats if isinstance(f, TensorBoardOutputFormat)]
         for key, value in self.last_scalars.items():
             if writers:

@@ -77,6 +77,7 @@ def test_defaults_are_acers():
     model = saac.ACER("ACER", cartpole())
     assert (model.n_steps, model.gamma, model.replay_ratio, model.c, model.delta, model.alpha) == (20, 0.99, 4.0, 10.0, 1.0, 0.99)
     assert (model.q_coef, model.ent_coef, model.max_grad_norm, model.learning_rate) == (0.5, 0.01, 10.0, 7e-4)
+    assert (model.replay_noise, model.lr_decay_steps) == ("stored", None)  # exact importance weights, no decay
     opt = model.policy.optimizer
     assert isinstance(opt, RMSpropTFLike)  # TensorFlow's RMSprop, as ACER was tuned with
     assert (opt.defaults["alpha"], opt.defaults["eps"]) == (0.99, 1e-5)
@@ -87,8 +88,13 @@ def test_image_observations_go_through_the_paper_conv_trunk_and_train():
     model = saac.ACER("SACER", env, n_steps=5, replay_start=10, buffer_size=100, seed=0, policy_kwargs=dict(latent_dim=32))
     assert isinstance(model.policy.net.features_extractor, PaperConvTrunk)
     assert model.policy.net_arch == []
+    before = {k: v.clone() for k, v in model.policy.net.named_parameters()}
     model.learn(30)
     assert model.replay_buffer.obs.shape == (10, 6, 2, 3, 80, 80) and model.replay_buffer.obs.dtype == np.float32
+    # it trained: every layer moved, the conv trunk's first filters (which only the gradient reaches) included
+    moved = {k for k, v in model.policy.net.named_parameters() if not torch.equal(v, before[k])}
+    assert moved == set(before), sorted(set(before) - moved)
+    assert model._n_updates > 3  # 3 on-policy updates and, from 10 stored transitions on, replayed ones
 
 
 BAD = [
@@ -104,6 +110,8 @@ BAD = [
     (dict(q_coef=-0.5), "q_coef must be a finite number >= 0"),
     (dict(max_grad_norm=0.0), "max_grad_norm must be a finite number > 0"),
     (dict(trust_region="yes"), "trust_region must be True or False"),
+    (dict(replay_noise="old"), r"replay_noise must be one of \('stored', 'fresh'\), got 'old'"),
+    (dict(lr_decay_steps=0), "lr_decay_steps must be None or an int >= 1, got 0"),
     (dict(policy_kwargs=dict(variant="FOO")), r"variant must be one of \('ACER', 'SACER', 'NN-ACER'\)"),
     (dict(policy_kwargs=dict(inference="best")), r"inference must be one of \('map', 'sample', 'vote'\)"),
     (dict(policy_kwargs=dict(lstm="yes")), "lstm must be True or False"),
@@ -129,7 +137,7 @@ def test_bad_policies_and_spaces_raise():
 
 def test_replay_starts_at_replay_start_and_uses_the_whole_buffer():
     model = saac.ACER("ACER", cartpole(), n_steps=10, replay_start=60, buffer_size=100, seed=0, policy_kwargs=SMALL)
-    replays = []
+    replays, segments = [], []
 
     class Count(BaseCallback):
         def _on_step(self) -> bool:
@@ -138,10 +146,51 @@ def test_replay_starts_at_replay_start_and_uses_the_whole_buffer():
         def _on_rollout_start(self) -> None:
             replays.append(self.model.logger.name_to_value.get("train/n_replays"))
 
-    model.learn(200, callback=Count())
-    assert model.replay_buffer.n_segments == 5 and model.replay_buffer.n_transitions == 100
+        def _on_rollout_end(self) -> None:  # the segment this rollout wrote
+            segments.append(self.model.replay_buffer.latest().obs.clone())
+
+    model.learn(200, callback=Count())  # 10 segments of 2 envs x 10 steps into a ring of 5
+    buf = model.replay_buffer
+    assert buf.n_segments == 5 and buf.n_transitions == 100 and buf.pos == 0
     # replays only once 60 transitions (3 segments) are stored: after the 3rd rollout
     assert replays[1:3] == [0, 0] and sum(replays[3:]) > 0
+    # the ring: the last 5 segments, each in the slot of its turn (segment 5 + i overwrote segment i)
+    for i in range(5):
+        assert torch.equal(buf.segment(i).obs, segments[5 + i]) and not torch.equal(segments[i], segments[5 + i])
+    # a replayed segment is drawn uniformly from the complete ones (the one being written is left out)
+    buf.complete[2] = False
+    rng, counts = np.random.default_rng(0), np.zeros(5, int)
+    for _ in range(4000):
+        drawn = buf.sample(rng).obs
+        (slot,) = [i for i in range(5) if torch.equal(drawn, torch.as_tensor(buf.obs[i]))]
+        counts[slot] += 1
+    assert counts[2] == 0 and counts.sum() == 4000
+    # 1000 expected per slot, binomial sd 25: within 4 sd each
+    assert np.all(np.abs(counts[[0, 1, 3, 4]] - 1000) < 100), counts
+
+
+def test_linear_learning_rate_decay_counts_env_steps_and_carries_over_a_continued_learn():
+    """2 envs x 20 steps = 40 steps an iteration, decay over 200: the iteration starting after t
+    steps uses 7e-4 (1 - t / 200), i.e. 1, 0.8, 0.6, ... of it, also when learn() is resumed
+    (SB3's progress schedules restart with each learn call)."""
+    lrs: list[float] = []
+
+    class Record(BaseCallback):
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_start(self) -> None:
+            if self.model.num_timesteps:  # the learning rate the previous iteration trained with
+                lrs.append(self.model.policy.optimizer.param_groups[0]["lr"])
+
+    model = saac.ACER("ACER", cartpole(), seed=0, replay_ratio=0.0, lr_decay_steps=200, policy_kwargs=SMALL)
+    model.learn(80, callback=Record())
+    model.learn(120, callback=Record(), reset_num_timesteps=False)
+    lrs.append(model.policy.optimizer.param_groups[0]["lr"])
+    assert lrs == pytest.approx([7e-4, 0.8 * 7e-4, 0.6 * 7e-4, 0.4 * 7e-4, 0.2 * 7e-4], rel=1e-12)
+    assert model.logger.name_to_value["train/learning_rate"] == pytest.approx(0.2 * 7e-4)
+    model.learn(80, reset_num_timesteps=False)  # past the decay: 0, not negative
+    assert model.policy.optimizer.param_groups[0]["lr"] == 0.0
 
 
 def test_two_env_dummy_vec_env_callbacks_progress_bar_and_tensorboard(tmp_path):

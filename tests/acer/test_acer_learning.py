@@ -5,9 +5,10 @@ seeded evaluation episodes reaches its threshold, checked every 6,000 steps.
 Settings (ACER's defaults except the network's size): 4 envs, n_steps 20, replay ratio 4 from 1,000
 stored steps, buffer 50,000, c 10, delta 1, alpha 0.99, RMSprop lr 7e-4, q_coef 0.5, entropy 0.01,
 clip 10, gamma 0.99; an MLP [64, 64] and a shared layer of 64 (SACER's sigma the paper's 0.0498).
-Budget 120,000 steps each. Measured at seed 0 on one busy shared core: ACER reaches 475 at 42,000
-steps (about 40 s), SACER 492 at 18,000 (about 20 s), NN-ACER 447 at 24,000 (about 30 s); seeds 1
-and 2 pass too, all within 42,000 steps.
+Budget 120,000 steps each. Measured at seed 0 on one busy shared core (SACER replaying the stored
+noise, the entropy bonus inside the trust region): ACER reaches 490 at 42,000 steps (about 50 s),
+SACER 494 at 54,000 (about 65 s), NN-ACER 431 at 30,000 (about 45 s); seeds 1 and 2 pass too, all
+within 54,000 steps.
 """
 
 from __future__ import annotations

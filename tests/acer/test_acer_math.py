@@ -4,11 +4,14 @@ SACER's behaviour probabilities and replayed noise."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 
 import saac
+from saac.algos.acer import acer as acer_module
 from saac.algos.acer import (
     acer_loss,
     acer_policy_objective,
@@ -17,6 +20,7 @@ from saac.algos.acer import (
     truncated_importance_weights,
     trust_region_projection,
 )
+from saac.policies.acer import ACERState
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -148,6 +152,64 @@ def test_acer_loss_backpropagates_the_projected_step_through_the_softmax():
     torch.testing.assert_close(y.grad[:5][~active], x.grad[:5][~active])
 
 
+def test_the_entropy_bonus_is_projected_with_the_rest_of_the_policy_objective():
+    """One sample by hand, the earlier g = (-1, 0.1) (f = (0.25, 0.75), a = 0, Q_ret = 2) with an
+    average policy f_avg = (0.75, 0.25) far from f: k = -f_avg / f = (-3, -1/3), |k|^2 = 82/9.
+    grad_f H = -(log f + 1) = (0.386294, -0.712318); with ent_coef 0.1 the whole g is
+    (-0.961371, 0.028768), k.g = 2.874511 > delta = 1, so z* = g - (1.874511 / 9.111111) k
+    = (-0.344151, 0.097348). Projecting g alone and adding the entropy after it (the old order)
+    would give (-0.313811, 0.100719)."""
+    f0 = torch.tensor([0.25, 0.75])
+    logits = torch.zeros(2, 1, 2)
+    logits[0, 0] = f0.log()
+    average = torch.tensor([[[0.75, 0.25]]]).log()
+    q = torch.tensor([[[1.0, 3.0]], [[0.0, 0.0]]])
+    jacobian = torch.diag(f0) - torch.outer(f0, f0)
+
+    def grad(ent_coef: float, avg: torch.Tensor | None) -> torch.Tensor:
+        x = logits.clone().requires_grad_(True)
+        acer_loss(x, q, avg, torch.tensor([[0]]), col(2.0), col(1.0), torch.tensor([[[0.5, 0.5]]]),
+                  gamma=0.99, c=1.2, delta=1.0, q_coef=0.0, ent_coef=ent_coef).loss.backward()  # fmt: skip
+        return x.grad[0, 0]
+
+    whole = torch.tensor([-0.344151, 0.097348])
+    torch.testing.assert_close(grad(0.1, average), -(jacobian @ whole), atol=2e-6, rtol=1e-5)
+    after = torch.tensor([-0.313811, 0.100719])
+    assert (grad(0.1, average) + jacobian @ after).abs().max() > 5e-3
+    # without the trust region the entropy's gradient is added as it is: -J^T (g + 0.1 grad H)
+    torch.testing.assert_close(grad(0.1, None), -(jacobian @ torch.tensor([-0.961371, 0.028768])), atol=2e-6, rtol=1e-5)
+
+
+def test_the_entropy_terms_gradient_changes_with_the_trust_region_on_a_policy_away_from_its_average():
+    """A batch: d loss / d logits = -J^T z* / B with z* the projection of the objective's gradient
+    plus ent_coef grad_f H; the entropy's share of the gradient differs with the trust region on."""
+    torch.manual_seed(1)
+    logits, q, actions = torch.randn(6, 3, 4) * 3, torch.randn(6, 3, 4), torch.randint(0, 4, (5, 3))
+    rewards, dones, mu = torch.randn(5, 3), torch.zeros(5, 3), torch.full((5, 3, 4), 0.25)
+    average = torch.randn(5, 3, 4) * 3
+
+    def grad(ent_coef: float, avg: torch.Tensor | None) -> torch.Tensor:
+        x = logits.clone().requires_grad_(True)
+        acer_loss(x, q, avg, actions, rewards, dones, mu, 0.99, 10.0, 0.1, q_coef=0.0, ent_coef=ent_coef).loss.backward()
+        return x.grad[:5]
+
+    f = torch.softmax(logits[:5], -1).requires_grad_(True)
+    with torch.no_grad():
+        values = (f * q[:5]).sum(-1)
+        rho = (f / mu).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+        bootstrap = (torch.softmax(logits[5], -1) * q[5]).sum(-1)
+        q_ret = retrace_targets(rewards, dones, q[:5].gather(-1, actions.unsqueeze(-1)).squeeze(-1), values, rho, bootstrap, 0.99)
+    entropy = -(f * torch.log(f + 1e-6)).sum(-1)
+    (g,) = torch.autograd.grad((acer_policy_objective(f, actions, q[:5], mu, q_ret, 10.0) + 0.5 * entropy).sum(), f)
+    z = trust_region_projection(g, kl_gradient(torch.softmax(average, -1), f), 0.1)
+    fd = f.detach()
+    jacobian = torch.diag_embed(fd) - fd.unsqueeze(-1) * fd.unsqueeze(-2)
+    torch.testing.assert_close(grad(0.5, average), -(jacobian @ z.unsqueeze(-1)).squeeze(-1) / 15, atol=1e-6, rtol=1e-4)
+    share_projected = grad(0.5, average) - grad(0.0, average)
+    share_free = grad(0.5, None) - grad(0.0, None)
+    assert (share_projected - share_free).abs().max() > 1e-3
+
+
 def cartpole_model(variant: str, **kwargs):
     kwargs.setdefault("policy_kwargs", SMALL)
     return saac.ACER(variant, make_vec_env("CartPole-v1", n_envs=2, seed=0), seed=0, n_steps=20, **kwargs)
@@ -225,6 +287,7 @@ def test_sacer_stores_the_probabilities_of_the_noise_behind_each_action(lstm):
     assert seg.noise is not None and seg.noise.shape == (t_len, 2, p.noise_features)
     with torch.no_grad():
         replayed = model.evaluate(seg, on_policy=True)  # what the on-policy update computes
+        model.replay_noise = "fresh"
         fresh = model.evaluate(seg, on_policy=False)  # a replayed update's fresh activations
     torch.testing.assert_close(replayed.eps[:t_len], seg.noise)
     probs = torch.softmax(replayed.logits[:t_len], -1)
@@ -237,19 +300,114 @@ def test_sacer_stores_the_probabilities_of_the_noise_behind_each_action(lstm):
 
 
 @pytest.mark.parametrize("variant", ["SACER", "NN-ACER"])
-def test_on_policy_update_sees_rho_one_and_replays_do_not(variant):
-    """In real training (learning rate 7e-4), the on-policy update of each iteration acts on the
-    rollout's own noise and parameters, so its rho is 1; a replayed update's is not."""
-    model = cartpole_model(variant, replay_start=40, replay_ratio=4.0, policy_kwargs={**SMALL, "sigma": 1.0})
+def test_with_frozen_weights_the_on_policy_rho_is_one_and_a_replay_with_fresh_noise_is_not(variant):
+    """At learning rate 0 the weights cannot drift, so only the noise can move rho: the on-policy
+    update replays the rollout's noise (rho = 1); a replayed update draws its own (SACER with
+    replay_noise="fresh": new activations; NN-ACER: a new weight-noise sample), and the mean rho
+    it logs is not 1."""
+    kwargs = dict(learning_rate=0.0, replay_start=40, replay_ratio=4.0, policy_kwargs={**SMALL, "sigma": 1.0} if variant == "SACER"
+                  else SMALL)  # fmt: skip
+    model = cartpole_model(variant, replay_noise="fresh", **kwargs)
+    head = model.policy.net.policy_head
+    with torch.no_grad():  # noise that moves the probabilities: a sharp policy (SACER), a large weight noise (NN-ACER)
+        (head.weight if variant == "SACER" else head.sigma_w).mul_(30.0)
+    trained = {k: v.clone() for k, v in model.policy.net.named_parameters()}
     model.learn(400)
-    assert model.logger.name_to_value["train/rho"] == pytest.approx(1.0, abs=1e-5)
-    assert model.logger.name_to_value["train/n_replays"] > 0, "seed 0 should draw replays in the last iteration"
-    seg = model.replay_buffer.segment(0)  # written 9 iterations ago
-    model.policy.reset_noise()  # as a replayed update does (NN-ACER)
+    assert all(torch.equal(v, trained[k]) for k, v in model.policy.net.named_parameters())  # frozen
+    logged = model.logger.name_to_value
+    assert logged["train/n_replays"] > 0, "seed 0 should draw replays in the last iteration"
+    assert logged["train/rho"] == pytest.approx(1.0, abs=1e-5)
+    assert abs(logged["train/replay_rho"] - 1.0) > 1e-2
+
+
+def replayed_rho(model: saac.ACER, seg) -> torch.Tensor:
+    """rho = f / mu of the taken actions, f as a replayed update computes it."""
+    model.policy.reset_noise()
     with torch.no_grad():
         f = torch.softmax(model.evaluate(seg, on_policy=False).logits[:-1], -1)
-    rho = (f / seg.behaviour_probs).gather(-1, seg.actions.unsqueeze(-1))
-    assert (rho - 1).abs().max() > 1e-2
+    return (f / seg.behaviour_probs).gather(-1, seg.actions.unsqueeze(-1)).squeeze(-1)
+
+
+@pytest.mark.parametrize("lstm", [False, True], ids=["mlp", "lstm"])
+def test_sacer_replay_with_the_stored_noise_has_rho_one_at_learning_rate_zero_and_fresh_noise_does_not(lstm):
+    """With unchanged weights the behaviour and target policies are the same function of (x, eps):
+    replaying the stored eps gives the exact importance weight, 1; a fresh draw divides
+    pi(a | x, eps') by mu(a | x, eps) and cuts Retrace's traces min(1, rho) below 1."""
+    kwargs = dict(learning_rate=0.0, replay_start=40, replay_ratio=4.0, policy_kwargs={**LSTM_SMALL, "sigma": 1.0} if lstm
+                  else {**SMALL, "sigma": 1.0})  # fmt: skip
+    stored, fresh = cartpole_model("SACER", **kwargs), cartpole_model("SACER", replay_noise="fresh", **kwargs)
+    assert stored.replay_noise == "stored"  # the default
+    for model in (stored, fresh):
+        with torch.no_grad():  # a sharp policy, so that the activation noise moves the probabilities
+            model.policy.net.policy_head.weight.mul_(30.0)
+        model.learn(200)
+        assert model.logger.name_to_value["train/n_replays"] > 0, "seed 0 should draw replays in the last iteration"
+    # the updates themselves: the mean replayed rho logged by the last iteration
+    assert stored.logger.name_to_value["train/replay_rho"] == pytest.approx(1.0, abs=1e-5)
+    for i in range(5):  # and every sample of every stored segment
+        rho_stored = replayed_rho(stored, stored.replay_buffer.segment(i))
+        torch.testing.assert_close(rho_stored, torch.ones_like(rho_stored), atol=1e-5, rtol=0.0)
+        rho_fresh = replayed_rho(fresh, fresh.replay_buffer.segment(i))
+        assert (rho_fresh - 1).abs().max() > 0.1
+        assert (rho_fresh.clamp(max=1.0) < 0.99).float().mean() > 0.1  # a tenth of the traces cut or more
+
+
+def test_bad_replay_noise_raises_naming_the_allowed_values():
+    with pytest.raises(ValueError, match=r"replay_noise must be one of \('stored', 'fresh'\), got 'new'"):
+        cartpole_model("SACER", replay_noise="new")
+
+
+class RolloutValues(BaseCallback):
+    """Records, at collection time, V(x_final) of each episode a time limit cut, with the
+    network as it is then: {(iteration, t, env): value}."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.values: dict[tuple[int, int, int], float] = {}
+        self.iteration = -1
+
+    def _on_rollout_start(self) -> None:
+        self.iteration += 1
+
+    def _on_step(self) -> bool:
+        out, infos, t = self.locals["out"], self.locals["infos"], self.locals["t"]
+        for i, info in enumerate(infos):
+            if info.get("TimeLimit.truncated", False):
+                final = torch.as_tensor(info["terminal_observation"]).unsqueeze(0)
+                state = ACERState(out.state.h[i : i + 1], out.state.c[i : i + 1])
+                with torch.no_grad():
+                    self.values[(self.iteration, t, i)] = float(self.model.policy.value(final, state, torch.zeros(1))[0])
+        return True
+
+
+@pytest.mark.parametrize("lstm", [False, True], ids=["mlp", "lstm"])
+def test_time_limit_bootstrap_is_recomputed_with_the_network_being_trained(lstm):
+    """Episodes cut at 7 steps: the buffer keeps the env's reward and the final observation; an
+    update adds gamma V(x_final) of the current network, the rollout's value while the weights
+    have not moved and, once the Q head's bias moves by +1 (V = sum pi Q moves by exactly 1),
+    gamma more, where a reward folded in at collection time would have gone stale."""
+    env = make_vec_env("CartPole-v1", n_envs=2, seed=0, env_kwargs=dict(max_episode_steps=7))
+    model = saac.ACER("ACER", env, seed=0, n_steps=20, learning_rate=0.0, replay_ratio=0.0,
+                      policy_kwargs=LSTM_SMALL if lstm else SMALL)  # fmt: skip
+    recorder = RolloutValues()
+    model.learn(40, callback=recorder)
+    seg = model.replay_buffer.segment(0)
+    cut = {(t, i): v for (_, t, i), v in recorder.values.items()}
+    assert len(cut) >= 4, "7-step episodes should be cut several times in 20 steps"
+    assert sorted(cut) == [tuple(r) for r in seg.truncated_index.tolist()]
+    assert torch.equal(seg.rewards, torch.ones(20, 2))  # CartPole's rewards, nothing folded in
+    t, i = seg.truncated_index[:, 0], seg.truncated_index[:, 1]
+    with torch.no_grad():
+        rewards = model.bootstrapped_rewards(seg, model.evaluate(seg, on_policy=True))
+    want = torch.tensor([1.0 + 0.99 * cut[k] for k in sorted(cut)])
+    torch.testing.assert_close(rewards[t, i], want, atol=1e-5, rtol=1e-5)
+    untouched = torch.ones(20, 2, dtype=torch.bool)
+    untouched[t, i] = False
+    assert torch.equal(rewards[untouched], seg.rewards[untouched])
+    with torch.no_grad():
+        model.policy.net.q_head.bias.add_(1.0)
+        moved = model.bootstrapped_rewards(seg, model.evaluate(seg, on_policy=False))
+    torch.testing.assert_close(moved[t, i] - rewards[t, i], torch.full((len(cut),), 0.99), atol=1e-5, rtol=0.0)
 
 
 class NoiseRecordingACER(saac.ACER):
@@ -286,18 +444,146 @@ def test_nn_acer_draws_noise_per_update_and_keeps_the_rollouts_for_the_on_policy
     assert all(not torch.equal(a, b) for i, a in enumerate(draws) for b in draws[i + 1 :])
 
 
-def test_a_behaviour_probability_that_underflowed_to_zero_keeps_the_loss_finite():
-    """A near-deterministic behaviour policy stores mu = 0 for untaken actions (softmax underflow):
-    f / mu would be 0 / 0 there; the loss and its gradient stay finite."""
-    logits = torch.tensor([[[30.0, -80.0, -80.0]]], requires_grad=True)
-    logits_next = torch.zeros(1, 1, 3)
-    q = torch.zeros(2, 1, 3)
+def test_a_behaviour_probability_that_underflowed_to_zero_gives_the_hand_computed_gradient():
+    """A near-deterministic behaviour policy stores mu = (1, 0, 0) (softmax(120, 0, 0) underflows):
+    f / mu would be 0 / 0 and inf there. With f = softmax(2, 0, 0) = (0.786986, 0.106507, 0.106507),
+    a = 0, Q = (0, 1, 2) (V = f.Q = 0.319521), Q_ret = r = 1 (the bootstrap row's V is 0), c = 10:
+    rho = f / (mu + 1e-6) = (0.786985, 106507, 106507); g_f = min(c, rho_0)(Q_ret - V) / f_0 on
+    action 0 = 0.680478, and the bias correction [1 - c / rho_b]_+ = 0.999906 times (Q_b - V) on
+    the others = (0.680409, 1.680306); plus 0.01 grad_f H = 0.01 (-(log f + 1)): g = (0.672873,
+    0.692804, 1.692701). The average is uniform, k = -f_avg / f, k.g = -7.75 < delta: no projection.
+    d loss / d logits = -J^T g = (0.087152, 0.009672, -0.096824); d loss / d Q = q_coef (Q(a) - Q_ret)
+    = -0.5 at the taken action, 0 elsewhere."""
+    logits = torch.tensor([[[2.0, 0.0, 0.0]], [[0.0, 0.0, 0.0]]], requires_grad=True)
+    q = torch.tensor([[[0.0, 1.0, 2.0]], [[0.0, 0.0, 0.0]]], requires_grad=True)
     mu = torch.softmax(torch.tensor([[[120.0, 0.0, 0.0]]]), -1)
-    assert (mu == 0).any()  # the underflow this guards against
-    out = acer_loss(torch.cat([logits, logits_next]), q, torch.zeros(1, 1, 3), torch.tensor([[0]]), col(1.0), col(0.0), mu,
+    assert torch.equal(mu, torch.tensor([[[1.0, 0.0, 0.0]]]))  # the underflow this guards against
+    out = acer_loss(logits, q, torch.zeros(1, 1, 3), torch.tensor([[0]]), col(1.0), col(0.0), mu,
                     gamma=0.99, c=10.0, delta=1.0, q_coef=0.5, ent_coef=0.01)  # fmt: skip
     out.loss.backward()
-    assert torch.isfinite(out.loss) and torch.isfinite(logits.grad).all()
+    torch.testing.assert_close(logits.grad[0, 0], torch.tensor([0.087152, 0.009672, -0.096824]), atol=2e-6, rtol=0.0)
+    assert torch.equal(logits.grad[1], torch.zeros(1, 3)) and out.trust_region_active == 0.0
+    torch.testing.assert_close(q.grad, torch.tensor([[[-0.5, 0.0, 0.0]], [[0.0, 0.0, 0.0]]]))
+
+
+def test_the_q_loss_gradient_is_q_coef_times_q_minus_its_retrace_target_over_the_batch_at_the_taken_action_only():
+    """Two steps of one env, gamma 0.5, f = mu uniform (rho = 1), Q = ((1, 3), (2, 0)), the bootstrap
+    row's Q = (4, 2): V = (2, 1), V(x_2) = 3; Retrace: Q_ret_1 = 1 + 0.5 * 3 = 2.5, carried
+    (2.5 - Q(x_1, a_1) = 0) + V_1 = 3.5, Q_ret_0 = 1 + 0.5 * 3.5 = 2.75. d loss / d Q(x_t, a_t) =
+    q_coef (Q - Q_ret) / B, B = 2: 0.5 (1 - 2.75) / 2 = -0.4375 and 0.5 (0 - 2.5) / 2 = -0.625; 0
+    for the untaken actions and the bootstrap row (its V is a constant of the target), whatever
+    the entropy bonus; and the Q loss adds nothing to the policy's logits."""
+    q0 = torch.tensor([[[1.0, 3.0]], [[2.0, 0.0]], [[4.0, 2.0]]])
+    actions, rewards, dones, mu = torch.tensor([[0], [1]]), col(1.0, 1.0), col(0.0, 0.0), torch.full((2, 1, 2), 0.5)
+
+    def grads(q_coef: float, ent_coef: float) -> tuple[torch.Tensor, torch.Tensor]:
+        logits, q = torch.zeros(3, 1, 2, requires_grad=True), q0.clone().requires_grad_(True)
+        acer_loss(logits, q, torch.zeros(2, 1, 2), actions, rewards, dones, mu, gamma=0.5, c=10.0, delta=1.0, q_coef=q_coef,
+                  ent_coef=ent_coef).loss.backward()  # fmt: skip
+        return q.grad, logits.grad
+
+    q_grad, logits_grad = grads(0.5, 0.01)
+    torch.testing.assert_close(q_grad, torch.tensor([[[-0.4375, 0.0]], [[0.0, -0.625]], [[0.0, 0.0]]]))
+    assert torch.equal(grads(0.5, 0.3)[0], q_grad)  # the entropy bonus does not reach Q
+    assert torch.equal(grads(0.0, 0.01)[1], logits_grad)  # nor the Q loss the policy
+
+
+def retrace_numpy(rewards, dones, q_taken, values, rho, bootstrap, gamma):
+    """Retrace's forward view (Munos et al. 2016) per env, in plain numpy: with the TD errors
+    delta_s = r_s + gamma (1 - d_s) V_{s+1} - Q_s (V_T the bootstrap),
+    Q_ret_t = Q_t + sum_{s >= t} [prod_{u=t+1..s} gamma (1 - d_{u-1}) min(1, rho_u)] delta_s."""
+    t_len, n = rewards.shape
+    v_next = np.vstack([values[1:], bootstrap[None]])
+    delta = rewards + gamma * (1.0 - dones) * v_next - q_taken
+    out = np.zeros((t_len, n))
+    for env in range(n):
+        for t in range(t_len):
+            total, trace = 0.0, 1.0
+            for s in range(t, t_len):
+                if s > t:
+                    trace *= gamma * (1.0 - dones[s - 1, env]) * min(1.0, rho[s, env])
+                total += trace * delta[s, env]
+            out[t, env] = q_taken[t, env] + total
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_retrace_equals_an_independent_numpy_forward_view_on_random_trajectories_with_dones_mid_segment(seed):
+    rng = np.random.default_rng(seed)
+    t_len, n = 9, 5
+    rewards, q_taken, values = rng.normal(size=(t_len, n)), rng.normal(size=(t_len, n)), rng.normal(size=(t_len, n))
+    rho = rng.lognormal(0.0, 1.0, size=(t_len, n))  # above and below 1
+    dones = (rng.random((t_len, n)) < 0.25).astype(float)
+    dones[3, 0] = dones[t_len - 1, 1] = 1.0  # mid-segment, and at the segment's end
+    assert dones[1:-1].any() and (rho > 1).any() and (rho < 1).any()
+    bootstrap = rng.normal(size=n)
+    got = retrace_targets(
+        *(torch.as_tensor(a, dtype=torch.float64) for a in (rewards, dones, q_taken, values, rho, bootstrap)), 0.97
+    )
+    np.testing.assert_allclose(
+        got.numpy(), retrace_numpy(rewards, dones, q_taken, values, rho, bootstrap, 0.97), rtol=1e-12, atol=1e-12
+    )
+
+
+def test_the_update_feeds_the_average_network_the_noise_the_trained_one_gets(monkeypatch):
+    """With theta_a = theta (update_average(0.0)) and the same noise, the average network's logits
+    are the trained network's, bit for bit; a replayed SACER update with fresh noise feeds that
+    fresh noise to both (the stored noise gives other logits)."""
+    model = cartpole_model("SACER", replay_noise="fresh", replay_ratio=0.0, policy_kwargs={**SMALL, "sigma": 1.0})
+    model.learn(80)
+    model.policy.update_average(0.0)
+    seen = []
+    real = acer_module.acer_loss
+
+    def spy(logits, q, average, *args, **kwargs):
+        seen.append((logits.detach().clone(), average.clone()))
+        return real(logits, q, average, *args, **kwargs)
+
+    monkeypatch.setattr(acer_module, "acer_loss", spy)
+    seg = model.replay_buffer.segment(0)
+    p = model.policy
+    with torch.no_grad():
+        stored = p.evaluate_segment(seg.obs, seg.episode_starts, seg.initial_state, seg.noise).logits
+        stored_average = p.evaluate_segment(seg.obs, seg.episode_starts, seg.initial_state, seg.noise, True).logits
+    assert torch.equal(stored[:-1], stored_average[:-1])  # the same weights and noise: the same function
+    model.update(seg, on_policy=False)
+    ((logits, average),) = seen
+    assert torch.equal(average, logits[:-1])
+    assert not torch.equal(logits[:-1], stored[:-1])  # the noise was fresh, and the average saw it too
+
+
+def kl_to_average(model: saac.ACER, seg) -> float:
+    """The mean KL(f_avg || f) over a segment's steps."""
+    p = model.policy
+    with torch.no_grad():
+        f_avg = torch.softmax(p.evaluate_segment(seg.obs, seg.episode_starts, seg.initial_state, None, True).logits[:-1], -1)
+        f = torch.softmax(model.evaluate(seg, on_policy=True).logits[:-1], -1)
+    return float((f_avg * (f_avg.log() - f.log())).sum(-1).mean())
+
+
+def test_the_trust_region_lets_the_kl_to_the_average_grow_less_on_a_policy_moved_from_it():
+    """A policy one plain SGD step away from its average (Q's bias at 30: every advantage negative,
+    the policy gradient leads away from the average); the next step of the same size grows
+    KL(f_avg || f) by 0.0084 with the trust region (it shortens the step where k.g > delta) and
+    by 0.038 without."""
+    growth = {}
+    for on in (True, False):
+        model = cartpole_model("ACER", replay_ratio=0.0, q_coef=0.0, max_grad_norm=1e6, learning_rate=0.1,
+                               policy_kwargs=dict(SMALL, optimizer_class=torch.optim.SGD, optimizer_kwargs={}))  # fmt: skip
+        model.learn(40)
+        with torch.no_grad():
+            model.policy.net.q_head.bias.fill_(30.0)
+        seg = model.replay_buffer.latest()
+        model.policy.update_average(0.0)
+        model.alpha, model.trust_region = 1.0, False  # the average stays where the policy was
+        model.update(seg, on_policy=True)
+        model.trust_region = on
+
+        before = kl_to_average(model, seg)
+        out = model.update(seg, on_policy=True)
+        growth[on] = (kl_to_average(model, seg) - before, out.trust_region_active)
+    assert growth[True][1] > 0 and growth[False][1] == 0
+    assert 0 < growth[True][0] < 0.5 * growth[False][0]
 
 
 def test_a_diverged_network_raises_a_clear_error():

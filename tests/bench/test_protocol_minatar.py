@@ -33,3 +33,24 @@ def test_the_minatar_preset_runs_the_protocol_and_aggregates(tmp_path):
     assert "IQM of normalised scores over 1 run(s) x 2 env(s)" in rep.aggregate
     for name in ("aggregate_iqm.png", "performance_profile.png", "fig2_training_saac-MinAtar-Breakout-v0.png"):
         assert any(f.name == name for f in rep.files), name
+
+
+def test_the_minatar_study_preset_runs_its_five_models_at_the_papers_noise(tmp_path):
+    cfg = from_preset("minatar-study", envs=["saac/MinAtar-Freeway-v0"], runs=1, updates=2, val_every=1, val_episodes=1,
+                      test_seeds=2, test_episodes=1, max_eval_steps=40, variance_checkpoints=0, vote_states=0)  # fmt: skip
+    assert (cfg.n_envs, cfg.n_steps, cfg.runs, cfg.frames, cfg.neg_log_var) == (16, 5, 1, 2_000_000, 4.0)
+    out = run(cfg, tmp_path, INLINE)
+    assert len(out) == 5 and all(o["status"] == "done" for o in out)
+    import saac
+
+    for model in ("A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C"):
+        d = run_dir(tmp_path, "saac/MinAtar-Freeway-v0", model, 0)
+        state = read_json(d / "state.json")
+        assert state["frames"] == 2 * 16 * 5
+        trained = saac.RecurrentA2C.load(d / state["best"]["checkpoint"])
+        kwargs = trained.policy_kwargs
+        if model in ("SA3C", "FSA3C", "HPA3C"):
+            assert kwargs["neg_log_var"] == 4.0
+        assert kwargs.get("crelu", False) == (model == "HPA3C")
+    rep = report(tmp_path, plots=False, reps=20)
+    assert "| saac/MinAtar-Freeway-v0 |" in rep.table2

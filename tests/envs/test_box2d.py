@@ -88,3 +88,10 @@ def test_bipedal_walker_passes_through():
     sb3_check(env, warn=False)
     hard = gym.make("saac/BipedalWalker-v0", hardcore=True)
     assert hard.unwrapped.hardcore is True
+
+
+@pytest.mark.parametrize("env_id,setting", [("saac/CarRacing-v0", "cut_bar"), ("saac/BipedalWalker-v0", "hardcore")])
+def test_a_flag_that_is_not_a_bool_raises_naming_it(env_id, setting):
+    # "no" would have been truthy: the bar cut, the hardcore course built
+    with pytest.raises(ValueError, match=f"^{setting} must be True or False, got 'no'$"):
+        gym.make(env_id, **{setting: "no"})

@@ -31,27 +31,36 @@ def assert_same_gaussian(a: torch.Tensor, b: torch.Tensor, var: torch.Tensor) ->
     assert torch.allclose(torch.diag(cov_a), var, rtol=0.05)  # both have the variance S (h * h)
 
 
-def test_gaussian_weights_match_the_activation_layer_with_their_variance():
+H = 3  # inputs: the variance S (h * h) differs from one to the next
+
+
+def test_gaussian_weights_match_the_activation_layer_with_their_input_dependent_variance():
     gen = torch.Generator().manual_seed(0)
-    h = torch.randn(IN, generator=gen, dtype=torch.float64)
+    hs = torch.randn(H, IN, generator=gen, dtype=torch.float64)
     m = torch.randn(OUT, IN, generator=gen, dtype=torch.float64)
     s = torch.rand(OUT, IN, generator=gen, dtype=torch.float64) * 0.5 + 0.05  # weight variances S
-    w = m + s.sqrt() * torch.randn(N, OUT, IN, generator=gen, dtype=torch.float64)
-    z_weights = torch.einsum("noi,i->no", w, h)  # a fresh weight sample per draw
-
-    var = s @ (h * h)  # the local reparameterisation: Var[z] = S (h * h), Cov = 0 off the diagonal
+    var = (hs * hs) @ s.T  # (H, OUT): the local reparameterisation, Var[z | h] = S (h * h), Cov = 0 off the diagonal
+    ratio = var.max(0).values / var.min(0).values  # each unit's variance moves with h, beyond sampling error
+    assert float(ratio.min()) > 1.1 and float(ratio.max()) > 2.0
     assert -12 < float(var.log().min()) and float(var.log().max()) < 2  # inside HPA3C's log-variance clamp
+    # HPA3C's log sigma_t^2(h) = W_v h + b_v is linear in h: through H <= IN + 1 points it can be exact
+    design = torch.cat([hs, torch.ones(H, 1, dtype=torch.float64)], 1)  # (H, IN + 1)
+    coef = torch.linalg.lstsq(design, var.log()).solution  # (IN + 1, OUT)
+    torch.testing.assert_close(design @ coef, var.log(), rtol=0.0, atol=1e-10)
     layer = HierarchicalPriorActivation(IN, 2 * OUT).double()  # z has OUT units
-    with torch.no_grad():  # mu(h) = M h, log sigma_t^2(h) = log(S (h * h)) at this h
+    with torch.no_grad():  # mu(h) = M h, log sigma_t^2(h) = log(S (h * h)) at each of the H inputs
         layer.mu.weight.copy_(m)
         layer.mu.bias.zero_()
-        layer.logvar.weight.zero_()
-        layer.logvar.bias.copy_(var.log())
+        layer.logvar.weight.copy_(coef[:IN].T)
+        layer.logvar.bias.copy_(coef[IN])
     torch.manual_seed(1)
-    _, z_activations, _ = layer(h.expand(N, IN), torch.zeros(N, OUT, dtype=torch.float64))
-
-    assert_same_gaussian(z_weights, z_activations, var)
-    assert torch.allclose(z_weights.mean(0), m @ h, atol=5 * float(var.sqrt().max()) / math.sqrt(N))
+    for j, h in enumerate(hs):
+        w = m + s.sqrt() * torch.randn(N, OUT, IN, generator=gen, dtype=torch.float64)
+        z_weights = torch.einsum("noi,i->no", w, h)  # a fresh weight sample per draw
+        _, z_activations, _ = layer(h.expand(N, IN), torch.zeros(N, OUT, dtype=torch.float64))
+        assert_same_gaussian(z_weights, z_activations, var[j])
+        sd = float(var[j].sqrt().max())
+        assert torch.allclose(z_activations.mean(0), m @ h, atol=5 * sd / math.sqrt(N))  # the mean M h, from the weights
 
 
 def test_a_gaussian_bias_is_sa3c_fixed_variance_layer():
@@ -59,10 +68,18 @@ def test_a_gaussian_bias_is_sa3c_fixed_variance_layer():
     sigma = math.exp(-2.0 / 2)  # neg_log_var s = 2
     layer = StochasticActivation(IN, 2 * OUT, "half", neg_log_var=2.0, activation="identity").double()
     gen = torch.Generator().manual_seed(2)
-    h = torch.randn(IN, generator=gen, dtype=torch.float64)
-    _, _, w_mu, b_mu = (t.detach() for t in layer.split_parameters())
-    z_bias = w_mu @ h + b_mu + sigma * torch.randn(N, OUT, generator=gen, dtype=torch.float64)
+    # the layer's stacked weights set by hand: rows [W_x; W_mu], the output cat[x, z]
+    weight = torch.randn(layer.x_features + OUT, IN, generator=gen, dtype=torch.float64)
+    bias = torch.randn(layer.x_features + OUT, generator=gen, dtype=torch.float64)
+    with torch.no_grad():
+        layer.linear.weight.copy_(weight)
+        layer.linear.bias.copy_(bias)
+    w_mu, b_mu = weight[layer.x_features :], bias[layer.x_features :]
     torch.manual_seed(3)
-    z_sa = layer(h.expand(N, IN)).detach()[:, layer.x_features :]  # cat[x, z]: z is the second half
-
-    assert_same_gaussian(z_bias, z_sa, torch.full((OUT,), sigma**2, dtype=torch.float64))
+    for h in torch.randn(H, IN, generator=gen, dtype=torch.float64):
+        z_bias = w_mu @ h + b_mu + sigma * torch.randn(N, OUT, generator=gen, dtype=torch.float64)
+        out = layer(h.expand(N, IN)).detach()
+        z_sa = out[:, layer.x_features :]  # cat[x, z]: z is the second half
+        x = weight[: layer.x_features] @ h + bias[: layer.x_features]  # the deterministic half, from the weights
+        torch.testing.assert_close(out[:, : layer.x_features], x.expand(N, -1), rtol=1e-12, atol=1e-12)
+        assert_same_gaussian(z_bias, z_sa, torch.full((OUT,), sigma**2, dtype=torch.float64))

@@ -3,6 +3,7 @@ actions only, parameter noise with SB2's semantics, and the SB3 features all var
 
 from __future__ import annotations
 
+import csv
 import math
 import re
 
@@ -75,20 +76,41 @@ def test_update_is_bit_identical_with_behaviour_sampling_on_and_off(algo, varian
     a, b = on.policy.state_dict(), off.policy.state_dict()
     assert a.keys() == b.keys()
     assert all(torch.equal(a[k], b[k]) for k in a), [k for k in a if not torch.equal(a[k], b[k])]
-    for k in ("actor.head.0.weight", "actor_target.sa.linear.weight", "critic.qf0.0.weight"):
+    critic_first = "critic.qf0.joint_net.0.weight" if variant == "PN-DDPG" else "critic.qf0.0.weight"  # its LayerNorm critic
+    for k in ("actor.head.0.weight", "actor_target.sa.linear.weight", critic_first):
         assert not torch.equal(a[k], before[k]), k  # the update did train actor, target and critic
+
+
+def actor_by_hand(actor, obs: torch.Tensor, eps: torch.Tensor | None = None, sigma: float = 0.0) -> torch.Tensor:
+    """The [32, 32] SA actor from its weights: ``h = relu(W_1 s + b_1)``, ``[x; mu] = W h + b`` (x the
+    first 16 rows), ``z = mu + sigma eps`` (``z = mu`` without eps), ``a = tanh(W_a relu(cat[x, z]) + b_a)``."""
+    w1, b1 = actor.trunk[0].weight, actor.trunk[0].bias
+    w, b = actor.sa.linear.weight, actor.sa.linear.bias
+    wa, ba = actor.head[0].weight, actor.head[0].bias
+    pre = torch.relu(obs @ w1.T + b1) @ w.T + b
+    x, mu = pre[:, :16], pre[:, 16:]
+    z = mu if eps is None else mu + sigma * eps  # eps (n, B, 16): n samples
+    x = x if eps is None else x.expand(eps.shape[0], *x.shape)
+    return torch.tanh(torch.relu(torch.cat([x, z], -1)) @ wa.T + ba)
 
 
 def test_update_paths_are_map_in_train_and_eval_mode():
     policy = saac.DDPG("SDDPG", "Pendulum-v1", seed=0, policy_kwargs=dict(SMALL, sigma=0.5)).policy
+    with torch.no_grad():  # a target that differs from the actor, so that each is checked against its own weights
+        for p in policy.actor_target.parameters():
+            p.add_(0.1)
     obs = torch.as_tensor(pendulum_obs(16))
     for mode in (True, False):
         policy.set_training_mode(mode)
         with torch.no_grad():
-            assert torch.equal(policy.actor(obs), policy.actor(obs))
-            assert torch.equal(policy.actor_target(obs), policy.actor_target(obs))
+            # the actor and its target as the updates read them: z = mu, computed here from the weights
+            torch.testing.assert_close(policy.actor(obs), actor_by_hand(policy.actor, obs), rtol=1e-6, atol=1e-7)
+            torch.testing.assert_close(policy.actor_target(obs), actor_by_hand(policy.actor_target, obs), rtol=1e-6, atol=1e-7)
+            assert not torch.allclose(policy.actor_target(obs), policy.actor(obs))
             # behaviour actions sample in train and eval mode alike (SB3 acts in eval mode)
-            assert not torch.equal(policy.behaviour_actions(obs), policy.behaviour_actions(obs))
+            behaviour = policy.behaviour_actions(obs)
+            torch.testing.assert_close(behaviour, actor_by_hand(policy.actor, obs, policy.actor.sa.last_eps[None], 0.5)[0])
+            assert (behaviour - policy.actor(obs)).abs().max() > 1e-3
 
 
 # --- behaviour vs MAP actions ----------------------------------------------------------------
@@ -141,12 +163,12 @@ def test_vote_is_the_mean_of_the_sampled_actions_and_sample_latents_has_one_row_
     obs = torch.as_tensor(pendulum_obs(5))
     assert policy.sample_latents(obs, 7).shape == (7, 5, 32)
     with torch.no_grad():
-        torch.manual_seed(0)
-        expected = policy.actor.sample_actions(obs, 7).mean(0)
-        torch.manual_seed(0)
         voted = policy._predict(obs, deterministic=True)
-    assert torch.equal(voted, expected)
-    assert not torch.equal(voted, policy.actor(obs))
+        eps = policy.actor.sa.last_eps  # the 7 draws per observation behind the vote
+        assert eps.shape == (7, 5, 16) and not torch.equal(eps[0], eps[1])
+        by_hand = actor_by_hand(policy.actor, obs, eps, 0.5)  # (7, 5, 1): the action of each sampled activation
+    torch.testing.assert_close(voted, by_hand.mean(0), rtol=1e-6, atol=1e-7)
+    assert (voted - policy.actor(obs)).abs().max() > 1e-4  # not the MAP action
 
 
 def test_q_variance_is_positive_with_activation_noise_and_zero_without():
@@ -211,11 +233,32 @@ def test_sigma_is_divided_by_1_01_above_delta_and_multiplied_otherwise():
 def test_training_adapts_sigma_every_50_gradient_steps_and_logs_it(tmp_path):
     model = saac.DDPG("PN-DDPG", "Pendulum-v1", seed=0, learning_starts=100, policy_kwargs=SMALL, **FAST)
     model.set_logger(configure(str(tmp_path), ["csv"]))
-    model.learn(1000)  # 900 gradient steps: 18 adaptations, so sigma = 0.2 * 1.01^k with k even, |k| <= 18
-    k = math.log(model.policy.param_noise_std / 0.2) / math.log(1.01)
-    assert abs(k - round(k)) < 1e-6 and round(k) % 2 == 0 and abs(round(k)) <= 18
-    header = (tmp_path / "progress.csv").read_text().splitlines()[0].split(",")
-    assert "train/param_noise_std" in header and "train/param_noise_distance" in header
+    adaptations: list[tuple[int, float, float]] = []  # (gradient steps done, sigma before, distance measured)
+    adapt = model.policy.adapt_param_noise
+
+    def counted(obs):
+        sigma = model.policy.param_noise_std
+        distance = adapt(obs)
+        adaptations.append((model._n_updates, sigma, distance))
+        return distance
+
+    model.policy.adapt_param_noise = counted
+    model.learn(1000)  # steps 101..1000 train: one gradient step each
+    assert model._n_updates == 900
+    assert [n for n, _, _ in adaptations] == list(range(50, 901, 50))  # 18 adaptations, one per 50 gradient steps
+    sigmas = [0.2]  # sigma0; each step / 1.01 above delta = 0.2, * 1.01 otherwise
+    for _, before, distance in adaptations:
+        assert before == pytest.approx(sigmas[-1], rel=1e-12)
+        sigmas.append(sigmas[-1] / 1.01 if distance > 0.2 else sigmas[-1] * 1.01)
+    assert model.policy.param_noise_std == pytest.approx(sigmas[-1], rel=1e-12)
+    # every dump logs the sigma after the adaptations of its gradient steps, and the distance last measured
+    with open(tmp_path / "progress.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r.get("train/param_noise_std")]
+    assert rows
+    for r in rows:
+        done = int(r["train/n_updates"]) // 50
+        assert float(r["train/param_noise_std"]) == pytest.approx(sigmas[done], rel=1e-6)
+        assert float(r["train/param_noise_distance"]) == pytest.approx(adaptations[done - 1][2], rel=1e-6)
 
 
 @pytest.mark.parametrize("n_envs", [1, 2])
@@ -234,7 +277,8 @@ def test_perturbed_actor_is_fixed_within_an_episode_and_redrawn_when_one_ends(n_
 
 def test_save_load_restores_sigma_and_the_perturbed_copies(tmp_path):
     model = saac.DDPG("PN-DDPG", "Pendulum-v1", seed=0, learning_starts=100, policy_kwargs=SMALL, **FAST)
-    model.learn(500)  # 400 gradient steps: sigma moved 8 times
+    model.learn(500)  # 400 gradient steps: sigma moved 8 times (up and down: they may cancel)
+    model.policy.adapt(1.0 if model.policy.param_noise_std <= 0.2 else 0.0)  # one more step away from sigma0
     assert model.policy.param_noise_std != 0.2
     model.save(tmp_path / "pn")
     loaded = saac.DDPG.load(tmp_path / "pn")

@@ -7,6 +7,7 @@ import dataclasses
 import json
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,7 @@ from saac import validation
 from saac.bench.config import PRESETS, ProtocolConfig, from_preset, preset_table, validate
 from saac.bench.models import MODELS
 from saac.bench.protocol import RunOptions, run
+from saac.bench.provenance import OtherCodeWarning
 from saac.bench.report import report
 from saac.cli import add_dataclass_arguments
 
@@ -46,6 +48,8 @@ def parser() -> argparse.ArgumentParser:
                      help='per-env [low, high] normalisation, JSON or a .json file: \'{"env": [random, human]}\' (default: min-max, random policy / best run)')  # fmt: skip
     rep.add_argument("--reps", type=int, default=2000, help="bootstrap resamples of the rliable CIs (default: 2000)")
     rep.add_argument("--bootstrap-seed", type=int, default=0, help="np.random seed of the bootstrap (default: 0)")
+    rep.add_argument("--skip-unreadable", action="store_true",
+                     help="report without the runs whose state.json cannot be read (named in the output and the files); default: fail naming them")  # fmt: skip
     _run_arguments(
         sub.add_parser("demo", help="the short protocol with 2 runs per model (`run --preset demo`), then its report"), "demo"
     )
@@ -78,12 +82,17 @@ def _score_bounds(text: str) -> dict[str, list[float]]:
 
 def _report(results: Path, out: str | None = None, plots: bool = True, **aggregate: Any) -> None:
     rep = report(results, out, plots, **aggregate)
+    for line in rep.unreadable:
+        print(f"warning: left out of the report, its state.json cannot be read: {line}", file=sys.stderr)
     print("\nTable 2\n\n" + rep.table2)
     print("Table 3\n\n" + rep.table3)
     if rep.table4:
         print("Table 4\n\n" + rep.table4)
+    if rep.exploration:
+        print("Behaviour-action std\n\n" + rep.exploration)
     if rep.aggregate:
         print("Aggregate over runs and envs (rliable)\n\n" + rep.aggregate)
+    print(rep.code)
     print("Written:")
     for f in rep.files:
         print(f"  {f}")
@@ -91,6 +100,21 @@ def _report(results: Path, out: str | None = None, plots: bool = True, **aggrega
 
 def main(argv: list[str] | None = None) -> int:
     ns = parser().parse_args(argv)
+    with warnings.catch_warnings():
+        shown = warnings.showwarning
+
+        def one_line(message: Warning | str, category: type[Warning], *args: Any, **kwargs: Any) -> None:
+            if issubclass(category, OtherCodeWarning):  # one line, as the errors
+                print(f"warning: {message}", file=sys.stderr, flush=True)
+            else:
+                shown(message, category, *args, **kwargs)
+
+        warnings.simplefilter("always", OtherCodeWarning)
+        warnings.showwarning = one_line
+        return _main(ns)
+
+
+def _main(ns: argparse.Namespace) -> int:
     try:
         if ns.command == "models":
             for name, spec in MODELS.items():
@@ -107,7 +131,8 @@ def main(argv: list[str] | None = None) -> int:
                 print()
             return 0
         if ns.command == "report":
-            agg = dict(baseline=ns.baseline, score_bounds=ns.score_bounds, reps=ns.reps, seed=ns.bootstrap_seed)
+            agg = dict(baseline=ns.baseline, score_bounds=ns.score_bounds, reps=ns.reps, seed=ns.bootstrap_seed,
+                       skip_unreadable=ns.skip_unreadable)  # fmt: skip
             _report(Path(ns.results), ns.out, ns.plots, **agg)
             return 0
         cfg, opts, results = _protocol(ns)

@@ -13,10 +13,11 @@ import gymnasium as gym
 from gymnasium import spaces
 
 from saac import validation
+from saac.algos.dqn.settings import DQN_DEFAULTS, MINATAR_DQN
 from saac.bench.models import MODELS, ModelSpec, model_spec
 from saac.eval.episodes import parse_scheme
-from saac.paper import PAPER_A3C
-from saac.policies.minatar import MinAtarTrunk
+from saac.paper import DDPG_DEFAULTS, LILLICRAP_DDPG, PAPER_A3C
+from saac.policies.minatar import MinAtarConvTrunk, MinAtarTrunk
 from saac.policies.trunks import PaperConvTrunk
 
 
@@ -110,6 +111,8 @@ class ProtocolConfig:
     """validation mean that counts as solving the env (Table 4: the iteration of solving); none for no Table 4."""
     stop_when_solved: bool = False
     """stop a run's training once its validation mean reaches solve_at (then test its best checkpoint)."""
+    solve_episodes: int | None = None
+    """greedy episodes from the validation seed whose mean must reach solve_at to count as solved: the validation's own when <= val_episodes, else played in full at a validation whose mean reached solve_at; none: val_episodes."""
     buffer_size: int = 1_000_000
     """replay buffer size of the off-policy (DDPG family) models."""
     batch_size: int = 256
@@ -118,10 +121,20 @@ class ProtocolConfig:
     """env steps of uniform random actions before the off-policy models train."""
     tau: float = 0.005
     """target-network soft-update rate of the off-policy models."""
+    critic_learning_rate: float | None = None
+    """the critic's learning rate of the off-policy models (learning_rate is then the actor's); none: the model's default (learning_rate for SB3's settings)."""
+    ddpg_defaults: str = "sb3"
+    """saac.DDPG's defaults for what the protocol does not set: 'sb3' or 'lillicrap' (Lillicrap et al.'s critic, final-layer init, critic L2, OU dt 1)."""
+    dqn_defaults: str = "sb3"
+    """saac.DQN's / saac.QRDQN's defaults for what the protocol does not set: 'sb3' or 'minatar' (MinAtar's DQN: centered RMSprop, target copied every 1000 steps, epsilon 1 -> 0.1 over the 100k steps after learning_starts, no gradient clipping)."""
     gradient_steps: int = -1
     """gradient steps per iteration of the off-policy models (-1: as many as env steps collected)."""
     replay_ratio: float = 4.0
     """replayed updates per on-policy update of the ACER family (a Poisson draw)."""
+    replay_noise: str = "stored"
+    """SACER's activations in a replayed update: 'stored' (exact importance weights) or 'fresh' (saac.ACER's replay_noise)."""
+    lr_schedule: str = "constant"
+    """the ACER family's learning rate: 'constant' or 'linear' (decayed to 0 over the training budget)."""
 
     def trunk_of(self, env_id: str) -> str | None:
         """The features extractor (a TRUNKS name) of ``env_id``'s models; none for the policy's default."""
@@ -150,7 +163,15 @@ class ProtocolConfig:
         return d
 
 
-TRUNKS: dict[str, type] = {"paper": PaperConvTrunk, "minatar": MinAtarTrunk}
+MINATAR_IDS = [f"saac/MinAtar-{g}-v0" for g in ("Asterix", "Breakout", "Freeway", "Seaquest", "SpaceInvaders")]
+MINATAR_STUDY_ENVS, MINATAR_STUDY_T_MAX, MINATAR_STUDY_LR = 16, 5, 1e-3
+"""The ``minatar-study`` batch: 16 native envs x t_max 5 at lr 1e-3, the ``minatar`` preset's; the
+batch sweep (docs/results/minatar_batch) found 64 envs learning less per frame and, at 2-2.5x
+the frames/s, less per second too."""
+MINATAR_STUDY_VAL_EVERY = 100_000 // (MINATAR_STUDY_ENVS * MINATAR_STUDY_T_MAX)
+"""Validation every ~100k frames."""
+
+TRUNKS: dict[str, type] = {"paper": PaperConvTrunk, "minatar": MinAtarTrunk, "minatar_conv": MinAtarConvTrunk}
 """Features extractors a config may name (``trunk``)."""
 
 PRESETS: dict[str, dict[str, Any]] = {
@@ -168,35 +189,73 @@ PRESETS: dict[str, dict[str, Any]] = {
     ),
     "ddpg": dict(
         models=["DDPG", "SDDPG", "PN-DDPG"], envs=["saac/BipedalWalker-v0"], env_kwargs={},
-        runs=3, updates=10_000, n_envs=1, n_steps=100, learning_rate=1e-3, gamma=0.99, tau=0.005,
-        buffer_size=1_000_000, batch_size=256, learning_starts=10_000, gradient_steps=-1,
-        net_arch=[400, 300], val_every=10, val_episodes=1, test_episodes=1, solve_at=300.0,
-        schemes=["map", "sample", "vote5"], table_scheme="map", variance_checkpoints=0, vote_states=0,
+        runs=3, updates=10_000, n_envs=1, n_steps=100, ddpg_defaults="lillicrap", learning_rate=LILLICRAP_DDPG.actor_learning_rate,
+        critic_learning_rate=LILLICRAP_DDPG.critic_learning_rate, gamma=LILLICRAP_DDPG.gamma, tau=LILLICRAP_DDPG.tau,
+        buffer_size=LILLICRAP_DDPG.buffer_size, batch_size=LILLICRAP_DDPG.batch_size, learning_starts=10_000, gradient_steps=-1,
+        net_arch=list(LILLICRAP_DDPG.net_arch), neg_log_var=4.0, val_every=10, val_episodes=1, test_episodes=1, solve_at=300.0,
+        solve_episodes=100, schemes=["map", "sample", "vote5"], table_scheme="map", variance_checkpoints=0, vote_states=0,
+        model_policy_kwargs={"SDDPG": {"final_layer_init": None}},
     ),
     "acer": dict(
-        models=["ACER", "SACER", "NN-ACER"], envs=["saac/CarRacing-v0"], env_kwargs={}, runs=3, updates=10_000, n_envs=1,
-        n_steps=20, learning_rate=7e-4, gamma=0.99, ent_coef=0.01, max_grad_norm=10.0, buffer_size=50_000,
-        learning_starts=1_000, replay_ratio=4.0, net_arch=None, head_dim=512, val_every=100, val_episodes=10, test_episodes=1,
-        solve_at=900.0, stop_when_solved=True, schemes=["map", "sample", "vote5"], table_scheme="vote5", variance_checkpoints=0,
-        vote_states=0,
+        models=["ACER", "SACER", "NN-ACER"], envs=["saac/CarRacing-v0"], env_kwargs={"cut_bar": False}, runs=3, updates=10_000,
+        n_envs=16, n_steps=20, learning_rate=7e-4, lr_schedule="linear", gamma=0.99, ent_coef=0.01, max_grad_norm=10.0,
+        buffer_size=50_000, learning_starts=10_000, replay_ratio=4.0, replay_noise="stored", net_arch=None, head_dim=512,
+        lstm_hidden_size=PAPER_A3C.lstm_hidden_size,
+        model_policy_kwargs={m: {"lstm": True, "lstm_hidden_size": PAPER_A3C.lstm_hidden_size} for m in ("ACER", "SACER", "NN-ACER")},
+        val_every=100, val_episodes=10, test_episodes=1, solve_at=900.0, solve_episodes=10, stop_when_solved=True,
+        schemes=["map", "sample", "vote5"], table_scheme="vote5", variance_checkpoints=0, vote_states=0,
+    ),
+    "dqn": dict(
+        models=["DQN", "SA-DQN", "NN-DQN"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-SpaceInvaders-v0"], env_kwargs={},
+        runs=5, frames=MINATAR_DQN.frames, n_envs=1, n_steps=MINATAR_DQN.train_freq, gradient_steps=MINATAR_DQN.gradient_steps,
+        dqn_defaults="minatar", learning_rate=MINATAR_DQN.learning_rate, gamma=MINATAR_DQN.gamma,
+        buffer_size=MINATAR_DQN.buffer_size, batch_size=MINATAR_DQN.batch_size, learning_starts=MINATAR_DQN.learning_starts,
+        trunk="minatar_conv", net_arch=[MINATAR_DQN.hidden], neg_log_var=4.0, val_every=100_000, val_episodes=8, test_episodes=5,
+        schemes=["map", "sample", "vote5"], table_scheme="map",
     ),
     "minatar": dict(
         models=["A3C-LSTM", "SA3C", "NN-A3C"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-Freeway-v0", "saac/MinAtar-SpaceInvaders-v0"],
         env_kwargs={}, runs=3, frames=5_000_000, n_envs=16, n_steps=5, learning_rate=1e-3, gamma=0.99,
         lstm_hidden_size=128, head_dim=128, net_arch=None, trunk="minatar", val_every=1250, val_episodes=8, test_episodes=5,
     ),
+    "minatar-study": dict(
+        models=["A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C"], envs=MINATAR_IDS, env_kwargs={}, runs=5, frames=2_000_000,
+        n_envs=MINATAR_STUDY_ENVS, n_steps=MINATAR_STUDY_T_MAX, learning_rate=MINATAR_STUDY_LR, gamma=0.99,
+        lstm_hidden_size=128, head_dim=128, net_arch=None, trunk="minatar", neg_log_var=4.0,
+        model_policy_kwargs={"HPA3C": {"crelu": True}}, env_table_scheme={"saac/MinAtar-Freeway-v0": "sample"},
+        val_every=MINATAR_STUDY_VAL_EVERY, val_episodes=8, test_episodes=5, schemes=["map", "sample", "vote5"],
+    ),
 }  # fmt: skip
-"""Named starting points; flags given on the command line override them. The ``ddpg`` preset's
-choices (the paper does not give them): an iteration of 100 env steps followed by 100 gradient
-steps (SB2's DDPG collected 100 steps per cycle), SB3's DDPG defaults for the learning rate (one
-for actor and critic), tau and batch, the DDPG paper's [400, 300] actor and critic, 10k random
-steps first, a greedy validation episode every 10 iterations, 10k iterations (1M frames) as the
-budget within which Table 4 reports the median iteration of solving (validation >= 300).
+"""Named starting points; flags given on the command line override them.
+
+The ``ddpg`` preset: Table 4's left half, DDPG, SDDPG and PN-DDPG on ``saac/BipedalWalker-v0``.
+The baseline "follows exactly as in [20]": every model has Lillicrap et al.'s settings
+(``ddpg_defaults="lillicrap"``, ``saac.paper.LILLICRAP_DDPG``: actor lr 1e-4, critic lr 1e-3,
+tau 1e-3, batch 64, [400, 300], the action entering the critic at its second layer, critic L2
+1e-2, final layers U(+-3e-3), OU theta 0.15 and sigma 0.2 with our time step 1), so that the
+variants differ from it only in how they explore. SDDPG samples with s = 4 (``neg_log_var``, the
+paper's A3C runs; its DDPG value is in the appendix we do not have; sweep it with
+``--neg-log-var``). PN-DDPG "exactly as in [32]": LayerNorm in actor and critic as Plappert et
+al.'s reference code, but DDPG's 400-300 networks rather than its 64-64, as the three models
+must share networks for the comparison to be of exploration alone. Solved: BipedalWalker's
+criterion, Gymnasium's reward threshold 300 as an average over 100 consecutive episodes (Gym's
+leaderboard; the paper's text gives 300+ and no count): 100 greedy episodes from the validation
+seed, played when a validation episode reaches 300.
+Ours: an iteration of 100 env steps followed by 100 gradient steps (SB2's DDPG cycle), 10k
+random steps first, a greedy validation episode every 10 iterations, 10k iterations (1M frames).
 
 The ``acer`` preset: Table 4's right half, ACER, SACER and NN-ACER on ``saac/CarRacing-v0`` (the
-discrete action table), 10k iterations of one env x 20 steps, stopped once the validation mean of
-10 greedy episodes reaches 900; ACER's common defaults (Wang et al. 2017 and its reimplementations:
-RMSprop 7e-4, replay ratio 4, c = 10, delta = 1, a 50k-transition buffer filled from 1000 on).
+discrete action table) with its indicator bar kept (``cut_bar=False``: the paper's observations
+include "a black bar containing other driving information", section 5.1), stopped once the
+validation mean of 10 greedy episodes reaches 900. An iteration is one segment of 16 envs x 20
+steps, its on-policy update and Poisson(4) replayed ones: 10k iterations are 3.2M frames. Every
+model has the A3C-LSTM's LSTMCell of 512 (section 4.2: SACER follows the protocol of A3C-LSTM).
+16 envs are Wang et al.'s 16 actor-learner threads (the paper's A3C-LSTM ran 64). ACER's common
+defaults (Wang et al. 2017 and its reference implementation: RMSprop 7e-4 decayed linearly to 0,
+replay ratio 4, c = 10, delta = 1, replay from 10,000 stored transitions). The reference counts
+its 50k buffer and its replay start per env; here both count transitions of all envs, as a 50k
+buffer per env of 3x80x80 float frames would take 16 x 50k x 77 kB = 62 GB. SACER replays the
+stored activation noise (``replay_noise="stored"``: exact importance weights).
 
 The ``minatar`` preset: the A3C family on three MinAtar games (``saac/MinAtar-<Game>-v0``) with
 MinAtar's network as the trunk (``trunk="minatar"``: 16 3x3 filters, a 128 layer; no ``net_arch``
@@ -209,7 +268,20 @@ t_max 20: collapsed to ~0 four times in 624k frames (peak 8.0). So lr 1e-3, the 
 not collapse, and t_max 5, which learns about twice as much per frame as t_max 20 at about the
 same training frames/s (benchmarks/minatar_throughput.py). A uniformly random policy scores
 (100 episodes, mean +- s.e.) Breakout 0.52 +- 0.09, Freeway 0.31 +- 0.05, SpaceInvaders
-4.03 +- 0.31. Validation every 1250 updates is every 100k frames."""
+4.03 +- 0.31. Validation every 1250 updates is every 100k frames.
+
+The ``dqn`` preset: DQN (epsilon-greedy), SA-DQN (s = 4) and NN-DQN (NoisyNet-DQN) on MinAtar's
+Breakout and SpaceInvaders with MinAtar's DQN (``examples/dqn.py``, ``saac.algos.dqn.settings.
+MINATAR_DQN``): its network (a 16-filter 3x3 conv, ``trunk="minatar_conv"``, and a 128 layer,
+``net_arch=[128]``, which is the SA layer in SA-DQN and a noisy layer in NN-DQN), one env, one
+update of a 32-transition minibatch per frame from a 100k replay, 5000 uniformly random frames
+first, ``dqn_defaults="minatar"`` for the rest (centered RMSprop lr 2.5e-4, alpha 0.95, momentum
+0.95, eps 0.01; the Huber loss; the target copied every 1000 frames; DQN's epsilon 1 -> 0.1 over
+the next 100k frames, SA-DQN and NN-DQN with none; no gradient clipping), gamma 0.99 and 5M
+frames. The envs are saac's ids: each game's minimal action set (MinAtar's ``-v1``: Breakout 3,
+SpaceInvaders 4), while MinAtar's published DQN curves used the full set of 6. An iteration is
+one frame: validation every 100k frames; Table 2 tests the greedy MAP policy (mean weights for
+NN-DQN), whose values SA-DQN's update learns (``update_activations="map"``)."""
 
 
 _PAPER_CODE = "paper code (its public A3C-LSTM code)"
@@ -259,10 +331,22 @@ SOURCES: dict[str, dict[str, str]] = {
         "models": "paper text (section 5.3: DDPG, SDDPG, parameter-noise DDPG)",
         "envs": "paper text (Table 4: BipedalWalker)",
         "runs": "paper text (Fig. 2: 3 runs)",
-        "net_arch": "DDPG paper (Lillicrap et al.: 400, 300)",
-        "solve_at": "BipedalWalker's solved threshold (300)",
-        **dict.fromkeys(["learning_rate", "tau", "batch_size", "buffer_size"], "SB3's DDPG defaults"),
+        "net_arch": "cited paper (Lillicrap et al. 2016: 400, 300), PN-DDPG too (Plappert et al.'s 64-64 not taken: "
+        "the three models share networks so that only the exploration differs)",
+        "ddpg_defaults": "paper text (the baseline 'follows exactly as in [20]'): Lillicrap et al.'s critic (the action at "
+        "its second layer, L2 1e-2), final layers U(+-3e-3), OU theta 0.15 sigma 0.2; its OU time step 1 is ours "
+        "(Lillicrap gives none; saac.paper.DDPGHyperparams says why)",
+        "learning_rate": "cited paper (Lillicrap et al. 2016: the actor's 1e-4)",
+        "critic_learning_rate": "cited paper (Lillicrap et al. 2016: the critic's 1e-3)",
+        **dict.fromkeys(["tau", "batch_size", "buffer_size", "gamma"], "cited paper (Lillicrap et al. 2016)"),
+        "neg_log_var": "paper code (s = 4 in its published A3C runs; its DDPG value is in the appendix we do not have)",
+        "solve_at": "paper text (Table 4: 300+ counts as solved)",
+        "solve_episodes": "env's spec (Gymnasium's reward_threshold 300, which Gym's leaderboard reads as an average "
+        "over 100 consecutive episodes; the paper's text gives no count): 100 greedy episodes from the validation seed",
         "n_steps": "SB2's DDPG (100 env steps per cycle)",
+        "model_policy_kwargs": "ours: SDDPG keeps torch's final-layer init, since Lillicrap's U(+-3e-3) scales the "
+        "activation noise reaching the action by ~20x (behaviour-action std at init 0.0018 with it, 0.035 without, DDPG's "
+        "OU 0.378); the other settings are Lillicrap's for all three",
     },
     "acer": {
         "models": "paper text (section 4.2: ACER, SACER, NoisyNet-ACER)",
@@ -271,11 +355,68 @@ SOURCES: dict[str, dict[str, str]] = {
         "solve_at": "paper text (Table 4: training stops once the validation average over 10 runs reaches 900)",
         "stop_when_solved": "paper text (Table 4)",
         "val_episodes": "paper text (Table 4: the validation average over 10 runs)",
+        "solve_episodes": "paper text (section 5.3: solved once the average validation score over 10 random runs >= 900)",
         **dict.fromkeys(
-            ["learning_rate", "n_steps", "gamma", "ent_coef", "max_grad_norm", "buffer_size", "learning_starts", "replay_ratio"],
+            ["learning_rate", "n_steps", "gamma", "ent_coef", "max_grad_norm", "replay_ratio"],
             "ACER's common defaults (Wang et al. 2017; the paper's appendix is not in our text)",
         ),
+        "env_kwargs": "paper text (section 5.1: the observations include 'a black bar containing other driving "
+        "information'): cut_bar=False keeps CarRacing's indicator bar",
+        "n_envs": "cited paper (Wang et al. 2017: 16 actor-learner threads; the paper's A3C-LSTM ran 64): 16 x 20 steps "
+        "an iteration, 10K iterations = 3.2M frames",
+        "model_policy_kwargs": "paper text (section 4.2: SACER follows the protocol of A3C-LSTM): an LSTMCell of 512 "
+        "(paper code's A3C-LSTM width) in every ACER model",
+        "lstm_hidden_size": "paper code (A3C-LSTM's 512); the ACER models take theirs from model_policy_kwargs",
+        "lr_schedule": "reference code (OpenAI baselines' ACER: lrschedule='linear', to 0 over the budget)",
+        "learning_starts": "reference code (baselines' ACER: replay_start=10000; it counts per env, ours all envs' transitions)",
+        "buffer_size": "reference code (baselines' ACER: 50000; it counts per env, ours all envs' transitions: "
+        "16 x 50k float frames would take 62 GB)",
+        "replay_noise": "ours (the exact importance weight over SACER's (eps, a); the paper's appendix is not in our text)",
         "table_scheme": "paper text (SACER follows SA3C's protocol: vote over 5)",
+    },
+    "minatar-study": {
+        "models": "paper text (section 5: A3C-LSTM, SA3C, FSA3C, HPA3C, NoisyNet-A3C)",
+        "envs": "MinAtar (Young & Tian 2019): its five games",
+        "runs": "ours (5, so that a difference of the paper's size shows; the paper: 3)",
+        "frames": "ours (2M per run, what fits this machine; MinAtar: 5M)",
+        "n_envs": "ours (the batch sweep in docs/results/minatar_batch: 16 envs beat 64 at equal frames and equal wall time)",
+        "learning_rate": "ours (the batch sweep in docs/results/minatar_batch)",
+        "n_steps": "ours (the batch sweep in docs/results/minatar_batch)",
+        "neg_log_var": "paper code (s = 4 in its published runs): SA3C, FSA3C and HPA3C's prior",
+        "model_policy_kwargs": "paper text (section 5.2: HPA3C with concatenated ReLU)",
+        "env_table_scheme": "paper text (Table 2, footnote 2: 1 sample for Freeway)",
+        "schemes": "paper text (Table 3: MAP, one sample, vote over 5; vote over 50 left out for time)",
+        "trunk": "MinAtar's network (16 3x3 filters, a 128 layer)",
+        "lstm_hidden_size": "ours (128, to match MinAtar's network)",
+        "head_dim": "ours (128, to match MinAtar's network)",
+        "gamma": "MinAtar (0.99)",
+        "val_every": "ours (every ~100k frames)",
+    },
+    "dqn": {
+        "models": "ours (SB3's DQN with epsilon-greedy, SA-DQN, NoisyNet-DQN as Fortunato et al. 2018)",
+        "envs": "ours: two MinAtar games with published DQN curves (Young & Tian 2019) whose rewards come from the first "
+        "episodes, the games of the A3C family's MinAtar study",
+        "env_kwargs": "saac's ids: MinAtar's sticky actions 0.1 and difficulty ramping, each game's minimal action set "
+        "(MinAtar's published curves: all 6 actions)",
+        "frames": "MinAtar (examples/dqn.py: NUM_FRAMES 5M)",
+        "n_envs": "MinAtar (examples/dqn.py: one env)",
+        "n_steps": "MinAtar (examples/dqn.py: TRAINING_FREQ 1, an update every frame)",
+        "gradient_steps": "MinAtar (examples/dqn.py: one minibatch per update)",
+        "learning_rate": "MinAtar (examples/dqn.py: STEP_SIZE 2.5e-4)",
+        "gamma": "MinAtar (examples/dqn.py: GAMMA 0.99)",
+        "buffer_size": "MinAtar (examples/dqn.py: REPLAY_BUFFER_SIZE 100k)",
+        "batch_size": "MinAtar (examples/dqn.py: BATCH_SIZE 32)",
+        "learning_starts": "MinAtar (examples/dqn.py: REPLAY_START_SIZE 5000 uniformly random frames)",
+        "dqn_defaults": "MinAtar (examples/dqn.py): centered RMSprop alpha 0.95, momentum 0.95, eps 0.01; the Huber loss; "
+        "the target copied every 1000 frames; DQN's epsilon 1 -> 0.1 over the 100k frames after the random ones "
+        "(SA-DQN and NN-DQN: epsilon 0, the noise explores); no gradient clipping",
+        "trunk": "MinAtar (examples/dqn.py: one 16-filter 3x3 conv, stride 1)",
+        "net_arch": "MinAtar (examples/dqn.py: one 128-unit hidden layer; SA-DQN's SA layer, NN-DQN's noisy layer)",
+        "neg_log_var": "paper code (s = 4 in its published runs)",
+        "schemes": "paper text (Table 3: MAP, one sample, vote over 5; vote over 50 left out for time)",
+        "table_scheme": "ours: the greedy MAP policy (mean weights for NN-DQN), whose values SA-DQN's update learns",
+        "tau": "unused by the DQN family (the target network is copied every 1000 frames: dqn_defaults)",
+        "max_grad_norm": "unused by the DQN family (dqn_defaults: no gradient clipping, as MinAtar)",
     },
     "minatar": {
         "envs": "MinAtar (Young & Tian 2019): three of its five games",
@@ -367,6 +508,11 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
     if cfg.solve_at is not None:
         validation.number("solve_at", cfg.solve_at)
     validation.boolean("stop_when_solved", cfg.stop_when_solved)
+    validation.optional_integer("solve_episodes", cfg.solve_episodes, low=1)
+    validation.choice("ddpg_defaults", cfg.ddpg_defaults, DDPG_DEFAULTS)
+    validation.choice("dqn_defaults", cfg.dqn_defaults, DQN_DEFAULTS)
+    if cfg.critic_learning_rate is not None:
+        validation.number("critic_learning_rate", cfg.critic_learning_rate, low=0.0, low_open=True)
     if cfg.stop_when_solved and cfg.solve_at is None:
         raise ValueError("stop_when_solved needs solve_at (the validation mean that counts as solved)")
     validation.optional_integer("max_eval_steps", cfg.max_eval_steps, low=1)
@@ -432,7 +578,7 @@ def policy_kwargs_of(cfg: ProtocolConfig, spec: ModelSpec, env_id: str) -> dict[
         kw["neg_log_var"] = cfg.neg_log_var
     if spec.recurrent:
         kw.update(lstm_hidden_size=cfg.lstm_hidden_size, head_dim=cfg.head_dim)
-    elif not spec.off_policy:  # the DDPG actor's SA layer is its last hidden layer (net_arch)
+    elif not spec.off_policy and not spec.value_based:  # the DDPG actor's and the Q-network's SA layer: net_arch[-1]
         kw.update(latent_dim=cfg.head_dim)
     if cfg.net_arch is not None:
         kw["net_arch"] = list(cfg.net_arch)

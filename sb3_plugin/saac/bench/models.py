@@ -1,7 +1,8 @@
 """The models the protocol compares (paper sections 4-5): the recurrent A3C-LSTM family on
 ``saac.RecurrentA2C``, the feed-forward policies on ``saac.A2C``, the DDPG family
 (DDPG, SDDPG, PN-DDPG) on ``saac.DDPG`` with its TD3 twins on ``saac.TD3``, and the ACER family
-(ACER, SACER, NN-ACER) on ``saac.ACER``."""
+(ACER, SACER, NN-ACER) on ``saac.ACER``, and the DQN family (DQN, SA-DQN, NN-DQN) on ``saac.DQN``
+with its QR-DQN twins on ``saac.QRDQN``."""
 
 from __future__ import annotations
 
@@ -10,11 +11,12 @@ from typing import Any
 
 from saac import validation
 
-ALGOS = ("RecurrentA2C", "A2C", "DDPG", "TD3", "ACER")
+ALGOS = ("RecurrentA2C", "A2C", "DDPG", "TD3", "ACER", "DQN", "QRDQN")
 """The saac algorithms a model can be trained by."""
 ON_POLICY = ("RecurrentA2C", "A2C")
 OFF_POLICY = ("DDPG", "TD3")
-DISCRETE_ONLY = ("ACER",)
+DISCRETE_ONLY = ("ACER", "DQN", "QRDQN")
+VALUE_BASED = ("DQN", "QRDQN")
 
 
 @dataclass(frozen=True)
@@ -45,12 +47,18 @@ class ModelSpec:
 
     @property
     def discrete_only(self) -> bool:
-        """Trained on Discrete action spaces only (the ACER family, Table 4's right half)."""
+        """Trained on Discrete action spaces only (the ACER family, Table 4's right half; the DQN family)."""
         return self.algo in DISCRETE_ONLY
 
     @property
+    def value_based(self) -> bool:
+        """A Q-network trained from a replay buffer (the DQN family): its values are ``max_a Q``."""
+        return self.algo in VALUE_BASED
+
+    @property
     def probes(self) -> bool:
-        """Fig. 3-5's probes apply: sampled activations read by a value head (on-policy models)."""
+        """Fig. 3-5's probes apply: sampled activations read by a value head (on-policy models; the DQN
+        family's value is ``max_a Q``)."""
         return self.stochastic_activation and not self.off_policy
 
 
@@ -78,6 +86,12 @@ MODELS: dict[str, ModelSpec] = {
         ModelSpec("ACER", "ACER", "ACER"),
         ModelSpec("SACER", "ACER", "SACER", stochastic_activation=True),
         ModelSpec("NN-ACER", "ACER", "NN-ACER"),
+        ModelSpec("DQN", "DQN", "DQN"),
+        ModelSpec("SA-DQN", "DQN", "SA-DQN", stochastic_activation=True),
+        ModelSpec("NN-DQN", "DQN", "NN-DQN"),
+        ModelSpec("QRDQN", "QRDQN", "QRDQN"),
+        ModelSpec("SA-QRDQN", "QRDQN", "SA-QRDQN", stochastic_activation=True),
+        ModelSpec("NN-QRDQN", "QRDQN", "NN-QRDQN"),
     )
 }
 """Every model name ``saac.bench`` accepts."""

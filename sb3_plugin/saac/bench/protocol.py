@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -14,6 +15,7 @@ from filelock import FileLock
 
 from saac import validation
 from saac.bench.config import ProtocolConfig, validate
+from saac.bench.provenance import OtherCodeWarning, code_identity, describe, same_code
 from saac.bench.runner import execute_run, read_json, run_dir, write_json
 
 EXECUTORS = ("ray", "inline")
@@ -46,6 +48,35 @@ class ConfigMismatch(ValueError):
     """The results folder holds runs of other settings."""
 
 
+CONFIG_ADVICE = (
+    "it holds the folder's settings and its list of runs: restore it from a copy, or start another --results folder "
+    "(the runs' own folders, runs/<env>/<model>/run<r>, are intact)"
+)
+"""What to do about a ``config.json`` that cannot be read."""
+
+
+def read_config(results: Path) -> dict[str, Any]:
+    """``<results>/config.json``, or an error naming it and what to do."""
+    return read_json(Path(results) / "config.json", CONFIG_ADVICE)
+
+
+def recorded_codes(saved: dict[str, Any]) -> list[dict[str, Any]]:
+    """The code of every ``run`` call on a folder, in order (none for a folder written before
+    saac recorded it)."""
+    return list(saved.get("codes", []))
+
+
+def _warn_other_code(results: Path, codes: list[dict[str, Any]], now: dict[str, Any], doing: str) -> None:
+    if codes and any(same_code(now, c) for c in codes):
+        return
+    was = "; ".join(describe(c) for c in codes) if codes else describe(None)
+    warnings.warn(
+        f"results folder {str(results)!r} was written by {was}; this {doing} runs {describe(now)}, which may be other code",
+        OtherCodeWarning,
+        stacklevel=3,
+    )
+
+
 def claim_results(cfg: ProtocolConfig, results: Path) -> None:
     """Writes ``config.json`` on first use; afterwards refuses other settings (the models, envs
     and number of runs may grow)."""
@@ -53,8 +84,9 @@ def claim_results(cfg: ProtocolConfig, results: Path) -> None:
     with FileLock(str(results / ".config.lock")):
         path = results / "config.json"
         identity = json.loads(json.dumps(cfg.identity()))  # as JSON would read it back
+        code = code_identity()
         if path.exists():
-            saved = read_json(path)
+            saved = read_config(results)
             # a setting added after the folder was written counts as its default there
             old = {**json.loads(json.dumps(ProtocolConfig().identity())), **saved.get("identity", {})}
             diff = sorted(k for k in set(old) | set(identity) if old.get(k) != identity.get(k))
@@ -64,10 +96,14 @@ def claim_results(cfg: ProtocolConfig, results: Path) -> None:
                     f"results folder {str(results)!r} holds runs of another config ({detail}); use another --results folder"
                 )
             keys = {tuple(k) for k in saved.get("runs", [])}
+            _warn_other_code(results, recorded_codes(saved), code, "call (resuming and adding runs)")
         else:
             saved, keys = {"identity": identity}, set()
         keys |= {(e, m, r) for e in cfg.envs for m in cfg.models for r in range(cfg.runs)}
         saved["runs"] = sorted(keys)
+        codes = recorded_codes(saved)
+        if code not in codes:
+            saved["codes"] = [*codes, code]
         saved["last_call"] = dataclasses.asdict(cfg)
         write_json(path, saved)
 
@@ -76,7 +112,7 @@ def load_config(results: Path) -> tuple[ProtocolConfig, list[tuple[str, str, int
     path = Path(results) / "config.json"
     if not path.exists():
         raise FileNotFoundError(f"{str(results)!r} is not a results folder of saac.bench (no config.json)")
-    saved = read_json(path)
+    saved = read_config(results)
     last = saved.get("last_call", {})
     cfg = ProtocolConfig(**{**saved["identity"], **{k: last[k] for k in ("models", "envs", "runs") if k in last}})
     return cfg, [tuple(k) for k in saved.get("runs", [])]
@@ -254,4 +290,14 @@ def _run_on_ray(
             ray.shutdown()
 
 
-__all__ = ["ConfigMismatch", "RayUnreachable", "RunOptions", "claim_results", "load_config", "run"]
+__all__ = [
+    "CONFIG_ADVICE",
+    "ConfigMismatch",
+    "RayUnreachable",
+    "RunOptions",
+    "claim_results",
+    "load_config",
+    "read_config",
+    "recorded_codes",
+    "run",
+]

@@ -1,7 +1,8 @@
 """``saac.bench report``: the paper's tables and figures from a results folder.
 
 Table 2 (Best and Avg, protocol steps 4-5), Table 3 (MAP / 1 / 5 / 50 sampled activations),
-Table 4's left half (median iteration of solving, when the config has ``solve_at``),
+Table 4's left half (median iteration of solving, when the config has ``solve_at``), the
+off-policy models' behaviour-action std at the start and the end of training (``exploration``),
 Fig. 2 (validation curves, median and interquartile range over runs), Fig. 3 (actions of 5
 sampled policies at chosen states), Fig. 4 and 5 (value variance over 5 activation samples
 along an episode at several training checkpoints, and at the last one).
@@ -13,6 +14,7 @@ import csv
 import io
 import json
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,10 +22,12 @@ from typing import Any
 import numpy as np
 
 from saac.bench.models import model_spec
-from saac.bench.protocol import load_config
-from saac.bench.runner import env_slug, make_env, read_json, run_dir, write_atomic, write_json
+from saac.bench.protocol import load_config, read_config, recorded_codes
+from saac.bench.provenance import OtherCodeWarning, code_identity, describe, same_code
+from saac.bench.runner import BEHAVIOUR_STATES, env_slug, make_env, read_json, row_solves, run_dir, write_atomic, write_json
 from saac.eval.aggregate import RANDOM_SCORES, aggregate_report
 from saac.eval.episodes import parse_scheme
+from saac.eval.exploration import BEHAVIOUR_SAMPLES
 from saac.eval.stats import BestAvg, best_and_avg, median_iqr
 
 
@@ -56,16 +60,32 @@ class Report:
     table4: str = ""
     aggregate: str = ""
     """IQM, probability of improvement and performance profiles across runs x envs (rliable)."""
+    exploration: str = ""
+    """The off-policy models' behaviour-action std at the start and the end of training (empty without one)."""
+    code: str = ""
+    """Which code trained the runs and which made this report (``saac.bench.provenance``)."""
+    unreadable: list[str] = field(default_factory=list)
+    """Runs left out because their ``state.json`` could not be read (with ``skip_unreadable``)."""
 
 
-def collect(results: Path) -> tuple[Any, list[RunRecord]]:
+class UnreadableRuns(ValueError):
+    """Runs of a results folder whose ``state.json`` cannot be read (``report`` leaves them out
+    only when asked to: ``skip_unreadable``)."""
+
+
+def collect(results: Path) -> tuple[Any, list[RunRecord], list[str]]:
+    """The folder's config, its runs that have a ``state.json`` (in config order), and one line
+    per run whose ``state.json`` cannot be read (the run, the file and why)."""
     cfg, keys = load_config(results)
-    records = []
+    records, unreadable = [], []
     for env_id, model, r in keys:
         d = run_dir(results, env_id, model, r)
         try:
             state = read_json(d / "state.json")
-        except (FileNotFoundError, json.JSONDecodeError):
+        except FileNotFoundError:
+            continue  # not started: the tables say how many runs they hold
+        except json.JSONDecodeError as e:
+            unreadable.append(f"{env_id} {model} run {r}: {d / 'state.json'} is not valid JSON ({e.msg}: char {e.pos})")
             continue
         records.append(RunRecord(env_id, model, r, d, state))
     env_rank = {e: i for i, e in enumerate(cfg.envs)}
@@ -73,7 +93,7 @@ def collect(results: Path) -> tuple[Any, list[RunRecord]]:
     records.sort(
         key=lambda x: (env_rank.get(x.env, len(env_rank)), x.env, model_rank.get(x.model, len(model_rank)), x.model, x.run)
     )
-    return cfg, records
+    return cfg, records, unreadable
 
 
 def table_scheme(cfg: Any, model: str, env_id: str) -> str:
@@ -180,7 +200,7 @@ def table4(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
             runs = [r for r in records if r.env == env_id and r.model == m and r.history]
             if not runs:
                 continue
-            solved_at = [next((h["update"] for h in r.history if h["val_mean"] >= cfg.solve_at), None) for r in runs]
+            solved_at = [next((h["update"] for h in r.history if row_solves(h, cfg.solve_at)), None) for r in runs]
             keyed = sorted(math.inf if u is None else float(u) for u in solved_at)
             median = float(np.median(keyed)) if keyed else math.inf
             best = float(np.median([max(h["val_mean"] for h in r.history) for r in runs]))
@@ -191,10 +211,40 @@ def table4(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
             rows.append({"env": env_id, "model": m, "median_iteration_solved": median if math.isfinite(median) else "",
                          "runs_solved": n_solved, "runs": len(runs), "median_best_validation": best, "median_iterations_run": ran,
                          "solved_iterations": ";".join("" if u is None else str(u) for u in solved_at)})  # fmt: skip
+    n_solve = cfg.solve_episodes or cfg.val_episodes
     legend = (
-        f"Solved: the validation mean reached {cfg.solve_at:g}. One iteration is {cfg.n_envs} env(s) x {cfg.n_steps} steps = "
+        f"Solved: the mean of {n_solve} greedy episode(s) from the validation seed reached {cfg.solve_at:g}. One iteration is {cfg.n_envs} env(s) x {cfg.n_steps} steps = "
         f"{per_iteration} env steps (for the off-policy models, followed by their gradient steps); validation every "
         f"{cfg.val_every} iterations over {cfg.val_episodes} greedy episode(s) (paper Table 4: DDPG's left half, ACER's right half)."
+    )
+    return "\n".join(lines) + "\n\n" + legend + "\n", rows
+
+
+def exploration_table(records: list[RunRecord]) -> tuple[str, list[dict[str, Any]]]:
+    """Per env and model, the median over runs of the behaviour-action std (``saac.eval.exploration``)
+    measured when training started and when it ended; empty without an off-policy model."""
+    envs, models = _ordered([r.env for r in records]), _ordered([r.model for r in records])
+    lines = ["| env | model | behaviour-action std at start | at end | runs |", "|---|---|---|---|---|"]
+    rows = []
+    for env_id in envs:
+        for m in models:
+            runs = [r for r in records if r.env == env_id and r.model == m and r.state.get("behaviour_action_std")]
+            if not runs or not model_spec(m).off_policy:
+                continue
+            cells, row = [], {"env": env_id, "model": m, "runs": len(runs)}
+            for when in ("init", "final"):
+                values = [r.state["behaviour_action_std"][when] for r in runs if when in r.state["behaviour_action_std"]]
+                row[when] = float(np.median(values)) if values else ""
+                cells.append(f"{row[when]:.4f}" if values else "—")
+            lines.append(f"| {env_id} | {m} | {cells[0]} | {cells[1]} | {len(runs)} |")
+            rows.append(row)
+    if not rows:
+        return "", []
+    legend = (
+        f"The spread of the behaviour actions (scaled to [-1, 1]) at {BEHAVIOUR_STATES} states of the validation env under "
+        f"random actions: sqrt of the mean over states and action dimensions of the variance over {BEHAVIOUR_SAMPLES} independent draws of "
+        "the exploration (sampled activations, a perturbed actor, the action noise from its stationary distribution), "
+        "median over runs."
     )
     return "\n".join(lines) + "\n\n" + legend + "\n", rows
 
@@ -343,6 +393,7 @@ def report(
     score_bounds: dict[str, list[float]] | None = None,
     reps: int = 2000,
     seed: int = 0,
+    skip_unreadable: bool = False,
 ) -> Report:
     """Writes ``table2.{md,csv}``, ``table3.{md,csv}``, the rliable aggregate (``aggregate.md`` and
     its CSVs and PNGs, see ``saac.eval.aggregate``) and the figures into ``out`` (default
@@ -350,12 +401,24 @@ def report(
     improvement compares with (default A3C-LSTM when present, else the first model);
     ``score_bounds`` (env id -> [low, high]) normalises the scores, by default min-max between a
     random policy's score (measured once, cached in ``<results>/random_scores.json``) and the best
-    run; ``reps`` bootstrap resamples drawn after ``np.random.seed(seed)``."""
+    run; ``reps`` bootstrap resamples drawn after ``np.random.seed(seed)``.
+
+    A run whose ``state.json`` cannot be read raises :class:`UnreadableRuns` naming every such
+    run, unless ``skip_unreadable``: then the tables leave them out and every Markdown file names
+    them. Every Markdown file ends with the code that trained the runs and the code of this
+    report; an ``OtherCodeWarning`` says when they may differ."""
     import matplotlib
 
     matplotlib.use("Agg")
     results = Path(results)
-    cfg, records = collect(results)
+    cfg, records, unreadable = collect(results)
+    if unreadable and not skip_unreadable:
+        raise UnreadableRuns(
+            f"{len(unreadable)} run(s) of {str(results)!r} cannot be read, so the tables would lack them:\n  "
+            + "\n  ".join(unreadable)
+            + "\ndelete those runs' folders and call run again to train them anew, or report without them "
+            "(--skip-unreadable; skip_unreadable=True)"
+        )
     if not records:
         raise ValueError(f"results folder {str(results)!r} holds no run yet; start one with `python -m saac.bench run`")
     out = Path(out) if out is not None else results / "report"
@@ -371,14 +434,23 @@ def report(
     ]
     if t4:
         outputs += [("table4.md", "# Table 4\n\n" + t4), ("table4.csv", _csv(rows4))]
+    tx, rowsx = exploration_table(records)
+    if tx:
+        outputs += [("exploration.md", "# Behaviour-action std\n\n" + tx), ("exploration.csv", _csv(rowsx))]
     cache = results / RANDOM_SCORES
     schemes = {(r.env, r.model): table_scheme(cfg, r.model, r.env) for r in records}
     agg = aggregate_report(cfg, records, schemes, make_env, baseline=baseline, score_bounds=score_bounds, reps=reps, seed=seed,
                            random_cache=read_json(cache) if cache.exists() else None, plots=plots)  # fmt: skip
     if agg.random_cache is not None:
         write_json(cache, agg.random_cache)
+    code, codes = code_identity(), recorded_codes(read_config(results))
+    code_note = code_line(codes, code)
+    if not (codes and any(same_code(code, c) for c in codes)):
+        warnings.warn(f"{str(results)!r}: {code_note}", OtherCodeWarning, stacklevel=2)
+    left_out = "".join(f"\n- {u}" for u in unreadable)
+    footer = f"\n{code_note}\n" + (f"\nLeft out, their state.json could not be read:{left_out}\n" if unreadable else "")
     for name, text in [*outputs, *agg.outputs.items()]:
-        write_atomic(out / name, text)
+        write_atomic(out / name, text + footer if isinstance(text, str) and name.endswith(".md") else text)
         files.append(out / name)
     if plots:
         for env_id in _ordered([r.env for r in records]):
@@ -398,7 +470,15 @@ def report(
                 ):
                     if fn(out / fig_name):
                         files.append(out / fig_name)
-    return Report(t2, t3, files, t4, agg.markdown)
+    return Report(t2, t3, files, t4, agg.markdown, tx, code_note, unreadable)
 
 
-__all__ = ["Report", "collect", "report", "table2", "table3", "table4"]
+def code_line(trained: list[dict[str, Any]], now: dict[str, Any]) -> str:
+    """``Code: trained by ...; this report by ...`` (the same code named once)."""
+    by = "; then ".join(describe(c) for c in trained) if trained else describe(None)
+    if trained and all(same_code(now, c) for c in trained):
+        return f"Code: trained and reported by {by}."
+    return f"Code: trained by {by}; this report by {describe(now)}."
+
+
+__all__ = ["Report", "UnreadableRuns", "code_line", "collect", "exploration_table", "report", "table2", "table3", "table4"]

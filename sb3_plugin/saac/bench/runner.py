@@ -2,10 +2,13 @@
 training env sees, keep the best checkpoint, test it on the test seeds; resumable.
 
 Everything lands in the run's folder: ``state.json`` (the source of truth: progress, seeds, the
-validation history, the checkpoint to resume from, the test scores), ``metrics.csv`` (the
+validation history, the checkpoint to resume from, the test scores, the off-policy models'
+behaviour-action std at the start and the end of training), ``metrics.csv`` (the
 validation curve), ``test_scores.csv`` (scheme, seed, score), ``progress.json`` (frames, for the driver's progress bar), ``tb/``
 (TensorBoard), ``checkpoints/`` (``last_<update>.zip``, ``best_<update>.zip``, ``update_<update>.zip``
-at the probed checkpoints), ``probes/`` (Fig. 4's value samples, Fig. 3's votes). Each file is
+at the probed checkpoints; for the off-policy models ``last_<update>.train.pkl`` beside the last one,
+its training state: replay buffer, generators, episodes, ``saac.resume``; kept for the last
+checkpoint only and removed when training ends), ``probes/`` (Fig. 4's value samples, Fig. 3's votes). Each file is
 written whole to a temporary name and renamed, so a killed run leaves no half-written file;
 ``state.json`` names only checkpoints that are complete.
 """
@@ -20,7 +23,7 @@ import os
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import gymnasium as gym
 import numpy as np
@@ -31,11 +34,23 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 
 from saac.bench.config import ProtocolConfig, policy_kwargs_of
 from saac.bench.models import model_spec
-from saac.eval.episodes import play, probe
 from saac.envs.minatar_vec import MinAtarVecEnv, is_minatar_id
+from saac.eval.episodes import play, probe
 from saac.eval.seeds import SeedPlan
+from saac.resume import ResumableEnv, ResumableMixin
 
 METRICS_FIELDS = ("update", "frames", "val_mean", "val_std", "wall_s")
+RUN_ADVICE = "the run's state is lost: delete its folder {dir} and call run again to train it anew"
+"""What to do about a run whose ``state.json`` cannot be read."""
+BEHAVIOUR_STATES = 64
+"""States on which the behaviour-action std is measured at the start and the end of training."""
+
+
+def row_solves(row: dict[str, Any], solve_at: float) -> bool:
+    """Whether a validation row counts as solving: its ``solve_mean`` reached ``solve_at`` (a row
+    written before the setting existed has none: its ``val_mean``, the old criterion, decides)."""
+    mean = row["solve_mean"] if "solve_mean" in row else row["val_mean"]
+    return mean is not None and mean >= solve_at
 
 
 def env_slug(env_id: str) -> str:
@@ -46,11 +61,16 @@ def run_dir(results: Path, env_id: str, model: str, run: int) -> Path:
     return Path(results) / "runs" / env_slug(env_id) / model / f"run{run}"
 
 
-def write_atomic(path: Path, data: bytes | str) -> None:
+def write_atomic(path: Path, data: bytes | str | Callable[[IO[bytes]], None]) -> None:
+    """Writes ``data`` (or what the callable writes into the file it is given, streamed) to a
+    temporary name beside ``path``, then renames it into place."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     with open(tmp, "wb") as f:
-        f.write(data.encode() if isinstance(data, str) else data)
+        if callable(data):
+            data(f)
+        else:
+            f.write(data.encode() if isinstance(data, str) else data)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
@@ -66,16 +86,40 @@ def write_npz(path: Path, **arrays: Any) -> None:
     write_atomic(path, buf.getvalue())
 
 
-def read_json(path: Path) -> Any:
+class UnreadableFile(json.JSONDecodeError):
+    """A protocol file that is not valid JSON (cut short by a full disk, edited by hand): the
+    message names the file and what to do (``advice``)."""
+
+    def __init__(self, path: str | Path, error: json.JSONDecodeError, advice: str = "") -> None:
+        super().__init__(error.msg, error.doc, error.pos)
+        self.path, self.error, self.advice = str(path), error, advice
+
+    def __reduce__(self) -> tuple[Any, ...]:  # crosses process boundaries (Ray) with its arguments
+        return (type(self), (self.path, self.error, self.advice))
+
+    def __str__(self) -> str:
+        return f"{self.path} is not valid JSON ({self.error}){'; ' + self.advice if self.advice else ''}"
+
+
+def read_json(path: Path, advice: str = "") -> Any:
+    """The JSON in ``path``; :class:`UnreadableFile` (a ``json.JSONDecodeError``) naming the file
+    and ``advice`` when it is not valid JSON."""
     with open(path) as f:
-        return json.load(f)
+        text = f.read()
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise UnreadableFile(path, e, advice) from None
 
 
-def make_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
-    """Module-level so subprocess workers import saac (and its registrations) by reference."""
+def make_env(env_id: str, env_kwargs: dict[str, Any], resumable: bool = False) -> gym.Env:
+    """Module-level so subprocess workers import saac (and its registrations) by reference.
+    ``resumable``: wrapped in ``saac.resume.ResumableEnv`` (a training env, whose episode a
+    resumed run redraws)."""
     import saac  # noqa: F401
 
-    return gym.make(env_id, **env_kwargs)
+    env = gym.make(env_id, **env_kwargs)
+    return ResumableEnv(env) if resumable else env
 
 
 def variance_points(total_updates: int, n: int) -> list[int]:
@@ -129,7 +173,7 @@ class ProtocolRun:
 
     def load_state(self) -> dict[str, Any]:
         if self.state_path.exists():
-            return read_json(self.state_path)
+            return read_json(self.state_path, RUN_ADVICE.format(dir=self.dir))
         return {
             "env": self.env_id, "model": self.spec.name, "run": self.run, "status": "training",
             "train_seeds": self.seeds.training(self.run), "validation_seed": self.seeds.validation,
@@ -165,14 +209,22 @@ class ProtocolRun:
         write_atomic(self.dir / "checkpoints" / name, buf.getvalue())
         return f"checkpoints/{name}"
 
+    def save_training_state(self, model: Any, name: str) -> str | None:
+        """The off-policy models' training state beside their last checkpoint (``saac.resume``:
+        the replay buffer, the generators, the envs' episodes), streamed to disk; None for the others."""
+        if not isinstance(model, ResumableMixin):
+            return None
+        write_atomic(self.dir / "checkpoints" / name, model.save_training_state)
+        return f"checkpoints/{name}"
+
     # --- models ---------------------------------------------------------------------------
     def algo_class(self) -> type[Any]:
         """The saac algorithm class of this model (the families' constructors take different keywords)."""
         import saac
 
-        return {"RecurrentA2C": saac.RecurrentA2C, "A2C": saac.A2C, "DDPG": saac.DDPG, "TD3": saac.TD3, "ACER": saac.ACER}[
-            self.spec.algo
-        ]
+        algos = {"RecurrentA2C": saac.RecurrentA2C, "A2C": saac.A2C, "DDPG": saac.DDPG, "TD3": saac.TD3, "ACER": saac.ACER,
+                 "DQN": saac.DQN, "QRDQN": saac.QRDQN}  # fmt: skip
+        return algos[self.spec.algo]
 
     @property
     def frames_per_update(self) -> int:
@@ -196,7 +248,7 @@ class ProtocolRun:
             return MinAtarVecEnv(self.env_id, self.cfg.n_envs, **kwargs)
         # a partial of the module-level make_env: the workers get the id and kwargs, not this Run
         fns: list[Callable[[], gym.Env]] = [
-            functools.partial(make_env, self.env_id, self.cfg.env_kwargs) for _ in range(self.cfg.n_envs)
+            functools.partial(make_env, self.env_id, self.cfg.env_kwargs, True) for _ in range(self.cfg.n_envs)
         ]
         if self.vec_env == "dummy":
             env: VecEnv = DummyVecEnv(fns)
@@ -211,11 +263,21 @@ class ProtocolRun:
     def new_model(self, env: VecEnv) -> Any:
         c = self.cfg
         if self.spec.off_policy:
+            extra: dict[str, Any] = {"defaults": c.ddpg_defaults} if self.spec.algo == "DDPG" else {}
+            if c.critic_learning_rate is not None:
+                extra["critic_learning_rate"] = c.critic_learning_rate
             return self.algo_class()(
                 self.spec.policy, env, learning_rate=c.learning_rate, buffer_size=c.buffer_size, learning_starts=c.learning_starts,
                 batch_size=c.batch_size, tau=c.tau, gamma=c.gamma, train_freq=(c.n_steps, "step"), gradient_steps=c.gradient_steps,
                 policy_kwargs=self.policy_kwargs(), tensorboard_log=str(self.dir / "tb"), seed=self.seeds.train_seed(self.run),
-                device=self.device,
+                device=self.device, **extra,
+            )  # fmt: skip
+        if self.spec.value_based:  # the DQN family: SB3's or MinAtar's settings (dqn_defaults) for what is not set here
+            return self.algo_class()(
+                self.spec.policy, env, defaults=c.dqn_defaults, learning_rate=c.learning_rate, buffer_size=c.buffer_size,
+                learning_starts=c.learning_starts, batch_size=c.batch_size, gamma=c.gamma, train_freq=(c.n_steps, "step"),
+                gradient_steps=c.gradient_steps, policy_kwargs=self.policy_kwargs(), tensorboard_log=str(self.dir / "tb"),
+                seed=self.seeds.train_seed(self.run), device=self.device,
             )  # fmt: skip
         common = dict(
             learning_rate=c.learning_rate, n_steps=c.n_steps, gamma=c.gamma, gae_lambda=c.gae_lambda, ent_coef=c.ent_coef,
@@ -228,9 +290,12 @@ class ProtocolRun:
             )
         if self.spec.discrete_only:  # ACER: its replay buffer (transitions) fills from learning_starts on
             common.pop("gae_lambda")
+            decay = {"constant": None, "linear": c.total_frames}  # a linear decay to 0 over the whole budget
+            if c.lr_schedule not in decay:
+                raise ValueError(f"lr_schedule must be one of {tuple(decay)}, got {c.lr_schedule!r}")
             return self.algo_class()(
                 self.spec.policy, env, max_grad_norm=c.max_grad_norm, buffer_size=c.buffer_size, replay_start=c.learning_starts,
-                replay_ratio=c.replay_ratio, **common,
+                replay_ratio=c.replay_ratio, replay_noise=c.replay_noise, lr_decay_steps=decay[c.lr_schedule], **common,
             )  # fmt: skip
         return self.algo_class()(self.spec.policy, env, **common)
 
@@ -238,6 +303,25 @@ class ProtocolRun:
         model = self.algo_class().load(self.dir / rel, env=env, device=self.device, tensorboard_log=str(self.dir / "tb"))
         model._last_obs = None  # a fresh env: learn() resets it from the run's training seeds
         return model
+
+    def resume_training_state(self, model: Any) -> None:
+        """An off-policy model resumes with the training state saved beside its checkpoint (then
+        it trains on as the uninterrupted run; ``saac.resume`` says when exactly); a folder
+        written before these existed resumes as then, with an empty replay buffer, and says so."""
+        if not isinstance(model, ResumableMixin):
+            return
+        rel = self.state.get("training_state")
+        for leftover in (self.dir / "checkpoints").glob("*.train.pkl"):  # a kill between a save and its clean-up
+            if f"checkpoints/{leftover.name}" != rel:
+                leftover.unlink()
+        if rel is None or not (self.dir / rel).exists():
+            print(f"{self.env_id} {self.spec.name} run {self.run}: resumed from {self.state['checkpoint']} without a training "
+                  "state (written before saac saved one): the replay buffer starts empty", flush=True)  # fmt: skip
+            return
+        restarted = model.load_training_state(self.dir / rel)
+        if restarted.any():
+            print(f"{self.env_id} {self.spec.name} run {self.run}: resumed from {self.state['checkpoint']}; the episodes of "
+                  f"env(s) {np.flatnonzero(restarted).tolist()} were under way and start anew", flush=True)  # fmt: skip
 
     @property
     def eval_env(self) -> gym.Env:
@@ -249,16 +333,22 @@ class ProtocolRun:
     def validate(self, model: Any, updates: int) -> None:
         c = self.cfg
         scores = play(model, self.eval_env, self.seeds.validation, c.val_episodes, "map", c.max_eval_steps)
-        row = {"update": updates, "frames": int(model.num_timesteps), "val_mean": float(np.mean(scores)),
+        row: dict[str, Any] = {"update": updates, "frames": int(model.num_timesteps), "val_mean": float(np.mean(scores)),
                "val_std": float(np.std(scores)), "wall_s": round(self._wall0 + time.monotonic() - self._t0, 2)}  # fmt: skip
+        if c.solve_at is not None:
+            row["solve_mean"] = self.solve_mean(model, scores)
+            if self.state.get("solved") is None and row_solves(row, c.solve_at):
+                self.state["solved"] = {"update": updates, "frames": row["frames"], "val_mean": row["val_mean"],
+                                        "solve_mean": row["solve_mean"]}  # fmt: skip
         self.state["history"].append(row)
-        if c.solve_at is not None and self.state.get("solved") is None and row["val_mean"] >= c.solve_at:
-            self.state["solved"] = {"update": updates, "frames": row["frames"], "val_mean": row["val_mean"]}
         model.logger.record("eval/validation_score", row["val_mean"])
         model.logger.dump(model.num_timesteps)
         # new files under new names first, then the state that names them, then the old files go
-        stale = [self.state["checkpoint"]]
+        stale = [self.state["checkpoint"], self.state.get("training_state")]
         self.state["checkpoint"] = self.save_model(model, f"last_{updates:08d}.zip")
+        training_state = self.save_training_state(model, f"last_{updates:08d}.train.pkl")
+        if training_state is not None:
+            self.state["training_state"] = training_state
         best = self.state["best"]
         if best is None or row["val_mean"] >= best["val_mean"]:
             stale.append(best and best["checkpoint"])
@@ -269,11 +359,52 @@ class ProtocolRun:
             }
         self.state["updates"], self.state["frames"] = updates, int(model.num_timesteps)
         self.save_state()
-        keep = {self.state["checkpoint"], self.state["best"]["checkpoint"]}
+        keep = {self.state["checkpoint"], self.state.get("training_state"), self.state["best"]["checkpoint"]}
         for old in stale:
             if old and old not in keep:
                 (self.dir / old).unlink(missing_ok=True)
         self.write_progress(model.num_timesteps)
+
+    @property
+    def solve_episodes(self) -> int:
+        """The episodes a solving validation averages (``solve_episodes``, else ``val_episodes``)."""
+        return self.cfg.solve_episodes or self.cfg.val_episodes
+
+    def solve_mean(self, model: Any, scores: list[float]) -> float | None:
+        """The mean return of the first ``solve_episodes`` greedy episodes from the validation seed:
+        the validation's own ``scores`` when there are enough; otherwise all of them are played,
+        but only while the run has not solved and when the validation's mean reached ``solve_at``
+        (None otherwise: not measured)."""
+        c, n = self.cfg, self.solve_episodes
+        if n <= len(scores):
+            return float(np.mean(scores[:n]))
+        assert c.solve_at is not None
+        if self.state.get("solved") is not None or float(np.mean(scores)) < c.solve_at:
+            return None
+        # the same seed replays the validation's episodes first (a greedy policy, a seeded env), then n - len more
+        return float(np.mean(play(model, self.eval_env, self.seeds.validation, n, "map", c.max_eval_steps)))
+
+    def behaviour_states(self, n: int = BEHAVIOUR_STATES) -> np.ndarray:
+        """``n`` states of the validation env under uniformly random actions from the validation
+        seed: the same states for every model and at every point of training."""
+        env, seed = self.eval_env, self.seeds.validation
+        obs, _ = env.reset(seed=seed)
+        env.action_space.seed(seed)
+        states = []
+        for _ in range(n):
+            states.append(obs)
+            obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            if terminated or truncated:
+                obs, _ = env.reset()
+        return np.stack(states)
+
+    def record_behaviour_std(self, model: Any, when: str) -> None:
+        """The off-policy models' behaviour-action std (``saac.eval.exploration``) on
+        :meth:`behaviour_states`, kept in ``state["behaviour_action_std"][when]``."""
+        if not self.spec.off_policy:
+            return
+        std = model.behaviour_action_std(self.behaviour_states(), seed=self.seeds.validation)
+        self.state.setdefault("behaviour_action_std", {})[when] = std
 
     def probe_variance(self, model: Any, updates: int) -> None:
         c = self.cfg
@@ -306,18 +437,24 @@ class ProtocolRun:
         try:
             if self.state["checkpoint"]:
                 model = self.load_model(self.state["checkpoint"], env)
+                self.resume_training_state(model)
                 self.state["resumes"] += 1
             else:
                 model = self.new_model(env)
+                self.record_behaviour_std(model, "init")
             self._probe_at = set(variance_points(c.total_updates, c.variance_checkpoints)) if self.spec.probes else set()
             remaining = c.total_frames - int(model.num_timesteps)
             if remaining > 0 and not self.solved_and_stopping:
                 model.learn(remaining, callback=ProtocolCallback(self), tb_log_name="train", reset_num_timesteps=False)
             self.at_update(model)  # the final model is validated (and probed) too
+            self.record_behaviour_std(model, "final")
         finally:
             env.close()
         self.state["status"] = "testing"
+        done_with = self.state.pop("training_state", None)  # testing needs only the best checkpoint
         self.save_state()
+        if done_with:
+            (self.dir / done_with).unlink(missing_ok=True)
 
     # --- testing -------------------------------------------------------------------------------
     def schemes(self) -> list[str]:
@@ -397,4 +534,15 @@ def execute_run(cfg: dict[str, Any], env_id: str, model: str, run: int, director
     return ProtocolRun(ProtocolConfig(**cfg), env_id, model, run, Path(directory), vec_env, workers, device).execute()
 
 
-__all__ = ["ProtocolRun", "execute_run", "env_slug", "run_dir", "variance_points"]
+__all__ = [
+    "BEHAVIOUR_STATES",
+    "RUN_ADVICE",
+    "ProtocolRun",
+    "UnreadableFile",
+    "env_slug",
+    "execute_run",
+    "read_json",
+    "row_solves",
+    "run_dir",
+    "variance_points",
+]

@@ -7,9 +7,11 @@ from typing import Any
 import gymnasium as gym
 from gymnasium.envs.box2d.bipedal_walker import BipedalWalker
 
+from saac import validation
+
 
 def make_bipedal_walker(hardcore: bool = False, **kwargs: Any) -> gym.Env:
     """``BipedalWalker-v3`` (``hardcore`` passes through), rewards as Python floats so that
     SB3's ``check_env`` accepts it (the Box2D env returns numpy scalars)."""
-    env = BipedalWalker(hardcore=hardcore, **kwargs)
+    env = BipedalWalker(hardcore=validation.boolean("hardcore", hardcore), **kwargs)
     return gym.wrappers.TransformReward(env, float)

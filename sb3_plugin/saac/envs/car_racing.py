@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.box2d.car_racing import CarRacing
 
+from saac import validation
 from saac.envs.wrappers import CropResize, DiscretizeActions
 
 INDICATOR_ROWS = 12
@@ -33,6 +34,7 @@ def make_car_racing(
     """
     if car_racing_kwargs.get("continuous", True) is not True:
         raise ValueError("continuous must stay True: saac discretises the continuous CarRacing through its action table")
+    validation.boolean("cut_bar", cut_bar)
     car_racing_kwargs["continuous"] = True
     env: gym.Env = CarRacing(**car_racing_kwargs)
     env = DiscretizeActions(env, actions)

@@ -15,7 +15,7 @@ import torch
 from gymnasium import spaces
 
 from saac import validation
-from saac.eval.inference import SamplingPolicy, mean_weights, sampled_values
+from saac.eval.inference import QSamplingPolicy, SamplingPolicy, mean_weights, sampled_heads, sampled_values
 
 
 @dataclass(frozen=True)
@@ -61,11 +61,12 @@ class RecurrentSamplingPolicy(SamplingPolicy, Protocol):
     def initial_state(self, n_envs: int) -> Any: ...
 
 
-def _policy(model: Any) -> SamplingPolicy:
+def _policy(model: Any) -> SamplingPolicy | QSamplingPolicy:
     policy = getattr(model, "policy", model)
-    if not isinstance(policy, SamplingPolicy):
+    if not isinstance(policy, (SamplingPolicy, QSamplingPolicy)):
         raise TypeError(
-            f"needs a saac policy with a value head (StochasticActPolicy or RecurrentStochasticPolicy), got {type(policy).__name__}"
+            "needs a saac policy with a value head (StochasticActPolicy or RecurrentStochasticPolicy) or a Q-network "
+            f"(the DQN family), got {type(policy).__name__}"
         )
     return policy
 
@@ -144,7 +145,7 @@ def probe(model: Any, env: gym.Env, seed: int, n_samples: int = 5, max_steps: in
     says which observations to keep (default: all), so long image episodes stay small."""
     validation.integer("n_samples (a variance needs two samples)", n_samples, low=2)
     policy = _policy(model)
-    policy.set_training_mode(False)  # type: ignore[attr-defined]
+    policy.set_training_mode(False)  # type: ignore[union-attr]
     recurrent = isinstance(policy, RecurrentSamplingPolicy)
     discrete = isinstance(env.action_space, spaces.Discrete)
     values, votes, rewards, observations = [], [], [], []
@@ -154,17 +155,23 @@ def probe(model: Any, env: gym.Env, seed: int, n_samples: int = 5, max_steps: in
         state: Any = None
         start = np.ones(1, dtype=bool)
         for _ in range(max_steps):
-            obs_t, _ = policy.obs_to_tensor(obs)  # type: ignore[attr-defined]
-            if recurrent:
-                latents = policy.sample_latents(obs_t, n_samples, state, start)
-                action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)  # type: ignore[attr-defined]
-            else:
-                latents = policy.sample_latents(obs_t, n_samples)
+            obs_t, _ = policy.obs_to_tensor(obs)  # type: ignore[union-attr]
+            if isinstance(policy, QSamplingPolicy):  # the DQN family: V = max_a Q, votes = argmax_a Q
+                sampled, q = sampled_heads(policy, obs_t, n_samples)
                 action, _ = policy.predict(obs, deterministic=True)  # type: ignore[attr-defined]
+                values.append(sampled.reshape(n_samples).cpu().numpy())
+                votes.append(q.reshape(n_samples, -1).argmax(-1).cpu().numpy())
+            else:
+                if recurrent:
+                    latents = policy.sample_latents(obs_t, n_samples, state, start)
+                    action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)  # type: ignore[attr-defined]
+                else:
+                    latents = policy.sample_latents(obs_t, n_samples)
+                    action, _ = policy.predict(obs, deterministic=True)  # type: ignore[attr-defined]
+                values.append(sampled_values(policy, latents).reshape(n_samples).cpu().numpy())
+                if discrete:
+                    votes.append(policy.action_net(latents).reshape(n_samples, -1).argmax(-1).cpu().numpy())
             start = np.zeros(1, dtype=bool)
-            values.append(sampled_values(policy, latents).reshape(n_samples).cpu().numpy())
-            if discrete:
-                votes.append(policy.action_net(latents).reshape(n_samples, -1).argmax(-1).cpu().numpy())
             act = np.asarray(action).reshape(env.action_space.shape or ())
             if keep_obs is None or keep_obs(len(actions)):
                 observations.append(np.asarray(obs))

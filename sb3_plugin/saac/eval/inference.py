@@ -5,7 +5,9 @@ majority vote over N sampled activations; the variance of the value head across 
 paper's uncertainty signal. Every saac policy family offers ``sample_latents(obs, n_samples)``,
 the n activations its heads read, with the trunk (and LSTM) computed once; the functions here
 build the schemes on it, so the feed-forward, recurrent and off-policy families share them.
-NoisyNet models act with their mean weights at test (:func:`mean_weights`).
+The DQN family's Q-networks offer ``sample_q_values(obs, n_samples)`` instead (the action values
+of n draws of their noise, :class:`QSamplingPolicy`). NoisyNet models act with their mean
+weights at test (:func:`mean_weights`).
 """
 
 from __future__ import annotations
@@ -40,6 +42,15 @@ class SamplingPolicy(Protocol):
     action_dist: Distribution
 
     def sample_latents(self, obs: torch.Tensor, n_samples: int, *args: Any, **kwargs: Any) -> torch.Tensor: ...
+
+
+@runtime_checkable
+class QSamplingPolicy(Protocol):
+    """A Q-network policy with exploration noise (the DQN family): ``sample_q_values(obs,
+    n_samples)`` returns the action values ``(n_samples, batch, actions)`` of ``n_samples``
+    independent draws of its noise. Its value is ``V(s) = max_a Q(s, a)``."""
+
+    def sample_q_values(self, obs: torch.Tensor, n_samples: int) -> torch.Tensor: ...
 
 
 def vote(head_out: torch.Tensor, action_dist: Distribution) -> torch.Tensor:
@@ -80,25 +91,55 @@ def sampled_values(policy: SamplingPolicy, latents: torch.Tensor) -> torch.Tenso
     return torch.stack([policy.value_net(latent).reshape(latent.shape[0]) for latent in latents])
 
 
-def _policy_of(model: Any) -> SamplingPolicy:
+def _policy_of(model: Any) -> SamplingPolicy | QSamplingPolicy:
     policy = getattr(model, "policy", model)
-    if not isinstance(policy, SamplingPolicy):
-        raise TypeError(f"model must be a saac model or policy with stochastic activations, got {type(policy).__name__}")
+    if not isinstance(policy, (SamplingPolicy, QSamplingPolicy)):
+        raise TypeError(
+            f"model must be a saac model or policy with stochastic activations or a noisy Q-network, got {type(policy).__name__}"
+        )
     return policy
+
+
+def sampled_heads(
+    policy: SamplingPolicy | QSamplingPolicy, obs: torch.Tensor, n: int, *args: Any, **state: Any
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(values (n, B), head outputs (n, B, A))`` of ``n`` draws of the policy's noise at ``obs``:
+    ``V`` and the policy's logits (action means for Box spaces) for an actor-critic, ``max_a Q``
+    and the action values ``Q`` for a Q-network (the greedy action of draw ``i`` is the argmax
+    of row ``i`` in both). Recurrent policies take their state as their ``sample_latents`` does."""
+    if isinstance(policy, QSamplingPolicy):
+        q = policy.sample_q_values(obs, n)
+        return q.max(dim=-1).values, q
+    latents = policy.sample_latents(obs, n, *args, **state)
+    return sampled_values(policy, latents), torch.stack([policy.action_net(latent) for latent in latents])
 
 
 def value_variance(model: Any, obs: np.ndarray, n: int = 5, **state: Any) -> np.ndarray:
     """Sample variance (ddof 1) of ``V(s)`` over ``n`` activation samples per observation,
     section 5.4's uncertainty signal ``sigma_v^2``; the trunk is computed once. One value per
     observation (a scalar for one unbatched observation). Recurrent policies take ``state`` and
-    ``episode_start`` keywords as their ``sample_latents`` does."""
+    ``episode_start`` keywords as their ``sample_latents`` does. For the DQN family ``V(s) =
+    max_a Q(s, a)`` over ``n`` draws of the Q-network's noise (SA-DQN's activations,
+    NN-DQN's weights)."""
     policy = _policy_of(model)
     validation.integer("n", n, low=2)
-    obs_t, vectorized = policy.obs_to_tensor(obs)  # type: ignore[attr-defined]
+    obs_t, vectorized = policy.obs_to_tensor(obs)  # type: ignore[union-attr]
     with torch.no_grad():
-        values = sampled_values(policy, policy.sample_latents(obs_t, n, **state))  # (n, B)
+        if isinstance(policy, QSamplingPolicy):
+            values = policy.sample_q_values(obs_t, n).max(dim=-1).values  # (n, B)
+        else:
+            values = sampled_values(policy, policy.sample_latents(obs_t, n, **state))  # (n, B)
         var = values.var(dim=0, unbiased=True).cpu().numpy()
     return var if vectorized else var[0]
 
 
-__all__ = ["INFERENCE_MODES", "SamplingPolicy", "mean_weights", "sampled_values", "value_variance", "vote"]
+__all__ = [
+    "INFERENCE_MODES",
+    "QSamplingPolicy",
+    "SamplingPolicy",
+    "mean_weights",
+    "sampled_heads",
+    "sampled_values",
+    "value_variance",
+    "vote",
+]

@@ -30,7 +30,40 @@ def _glorot(layer: nn.Linear) -> nn.Linear:
     return layer
 
 
-class StochasticActivation(nn.Module):
+class SharedActivationLayer(nn.Module):
+    """What the shared-activation layers share (the Gaussian SA units, the dropout units): one
+    linear map to ``out_features`` units (``cat[x, mu]``: ``x_features`` then ``z_features``), the
+    non-linearity ``activation``, the noise switch ``noise_enabled`` and the noise last used
+    (``last_eps``); ``forward(h, eps=None, n_samples=None, deterministic=False)`` checks its
+    arguments and samples unless ``deterministic`` or the noise is off (:meth:`activate`)."""
+
+    def __init__(self, in_features: int, out_features: int, activation: str) -> None:
+        super().__init__()
+        validation.integer("out_features", out_features, low=2)
+        self.activation = validation.choice("activation", activation, ACTIVATIONS)
+        self.z_features = out_features // 2
+        self.x_features = out_features - self.z_features
+        self.linear = nn.Linear(in_features, out_features)
+        self.noise_enabled = True
+        self.last_eps: torch.Tensor | None = None
+        self.out_features = out_features * (2 if activation == "crelu" else 1)
+
+    def activate(self, h: torch.Tensor, eps: torch.Tensor | None, n_samples: int | None, sample: bool) -> torch.Tensor:
+        """The layer's output; ``sample`` False: the MAP activation (``last_eps`` None)."""
+        raise NotImplementedError
+
+    def forward(
+        self,
+        h: torch.Tensor,
+        eps: torch.Tensor | None = None,
+        n_samples: int | None = None,
+        deterministic: bool = False,
+    ) -> torch.Tensor:
+        validation.optional_integer("n_samples", n_samples, low=1)
+        return self.activate(h, eps, n_samples, sample=not deterministic and self.noise_enabled)
+
+
+class StochasticActivation(SharedActivationLayer):
     """The SA layer of SA3C (paper section 4.1, Algorithm 1).
 
     ``x = W_x h + b_x`` (deterministic units), ``mu = W_mu h + b_mu``,
@@ -54,22 +87,14 @@ class StochasticActivation(nn.Module):
         neg_log_var: float | None = None,
         activation: str = "leaky_relu",
     ) -> None:
-        super().__init__()
-        validation.integer("out_features", out_features, low=2)
         self.stochastic = validation.choice("stochastic", stochastic, STOCHASTIC_MODES)
-        self.activation = validation.choice("activation", activation, ACTIVATIONS)
         self.sigma = sigma_from(sigma, neg_log_var)
-        self.z_features = out_features // 2
-        self.x_features = out_features - self.z_features
+        super().__init__(in_features, out_features, activation)
         # W_x stacked over W_mu: one GEMM gives cat[x, mu]; each block has its own Glorot init
-        self.linear = nn.Linear(in_features, out_features)
         with torch.no_grad():
             nn.init.xavier_uniform_(self.linear.weight[: self.x_features])
             nn.init.xavier_uniform_(self.linear.weight[self.x_features :])
             nn.init.zeros_(self.linear.bias)
-        self.noise_enabled = True
-        self.last_eps: torch.Tensor | None = None
-        self.out_features = out_features * (2 if activation == "crelu" else 1)
 
     @property
     def noise_features(self) -> int:
@@ -85,16 +110,9 @@ class StochasticActivation(nn.Module):
         """``cat[x, mu]`` before the noise and the non-linearity."""
         return self.linear(h)
 
-    def forward(
-        self,
-        h: torch.Tensor,
-        eps: torch.Tensor | None = None,
-        n_samples: int | None = None,
-        deterministic: bool = False,
-    ) -> torch.Tensor:
-        validation.optional_integer("n_samples", n_samples, low=1)
+    def activate(self, h: torch.Tensor, eps: torch.Tensor | None, n_samples: int | None, sample: bool) -> torch.Tensor:
         mode = self.stochastic
-        if deterministic or not self.noise_enabled:
+        if not sample:
             mode, eps = "none", None
         out, used = _core.stochastic_activation(
             h, self.linear.weight, self.linear.bias, self.z_features, self.sigma, mode, self.activation, eps, n_samples
@@ -106,7 +124,7 @@ class StochasticActivation(nn.Module):
         return f"stochastic={self.stochastic!r}, sigma={self.sigma:.4g}, activation={self.activation!r}"
 
 
-class DropoutActivation(nn.Module):
+class DropoutActivation(SharedActivationLayer):
     """The appendix's dropout stochastic units in place of the Gaussian SA layer (paper
     section 4.1 and its appendix; the appendix's own placement is not in the paper text we have:
     here the mask covers the whole shared activation).
@@ -122,35 +140,22 @@ class DropoutActivation(nn.Module):
     stochastic = "dropout"
 
     def __init__(self, in_features: int, out_features: int = 512, p: float = 0.1, activation: str = "leaky_relu") -> None:
-        super().__init__()
-        validation.integer("out_features", out_features, low=2)
-        self.activation = validation.choice("activation", activation, ACTIVATIONS)
         self.p = validation.probability("p (the dropout rate)", p)
         if not self.p < 1:
             raise ValueError(f"p (the dropout rate) must be in [0, 1), got {p!r}")
-        self.linear = _glorot(nn.Linear(in_features, out_features))
-        self.z_features = out_features // 2  # the split _core.stochastic_activation takes; no noise goes there
-        self.noise_enabled = True
-        self.last_eps: torch.Tensor | None = None
-        self.out_features = out_features * (2 if activation == "crelu" else 1)
+        super().__init__(in_features, out_features, activation)  # no noise goes to its z_features: the mask covers all
+        _glorot(self.linear)
 
     @property
     def noise_features(self) -> int:
         """Width of one mask (the whole activation)."""
         return self.out_features
 
-    def forward(
-        self,
-        h: torch.Tensor,
-        eps: torch.Tensor | None = None,
-        n_samples: int | None = None,
-        deterministic: bool = False,
-    ) -> torch.Tensor:
-        validation.optional_integer("n_samples", n_samples, low=1)
+    def activate(self, h: torch.Tensor, eps: torch.Tensor | None, n_samples: int | None, sample: bool) -> torch.Tensor:
         y, _ = _core.stochastic_activation(
             h, self.linear.weight, self.linear.bias, self.z_features, 1.0, "none", self.activation, None, n_samples
         )
-        if deterministic or not self.noise_enabled:
+        if not sample:
             self.last_eps = None
             return y
         out, self.last_eps = _core.bernoulli_dropout(y, self.p, eps)

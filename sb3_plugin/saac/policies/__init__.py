@@ -1,5 +1,5 @@
-"""SB3 policies: feed-forward actor-critic with stochastic activations, NoisyNet heads, and the
-A3C-LSTM family; each family's name aliases sit beside it (``POLICY_ALIASES``)."""
+"""SB3 policies: feed-forward actor-critic with stochastic activations, NoisyNet heads, the
+A3C-LSTM family, the DDPG actors, ACER and the DQN family's Q-networks; each family's name aliases sit beside it (``POLICY_ALIASES``)."""
 
 from saac.policies.acer import ACER_POLICY_ALIASES, ACER_VARIANTS, ACERPolicy, NNACERPolicy, SACERPolicy
 from saac.policies.ddpg import (
@@ -12,6 +12,19 @@ from saac.policies.ddpg import (
     StochasticActor,
     StochasticActorPolicy,
 )
+from saac.policies.dqn import (
+    DQN_POLICY_ALIASES,
+    DQN_VARIANTS,
+    QRDQN_POLICY_ALIASES,
+    QRDQN_VARIANTS,
+    DeterministicQPolicy,
+    DeterministicQuantilePolicy,
+    NoisyQPolicy,
+    NoisyQuantilePolicy,
+    StochasticQNetwork,
+    StochasticQPolicy,
+    StochasticQuantilePolicy,
+)
 from saac.policies.feedforward import (
     POLICY_ALIASES,
     FullyStochasticActPolicy,
@@ -19,7 +32,7 @@ from saac.policies.feedforward import (
     StochasticActPolicy,
     StochasticLatent,
 )
-from saac.policies.minatar import MinAtarTrunk
+from saac.policies.minatar import MinAtarConvTrunk, MinAtarTrunk
 from saac.policies.recurrent import (
     POLICY_ALIASES as RECURRENT_POLICY_ALIASES,
 )
@@ -47,15 +60,24 @@ __all__ = [
     "DDPG_POLICY_ALIASES",
     "DDPG_VARIANTS",
     "DeterministicActorPolicy",
+    "DeterministicQPolicy",
+    "DeterministicQuantilePolicy",
+    "DQN_POLICY_ALIASES",
+    "DQN_VARIANTS",
     "FSA3CPolicy",
     "FullyStochasticActPolicy",
     "HPA3CPolicy",
     "NNA3CPolicy",
     "NoisyNetPolicy",
+    "NoisyQPolicy",
+    "NoisyQuantilePolicy",
+    "MinAtarConvTrunk",
     "MinAtarTrunk",
     "PaperConvTrunk",
     "ParamNoisePolicy",
     "POLICY_ALIASES",
+    "QRDQN_POLICY_ALIASES",
+    "QRDQN_VARIANTS",
     "RECURRENT_POLICY_ALIASES",
     "RecurrentState",
     "RecurrentStochasticPolicy",
@@ -63,6 +85,9 @@ __all__ = [
     "StochasticActor",
     "StochasticActorPolicy",
     "StochasticActPolicy",
+    "StochasticQNetwork",
+    "StochasticQPolicy",
+    "StochasticQuantilePolicy",
     "StochasticLatent",
     "TD3_POLICY_ALIASES",
     "TD3_VARIANTS",

@@ -40,7 +40,7 @@ from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import ACTIVATIONS, NoisyLinear, StochasticActivation, sigma_from
 from saac.paper import PAPER_A3C
 from saac.policies.feedforward import NoisePerUpdate, default_extractor
-from saac.policies.recurrent import episode_starts_in
+from saac.policies.recurrent import RecurrentActing
 
 ACER_VARIANTS = ("ACER", "SACER", "NN-ACER")
 """The variant names ``saac.ACER`` takes as its ``policy``."""
@@ -161,7 +161,7 @@ class ExpectedQ(nn.Module):
         return (torch.softmax(logits, -1) * q).sum(-1, keepdim=True)
 
 
-class ACERPolicy(NoisePerUpdate, BasePolicy):
+class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[misc]  # predict takes the state
     """The ACER family's policy (Wang et al. 2017; paper section 4.2): ``pi(a|x)`` and ``Q(x, a)``
     heads on one shared activation ``act(cat[x, z])``, plus the average policy network.
 
@@ -369,27 +369,14 @@ class ACERPolicy(NoisePerUpdate, BasePolicy):
             avg.mul_(alpha).add_(p, alpha=1.0 - alpha)
 
     # --- acting for users --------------------------------------------------------------------
-    def _state_in(self, state: ACERState | tuple[np.ndarray, ...] | None, n: int) -> ACERState:
-        if state is None or not self.lstm:
-            return self.initial_state(n)
-        return ACERState(*(torch.as_tensor(s, dtype=torch.float32, device=self.device) for s in state))
+    state_type = ACERState
 
-    def _starts_in(self, episode_start: np.ndarray | torch.Tensor | None, n: int) -> torch.Tensor:
-        return episode_starts_in(episode_start, n, self.device)
+    def _carries_state(self) -> bool:
+        return self.lstm
 
-    def sample_latents(
-        self,
-        obs: torch.Tensor,
-        n_samples: int,
-        state: ACERState | tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | torch.Tensor | None = None,
-    ) -> torch.Tensor:
-        """``n_samples`` shared activations per observation, ``(n, B, latent)``, trunk (and one LSTM
-        step from ``state``, zeros if None) computed once; the state is not advanced."""
-        validation.integer("n_samples", n_samples, low=1)
-        n = obs.shape[0]
-        rec = self._step(obs, self._state_in(state, n), self._starts_in(episode_start, n))
-        return self.net.sa(rec.h, n_samples=n_samples)
+    def _sampled_latents(self, obs: torch.Tensor, state: ACERState, starts: torch.Tensor, n_samples: int) -> torch.Tensor:
+        """The shared activations, ``(n, B, latent)``, after the trunk (and one LSTM step)."""
+        return self.net.sa(self._step(obs, state, starts).h, n_samples=n_samples)
 
     def _decide(self, hidden: torch.Tensor, deterministic: bool) -> torch.Tensor:
         sa = self.net.sa
@@ -407,26 +394,12 @@ class ACERPolicy(NoisePerUpdate, BasePolicy):
             rec = self._step(observation, self.initial_state(n), torch.ones(n, device=self.device))
             return self._decide(rec.h, deterministic)
 
-    def predict(  # type: ignore[override]
-        self,
-        observation: np.ndarray,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = False,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """As SB3's, plus the LSTM state (sb3-contrib's RecurrentPPO convention): ``state`` in and
-        out, ``episode_start`` zeroes it per env. Without an LSTM the state stays None."""
-        self.set_training_mode(False)
-        obs, vectorized = self.obs_to_tensor(observation)
-        obs_t = cast(torch.Tensor, obs)  # Box observations only (checked in __init__)
-        n = obs_t.shape[0]
-        with torch.no_grad(), mean_weights(self) if deterministic else contextlib.nullcontext():
-            rec = self._step(obs_t, self._state_in(state, n), self._starts_in(episode_start, n))
-            actions = self._decide(rec.h, deterministic)
-        acts = actions.cpu().numpy().reshape(-1)
-        if not vectorized:
-            acts = acts.squeeze(axis=0)
-        return acts, (rec.numpy() if self.lstm else None)
+    def _act_for_user(
+        self, obs: torch.Tensor, state: ACERState, starts: torch.Tensor, deterministic: bool
+    ) -> tuple[torch.Tensor, tuple[np.ndarray, ...] | None]:
+        """``predict``'s step: the LSTM state goes in and out; without an LSTM it stays None."""
+        rec = self._step(obs, state, starts)
+        return self._decide(rec.h, deterministic), (rec.numpy() if self.lstm else None)
 
 
 class SACERPolicy(ACERPolicy):

@@ -14,7 +14,12 @@ Variants (``DDPG_VARIANTS`` for ``saac.DDPG``, ``TD3_VARIANTS`` for ``saac.TD3``
 - ``"SDDPG"`` / ``"SA-TD3"``: :class:`StochasticActorPolicy`, half the SA layer's units noisy.
 - ``"DDPG"`` / ``"TD3"``: :class:`DeterministicActorPolicy`, the same shapes with ``z = mu``.
 - ``"PN-DDPG"`` / ``"PN-TD3"``: :class:`ParamNoisePolicy`, the deterministic actor with LayerNorm,
-  acting through a perturbed copy of its weights (Plappert et al., adaptive sigma).
+  acting through a perturbed copy of its weights (Plappert et al., adaptive sigma), and LayerNorm
+  in the critic too (Plappert et al.'s reference code).
+
+The critic is SB3's unless a critic setting asks otherwise (``critic_action_layer``,
+``critic_layer_norm``, ``final_layer_init``: ``saac.policies.ddpg_critic``); Lillicrap et al.'s
+settings are ``critic_action_layer=1, final_layer_init=3e-3, critic_weight_decay=1e-2``.
 """
 
 from __future__ import annotations
@@ -38,10 +43,12 @@ from stable_baselines3.common.torch_layers import (
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
+from torch.func import functional_call
 
 from saac import validation
 from saac.eval.inference import INFERENCE_MODES, vote
 from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, CReLU, StochasticActivation, sigma_from
+from saac.policies.ddpg_critic import DDPGCritic, hidden_layer, uniform_final_init
 from saac.policies.feedforward import default_extractor
 
 DDPG_VARIANTS = ("DDPG", "SDDPG", "PN-DDPG")
@@ -121,7 +128,7 @@ class StochasticActor(BasePolicy):
         layers: list[nn.Module] = []
         width = features_dim
         for units in net_arch[:-1]:
-            layers += [nn.Linear(width, units), *([nn.LayerNorm(units)] if layer_norm else []), activation_fn()]
+            layers += hidden_layer(width, units, layer_norm, activation_fn)
             width = units
         self.trunk = nn.Sequential(*layers)
         # with LayerNorm the non-linearity moves behind it: SA layer (identity) -> LayerNorm -> act
@@ -184,6 +191,15 @@ class StochasticActorPolicy(TD3Policy):
     :param features_extractor_class: default ``FlattenExtractor`` for vectors, ``NatureCNN`` for
         images (the paper's conv trunk for 3x80x80 frames), ``CombinedExtractor`` for dicts.
     :param share_features_extractor: default False: actor and critic keep separate encoders (paper).
+    :param critic_action_layer: the critic's hidden layer the action joins at: 0 with the input
+        (SB3's critic, the default), 1 after the first hidden layer (Lillicrap et al.).
+    :param critic_layer_norm: LayerNorm after each of the critic's hidden layers (default False;
+        PN-DDPG's default True, Plappert et al.).
+    :param critic_weight_decay: L2 weight decay on the critic's linear weights (not its biases or
+        LayerNorm) in its optimizer (default 0, SB3's; Lillicrap et al.: 1e-2).
+    :param final_layer_init: the actor's and the critic's final layer weights and biases from
+        U(-b, b) (Lillicrap et al.: 3e-3 for vectors, 3e-4 for pixels); none (default) keeps
+        torch's default init, SB3's.
     Other arguments as SB3's ``TD3Policy``.
     """
 
@@ -212,6 +228,10 @@ class StochasticActorPolicy(TD3Policy):
         layer_norm: bool = False,
         inference: str = "map",
         n_votes: int = 5,
+        critic_action_layer: int = 0,
+        critic_layer_norm: bool = False,
+        critic_weight_decay: float = 0.0,
+        final_layer_init: float | None = None,
     ) -> None:
         if not isinstance(action_space, spaces.Box):
             raise ValueError(
@@ -239,6 +259,15 @@ class StochasticActorPolicy(TD3Policy):
                 f"net_arch for the actor must end with a hidden layer of width >= 2 (the SA layer), got {actor_arch!r}"
             )
         validation.int_list("net_arch (the critic's hidden widths)", critic_arch)
+        self.critic_action_layer = validation.integer(
+            f"critic_action_layer (0: with the input, up to the critic's {len(critic_arch)} hidden layers)",
+            critic_action_layer, low=0, high=len(critic_arch),
+        )  # fmt: skip
+        self.critic_layer_norm = validation.boolean("critic_layer_norm", critic_layer_norm)
+        self.critic_weight_decay = validation.number("critic_weight_decay", critic_weight_decay, low=0.0)
+        self.final_layer_init = (
+            None if final_layer_init is None else validation.number("final_layer_init", final_layer_init, low=0.0, low_open=True)
+        )
         self._vote_dist = DiagGaussianDistribution(get_action_dim(action_space))
         super().__init__(
             observation_space, action_space, lr_schedule, net_arch, activation_fn, features_extractor_class,
@@ -255,13 +284,39 @@ class StochasticActorPolicy(TD3Policy):
         return dict(stochastic=self.stochastic, sigma=self.sigma, neg_log_var=self.neg_log_var,
                     activation=self.activation, layer_norm=self.layer_norm)  # fmt: skip
 
+    def _critic_options(self) -> dict[str, Any]:
+        return dict(critic_action_layer=self.critic_action_layer, critic_layer_norm=self.critic_layer_norm,
+                    critic_weight_decay=self.critic_weight_decay, final_layer_init=self.final_layer_init)  # fmt: skip
+
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> StochasticActor:  # type: ignore[override]
         kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
-        return StochasticActor(**kwargs, layer=ActorLayer(**self._actor_options())).to(self.device)
+        actor = StochasticActor(**kwargs, layer=ActorLayer(**self._actor_options()))
+        if self.final_layer_init is not None:
+            uniform_final_init(actor.head[0], self.final_layer_init)  # type: ignore[arg-type]  # head = Linear, Tanh
+        return actor.to(self.device)
+
+    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> Any:
+        if self.critic_action_layer == 0 and not self.critic_layer_norm and self.final_layer_init is None:
+            return super().make_critic(features_extractor)  # SB3's ContinuousCritic, its parameter names
+        kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return DDPGCritic(**kwargs, action_layer=self.critic_action_layer, layer_norm=self.critic_layer_norm,
+                          final_layer_init=self.final_layer_init).to(self.device)  # fmt: skip
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        super()._build(lr_schedule)
+        if self.critic_weight_decay > 0:  # L2 on the critic's linear weights only: its own parameter group
+            decayed = {id(m.weight) for m in self.critic.modules() if isinstance(m, nn.Linear)}
+            params = list(self.critic.parameters())
+            groups: list[dict[str, Any]] = [
+                {"params": [p for p in params if id(p) in decayed], "weight_decay": self.critic_weight_decay},
+                {"params": [p for p in params if id(p) not in decayed]},
+            ]
+            self.critic.optimizer = self.optimizer_class(groups, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.update(self._actor_options(), inference=self.inference, n_votes=self.n_votes)
+        data.update(self._critic_options())
         return data
 
     # --- the noise switch ---------------------------------------------------------------
@@ -278,6 +333,16 @@ class StochasticActorPolicy(TD3Policy):
     def behaviour_actions(self, obs: PyTorchObs) -> torch.Tensor:
         """The exploring actions SB3's rollout collects (scaled to [-1, 1])."""
         return self.actor.behaviour(obs)
+
+    def behaviour_samples(self, obs: PyTorchObs, n_samples: int) -> torch.Tensor:
+        """``n_samples`` behaviour actions per observation from independent draws of the policy's
+        own exploration noise, ``(n, B, action_dim)`` in [-1, 1] (the algorithm's action noise is
+        not in them): here sampled activations, MAP while ``noise_enabled`` is off."""
+        validation.integer("n_samples", n_samples, low=1)
+        if not self.noise_enabled:
+            a = self.actor(obs)
+            return a.expand(n_samples, *a.shape)
+        return self.actor.sample_actions(obs, n_samples)
 
     def sample_latents(self, obs: PyTorchObs, n_samples: int) -> torch.Tensor:
         """The actor's ``n_samples`` sampled activations per observation, ``(n, B, width)``."""
@@ -376,6 +441,8 @@ class ParamNoisePolicy(DeterministicActorPolicy):
     :param adapt_every: gradient steps between adaptations (50, as SB2's train steps per cycle).
     :param adapt_coef: sigma's multiplicative step (1.01).
     :param layer_norm: must stay True (the method normalises the actor so one sigma fits all layers).
+    :param critic_layer_norm: LayerNorm in the critic too (default True: Plappert et al.'s
+        reference critic, ``layer_norm=True`` for both networks; False gives the baseline's critic).
     """
 
     variant_name: ClassVar[str] = "PN-DDPG / PN-TD3"
@@ -391,6 +458,7 @@ class ParamNoisePolicy(DeterministicActorPolicy):
         adapt_every: int = 50,
         adapt_coef: float = 1.01,
         layer_norm: bool = True,
+        critic_layer_norm: bool = True,
         **kwargs: Any,
     ) -> None:
         if not validation.boolean("layer_norm", layer_norm):
@@ -401,7 +469,7 @@ class ParamNoisePolicy(DeterministicActorPolicy):
         self.adapt_coef = validation.number("adapt_coef", adapt_coef, low=1.0, low_open=True)
         self._acting_perturbed = True
         self.last_distance: float | None = None
-        super().__init__(*args, layer_norm=True, **kwargs)
+        super().__init__(*args, layer_norm=True, critic_layer_norm=critic_layer_norm, **kwargs)
 
     def _build(self, lr_schedule: Schedule) -> None:
         super()._build(lr_schedule)
@@ -466,6 +534,18 @@ class ParamNoisePolicy(DeterministicActorPolicy):
 
     def behaviour_actions(self, obs: PyTorchObs) -> torch.Tensor:
         return self.perturbed_actor(obs) if self._acting_perturbed else self.actor(obs)
+
+    def behaviour_samples(self, obs: PyTorchObs, n_samples: int) -> torch.Tensor:
+        """The actions of ``n_samples`` independent perturbations of the actor with the current
+        sigma (as :func:`perturb` draws them; no copy of the actor is changed), ``(n, B, A)``."""
+        validation.integer("n_samples", n_samples, low=1)
+        if not self._acting_perturbed:
+            a = self.actor(obs)
+            return a.expand(n_samples, *a.shape)
+        names, sigma = set(perturbable_parameters(self.actor)), self.param_noise_std
+        params = dict(self.actor.named_parameters())
+        draws = [{k: p + sigma * torch.randn_like(p) if k in names else p for k, p in params.items()} for _ in range(n_samples)]
+        return torch.stack([functional_call(self.actor, d, (obs,)) for d in draws])
 
 
 def _default_extractor(observation_space: gym.Space) -> tuple[type[BaseFeaturesExtractor], dict[str, Any]]:

@@ -73,7 +73,84 @@ def episode_starts_in(episode_start: np.ndarray | torch.Tensor | None, n: int, d
     return torch.as_tensor(np.asarray(episode_start, dtype=np.float32).reshape(n), device=device)
 
 
-class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
+class RecurrentActing:
+    """What the recurrent policies (the A3C-LSTM family's, ACER's) share for users, before
+    ``BasePolicy`` in the bases: ``predict`` with sb3-contrib's RecurrentPPO convention (the
+    state in and out as arrays, ``episode_start`` zeroing it per env; greedy actions under the
+    mean weights, NoisyNet's test protocol) and ``sample_latents`` from such a state. A policy
+    gives ``state_type`` (its NamedTuple of tensors), ``initial_state``, one step for users
+    (:meth:`_act_for_user`) and its sampled activations after a step (:meth:`_sampled_latents`)."""
+
+    state_type: Any
+    device: torch.device
+    action_space: gym.Space
+
+    def initial_state(self, n_envs: int) -> Any:
+        raise NotImplementedError
+
+    def _carries_state(self) -> bool:
+        """False where the policy has no recurrent state to take in (ACER without an LSTM)."""
+        return True
+
+    def _state_in(self, state: Any, n: int) -> Any:
+        if state is None or not self._carries_state():
+            return self.initial_state(n)
+        return self.state_type(*(torch.as_tensor(s, dtype=torch.float32, device=self.device) for s in state))
+
+    def _act_for_user(
+        self, obs: torch.Tensor, state: Any, starts: torch.Tensor, deterministic: bool
+    ) -> tuple[torch.Tensor, tuple[np.ndarray, ...] | None]:
+        """One step from ``state``: the actions and the state to hand back (None: no state)."""
+        raise NotImplementedError
+
+    def _sampled_latents(self, obs: torch.Tensor, state: Any, starts: torch.Tensor, n_samples: int) -> torch.Tensor:
+        raise NotImplementedError
+
+    def sample_latents(
+        self,
+        obs: torch.Tensor,
+        n_samples: int,
+        state: tuple[np.ndarray, ...] | Any | None = None,
+        episode_start: np.ndarray | torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """``n_samples`` sampled activations per observation, ``(n, B, width)``, after one
+        recurrent step from ``state`` (as ``predict`` takes it; zeros if None) with
+        ``episode_start`` zeroing it per env; the trunk and the step run once. The state is not
+        advanced (``predict`` does that)."""
+        validation.integer("n_samples", n_samples, low=1)
+        n = obs.shape[0]
+        return self._sampled_latents(obs, self._state_in(state, n), episode_starts_in(episode_start, n, self.device), n_samples)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """Like sb3-contrib's RecurrentPPO: returns (actions, state) and takes the state back;
+        ``episode_start`` zeroes the state of envs that begin an episode. Greedy actions follow
+        the policy's ``inference``; NoisyNet's greedy actions use the mean weights."""
+        policy = cast(BasePolicy, self)
+        policy.set_training_mode(False)
+        obs, vectorized = policy.obs_to_tensor(observation)
+        obs_t = cast(torch.Tensor, obs)  # Box observations: one tensor
+        n = obs_t.shape[0]
+        state_in, starts = self._state_in(state, n), episode_starts_in(episode_start, n, self.device)
+        with torch.no_grad(), mean_weights(policy) if deterministic else contextlib.nullcontext():
+            actions, new_state = self._act_for_user(obs_t, state_in, starts, deterministic)
+        acts = actions.cpu().numpy()
+        space = self.action_space
+        if isinstance(space, spaces.Box):
+            acts = np.clip(acts.reshape((-1, *space.shape)), space.low, space.high)
+        else:  # Discrete: one action per env
+            acts = acts.reshape(-1)
+        if not vectorized:
+            acts = acts.squeeze(axis=0)
+        return acts, new_state
+
+
+class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[misc]  # predict takes the state
     """The paper's A3C-LSTM architecture with a stochastic activation layer after the LSTM.
 
     :param variant: one of ``A3C-LSTM``, ``SA3C``, ``FSA3C``, ``HPA3C``, ``NN-A3C``, ``Dropout-A3C``.
@@ -280,29 +357,11 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
     def _predict(self, observation: torch.Tensor, deterministic: bool = False) -> torch.Tensor:  # type: ignore[override]  # tensor observations only
         raise NotImplementedError("use predict(obs, state, episode_start, deterministic)")
 
-    def _state_in(self, state: RecurrentState | tuple[np.ndarray, ...] | None, n: int) -> RecurrentState:
-        if state is None:
-            return self.initial_state(n)
-        return RecurrentState(*(torch.as_tensor(s, dtype=torch.float32, device=self.device) for s in state))
+    state_type = RecurrentState
 
-    def _starts_in(self, episode_start: np.ndarray | torch.Tensor | None, n: int) -> torch.Tensor:
-        return episode_starts_in(episode_start, n, self.device)
-
-    def sample_latents(
-        self,
-        obs: torch.Tensor,
-        n_samples: int,
-        state: RecurrentState | tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | torch.Tensor | None = None,
-    ) -> torch.Tensor:
-        """``n_samples`` head activations ``act(cat[x, z])`` per observation, ``(n, B, head_dim)``,
-        after one LSTM step from ``state`` (as ``predict`` takes it; zeros if None) with
-        ``episode_start`` zeroing it per env; trunk and LSTM run once. The state is not advanced
-        (``predict`` does that)."""
-        validation.integer("n_samples", n_samples, low=1)
-        n = obs.shape[0]
-        rec = self.recur(self.features(obs), self._state_in(state, n), self._starts_in(episode_start, n))
-        return self.head_step(rec, n_samples=n_samples).latent
+    def _sampled_latents(self, obs: torch.Tensor, state: RecurrentState, starts: torch.Tensor, n_samples: int) -> torch.Tensor:
+        """The head activations ``act(cat[x, z])``, ``(n, B, head_dim)``, after one LSTM step."""
+        return self.head_step(self.recur(self.features(obs), state, starts), n_samples=n_samples).latent
 
     def _decide(self, rec: RecurrentState, deterministic: bool) -> tuple[torch.Tensor, RecurrentState]:
         """The action after the LSTM step ``rec`` and the state that continues the recurrence."""
@@ -316,32 +375,11 @@ class RecurrentStochasticPolicy(NoisePerUpdate, BasePolicy):
         out = self.head_step(rec, deterministic=self.inference == "map")
         return self.distribution(out.latent).get_actions(True), out.state
 
-    def predict(  # type: ignore[override]
-        self,
-        observation: np.ndarray,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = False,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
-        """Like sb3-contrib's RecurrentPPO: returns (actions, state) and takes the state back;
-        ``episode_start`` zeroes the state of envs that begin an episode. Greedy actions follow
-        ``inference``; NN-A3C's greedy actions use the mean weights."""
-        self.set_training_mode(False)
-        obs, vectorized = self.obs_to_tensor(observation)
-        obs_t = cast(torch.Tensor, obs)  # an array observation gives one tensor
-        n = obs_t.shape[0]
-        rec_state, starts = self._state_in(state, n), self._starts_in(episode_start, n)
-        with torch.no_grad(), mean_weights(self) if deterministic else contextlib.nullcontext():
-            rec = self.recur(self.features(obs_t), rec_state, starts)
-            actions, new_state = self._decide(rec, deterministic)
-        acts = actions.cpu().numpy()
-        if isinstance(self.action_space, spaces.Box):
-            acts = np.clip(acts.reshape((-1, *self.action_space.shape)), self.action_space.low, self.action_space.high)
-        else:  # Discrete (checked in __init__): one action per env
-            acts = acts.reshape(-1)
-        if not vectorized:
-            acts = acts.squeeze(axis=0)
-        return acts, new_state.numpy()
+    def _act_for_user(
+        self, obs: torch.Tensor, state: RecurrentState, starts: torch.Tensor, deterministic: bool
+    ) -> tuple[torch.Tensor, tuple[np.ndarray, ...]]:
+        actions, new_state = self._decide(self.recur(self.features(obs), state, starts), deterministic)
+        return actions, new_state.numpy()
 
 
 def _variant(name: str, doc: str) -> type[RecurrentStochasticPolicy]:

@@ -20,6 +20,8 @@ ZOO_NAMES: dict[str, str] = {
     "saac_ddpg": "DDPG",
     "saac_td3": "TD3",
     "saac_acer": "ACER",
+    "saac_dqn": "DQN",
+    "saac_qrdqn": "QRDQN",
 }
 """rl-zoo3's ``--algo`` name -> the ``saac`` class it runs."""
 

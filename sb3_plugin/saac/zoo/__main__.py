@@ -1,6 +1,7 @@
 """``python -m saac.zoo {train,enjoy,record_video} [rl-zoo3 arguments]``: rl-zoo3's scripts with
 saac's algorithms in ``--algo`` (``saac_a2c``, ``saac_ppo``, ``recurrent_a2c``, ``saac_ddpg``,
-``saac_td3``, ``saac_acer``) and saac's environments registered (no ``--gym-packages`` needed)."""
+``saac_td3``, ``saac_acer``, ``saac_dqn``, ``saac_qrdqn``) and saac's environments registered (no
+``--gym-packages`` needed)."""
 
 from __future__ import annotations
 

@@ -1,28 +1,9 @@
 """``saac.ACER``: actor-critic with experience replay and the paper's SACER / NN-ACER (section 4.2)."""
 
-from saac.algos.acer.acer import ACER, ACER_DEFAULTS, ACERHyperparams
+from saac.algos.acer import losses
+from saac.algos.acer.acer import ACER, ACER_DEFAULTS, REPLAY_NOISE, ACERHyperparams
 from saac.algos.acer.buffer import SegmentSamples, TrajectoryReplayBuffer
-from saac.algos.acer.losses import (
-    ACERLoss,
-    acer_loss,
-    acer_policy_objective,
-    kl_gradient,
-    retrace_targets,
-    truncated_importance_weights,
-    trust_region_projection,
-)
+from saac.algos.acer.losses import *  # noqa: F403  (ACER's estimators, as losses lists them)
 
-__all__ = [
-    "ACER",
-    "ACER_DEFAULTS",
-    "ACERHyperparams",
-    "ACERLoss",
-    "SegmentSamples",
-    "TrajectoryReplayBuffer",
-    "acer_loss",
-    "acer_policy_objective",
-    "kl_gradient",
-    "retrace_targets",
-    "trust_region_projection",
-    "truncated_importance_weights",
-]
+__all__ = ["ACER", "ACER_DEFAULTS", "ACERHyperparams", "REPLAY_NOISE", "SegmentSamples", "TrajectoryReplayBuffer"]
+__all__ += losses.__all__

@@ -4,27 +4,31 @@ its ``OnPolicyAlgorithm`` loop (VecEnvs, callbacks, logger, progress bar, save/l
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Any, ClassVar
+import pickle
+from dataclasses import dataclass
+from typing import IO, Any, ClassVar, Unpack
 
 import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3.common.base_class import maybe_make_env
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.utils import update_learning_rate
 from stable_baselines3.common.vec_env import VecEnv
 
 from saac import validation
 from saac.algos.acer.buffer import SegmentSamples, TrajectoryReplayBuffer
 from saac.algos.acer.losses import ACERLoss, acer_loss
-from saac.callbacks import LiveProbeMixin
+from saac.algos.own_policy import LoopSettings, OwnPolicyAlgorithm
+from saac.paper import Hyperparams
 from saac.policies.acer import ACER_POLICY_ALIASES, ACER_VARIANTS, ACERPolicy, ACERState, SegmentOutput
+from saac.resume import ResumableMixin
 
 
 @dataclass(frozen=True)
-class ACERHyperparams:
+class ACERHyperparams(Hyperparams):
     """ACER's common defaults (Wang et al. 2017 and its public reimplementations), ``saac.ACER``'s
     signature: segments of ``n_steps``; ``replay_ratio`` replayed updates per on-policy one
     (Poisson); replay from ``replay_start`` stored transitions; truncation ``c``; trust region
@@ -45,15 +49,16 @@ class ACERHyperparams:
     ent_coef: float = 0.01
     max_grad_norm: float = 10.0
 
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
 
 ACER_DEFAULTS = ACERHyperparams()
 """The defaults of ``saac.ACER``."""
 
+REPLAY_NOISE = ("stored", "fresh")
+"""What SACER's replayed updates feed the SA layer: the stored activation noise (the exact
+importance weight over ``(eps, a)``) or a fresh draw (``rho`` then mixes two draws)."""
 
-class ACER(LiveProbeMixin, OnPolicyAlgorithm):
+
+class ACER(ResumableMixin, OwnPolicyAlgorithm):
     """Actor-critic with experience replay (Wang et al. 2017), discrete actions, with the paper's
     variants (section 4.2): ``"ACER"``, ``"SACER"`` (the SA layer ``z = mu + sigma * eps``) and
     ``"NN-ACER"`` (NoisyNet policy and Q heads).
@@ -70,21 +75,38 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
       ``g = min(c, rho_t) grad log f(a_t) (Q_ret - V) + sum_a [1 - c / rho(a)]_+ f(a) grad log f(a) (Q(a) - V)``;
     - the efficient trust region in ``f``: ``k = grad_f KL(f_avg || f)``,
       ``z* = g - max(0, (k.g - delta) / |k|^2) k``, backpropagated from ``f`` into the network;
-    - loss ``-z*.f - ent_coef H(f) + q_coef 0.5 (Q_ret - Q(a))^2`` (means over the segment), the
-      gradient clipped to ``max_grad_norm``, one optimizer step, then
-      ``theta_a <- alpha theta_a + (1 - alpha) theta``.
+    - the gradient projected is that of the whole policy objective, ``g = grad_f [objective +
+      ent_coef H(f)]`` (the entropy bonus inside the trust region, as the reference implementations);
+    - loss ``-z*.f + q_coef 0.5 (Q_ret - Q(a))^2`` (means over the segment), the gradient clipped
+      to ``max_grad_norm``, one optimizer step, then ``theta_a <- alpha theta_a + (1 - alpha) theta``.
 
-    Noise: SACER's on-policy update replays the noise the rollout acted with (so ``rho = 1``
-    there, as with ``saac.A2C``); a replayed update samples fresh activations (the paper: "we
-    also use stochastic activations for off-policy training") and ``rho`` divides by the stored
-    probabilities of the sampled activation the action came from. NN-ACER draws one noise sample
-    per update: the rollout's is kept for its on-policy update, each replayed update draws its
-    own. The average network is evaluated with the same noise as the trained one.
+    Noise: SACER's behaviour policy is ``mu(a | x, eps)``, the action drawn after the activation
+    noise ``eps``; both are stored. Its on-policy update replays the rollout's noise (``rho = 1``
+    there, as with ``saac.A2C``). A replayed update, with ``replay_noise="stored"`` (the default),
+    replays the stored ``eps`` too: ``rho = pi(a | x, eps) / mu(a | x, eps)`` is the exact
+    importance weight over ``(eps, a)`` (the noise has the same law under both policies), 1 while
+    the weights have not moved. ``"fresh"`` samples new activations (the paper: "we also use
+    stochastic activations for off-policy training") and divides by the stored probabilities of the
+    old draw, so ``rho != 1`` even with unchanged weights and Retrace's traces ``min(1, rho)`` are
+    cut more than the policy's change warrants. NN-ACER draws one weight-noise sample per update
+    (NoisyNet's protocol): the rollout's is kept for its on-policy update, each replayed update
+    draws its own (``replay_noise`` concerns SACER's activations). The average network is
+    evaluated with the same noise as the trained one.
 
-    Episodes truncated by a time limit are bootstrapped as in SB3 (``r + gamma V(x_final)`` with
-    the behaviour network's value, stored in the buffer). An LSTM is a policy option
+    Episodes truncated by a time limit are bootstrapped as in SB3 (``r + gamma V(x_final)``),
+    but with the value of the network being trained: the buffer keeps the final observation and
+    every update, replayed ones included, recomputes ``V(x_final)`` (with an LSTM, one step from
+    the state after the cut step), so the target does not go stale. An LSTM is a policy option
     (``policy_kwargs=dict(lstm=True)``): it is zeroed at episode starts inside a segment and a
     replay restarts it from the state stored with the segment.
+
+    One *iteration* is a segment of ``n_steps x n_envs`` env steps, its on-policy update and its
+    replayed updates.
+
+    ``save`` leaves the trajectory buffer out (as SB3 leaves its replay buffers);
+    ``save_training_state`` / ``load_training_state`` (``saac.resume``) keep it, with the LSTM
+    state the next step starts from, the generators (the replay draws' too) and the envs'
+    episodes, so that a continued run is the uninterrupted one.
 
     :param policy: ``"ACER"``, ``"SACER"``, ``"NN-ACER"`` or an ``ACERPolicy`` subclass.
     :param env: the environment (a VecEnv, a Gymnasium env or its id); Discrete actions.
@@ -102,17 +124,24 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
     :param q_coef: weight of the Q loss.
     :param ent_coef: weight of the entropy bonus.
     :param max_grad_norm: gradient-norm clip.
-    :param probe: with a ``tensorboard_log``, log the ``saac/`` scalars (value variance, policy
-        disagreement, NoisyNet's |sigma|; ``saac.callbacks``) on a fixed probe batch.
-    :param probe_every: iterations (segment + updates) between probes (default 100).
-    Other arguments as SB3's A2C.
+    :param replay_noise: SACER's activations in a replayed update: ``"stored"`` (the noise the
+        action was chosen with: exact importance weights) or ``"fresh"`` (a new draw).
+    :param lr_decay_steps: decay the learning rate linearly to 0 over this many env steps, counted
+        from the first step of training and carried over a continued ``learn()`` (the reference
+        implementation's ``lrschedule="linear"`` over its budget): an iteration starting after
+        ``t`` env steps uses ``learning_rate * max(0, 1 - t / lr_decay_steps)``. None: no decay.
+    :param settings: SB3's loop settings as SB3's A2C takes them (``tensorboard_log``,
+        ``policy_kwargs``, ``seed``, ``device``, ...) and the live probe's: ``probe`` (with a
+        ``tensorboard_log``, log the ``saac/`` scalars: value variance, policy disagreement,
+        NoisyNet's |sigma|; ``saac.callbacks``) and ``probe_every`` (iterations, segment +
+        updates, between probes; default 100).
     """
 
     VARIANTS: ClassVar[tuple[str, ...]] = ACER_VARIANTS
     policy_aliases: ClassVar[dict[str, type]] = dict(ACER_POLICY_ALIASES)
-    # OnPolicyAlgorithm types these as ActorCriticPolicy and RolloutBuffer; ACER brings its own
-    policy: ACERPolicy  # type: ignore[assignment]
-    rollout_buffer: TrajectoryReplayBuffer  # type: ignore[assignment]
+    policy_base: ClassVar[type[BasePolicy]] = ACERPolicy
+    policy: ACERPolicy  # type: ignore[assignment]  # its own (SB3 types an ActorCriticPolicy)
+    rollout_buffer: TrajectoryReplayBuffer  # type: ignore[assignment]  # the replay buffer, which a rollout fills
 
     def __init__(
         self,
@@ -131,18 +160,11 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
         q_coef: float = ACER_DEFAULTS.q_coef,
         ent_coef: float = ACER_DEFAULTS.ent_coef,
         max_grad_norm: float = ACER_DEFAULTS.max_grad_norm,
-        stats_window_size: int = 100,
-        tensorboard_log: str | None = None,
-        policy_kwargs: dict[str, Any] | None = None,
-        verbose: int = 0,
-        seed: int | None = None,
-        device: torch.device | str = "auto",
-        probe: bool = True,
-        probe_every: int | None = None,
+        replay_noise: str = "stored",
+        lr_decay_steps: int | None = None,
         _init_setup_model: bool = True,
+        **settings: Unpack[LoopSettings],
     ) -> None:
-        validation.policy_class(policy, self.policy_aliases, ACERPolicy)
-        validation.integer("n_steps", n_steps, low=1)
         validation.probability("gamma", gamma)
         self.replay_ratio = validation.number("replay_ratio", replay_ratio, low=0.0)
         self.replay_start = validation.integer("replay_start", replay_start, low=0)
@@ -153,13 +175,13 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
         if not self.alpha < 1.0:
             raise ValueError(f"alpha (the average network's decay) must be in [0, 1), got {alpha!r}")
         self.trust_region = validation.boolean("trust_region", trust_region)
+        self.replay_noise = validation.choice("replay_noise", replay_noise, REPLAY_NOISE)
+        self.lr_decay_steps = validation.optional_integer("lr_decay_steps", lr_decay_steps, low=1)
         self.q_coef = validation.number("q_coef", q_coef, low=0.0)
         validation.number("ent_coef", ent_coef, low=0.0)
         validation.number("max_grad_norm", max_grad_norm, low=0.0, low_open=True)
-        if policy_kwargs is not None and not isinstance(policy_kwargs, dict):
-            raise TypeError(f"policy_kwargs must be a dict or None, got {type(policy_kwargs).__name__}")
         if env is not None:
-            env = maybe_make_env(env, verbose)
+            env = maybe_make_env(env, settings.get("verbose", 0))
             if not isinstance(env.action_space, spaces.Discrete):
                 raise ValueError(f"the env's action_space must be gymnasium.spaces.Discrete for ACER, got {env.action_space}")
             if not isinstance(env.observation_space, spaces.Box):
@@ -167,15 +189,12 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
                     f"the env's observation_space must be a gymnasium.spaces.Box for ACER, got {env.observation_space}"
                 )
         super().__init__(
-            policy, env, learning_rate=learning_rate, n_steps=n_steps, gamma=gamma, gae_lambda=1.0,
-            ent_coef=ent_coef, vf_coef=q_coef, max_grad_norm=max_grad_norm, use_sde=False, sde_sample_freq=-1,
-            stats_window_size=stats_window_size, tensorboard_log=tensorboard_log, policy_kwargs=policy_kwargs,
-            verbose=verbose, seed=seed, device=device, _init_setup_model=False, supported_action_spaces=(spaces.Discrete,),
-            probe=probe, probe_every=probe_every,
+            policy, env, learning_rate, n_steps, gamma, 1.0, ent_coef, q_coef, max_grad_norm,
+            supported_action_spaces=(spaces.Discrete,), **settings,
         )  # fmt: skip
         self._last_state: ACERState | None = None
         # the Poisson replay counts and the replayed segments come from here (seeded by seed)
-        self.replay_rng = np.random.default_rng(seed)
+        self.replay_rng = np.random.default_rng(self.seed)
         if _init_setup_model:
             self._setup_model()
 
@@ -193,12 +212,7 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
                 f"replay_start must be <= the buffer's capacity ({capacity} transitions in whole segments) "
                 f"or replay never starts, got {self.replay_start}"
             )
-        self._setup_lr_schedule()
-        self.set_random_seed(self.seed)
-        self.policy = self.policy_class(self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs)  # type: ignore[assignment]  # checked next
-        if not isinstance(self.policy, ACERPolicy):
-            raise TypeError(f"policy must be an ACERPolicy (or a variant name), got {type(self.policy).__name__}")
-        self.policy = self.policy.to(self.device)
+        self._build_policy()
         self._make_buffer()
         self.replay_rng = np.random.default_rng(self.seed)
 
@@ -215,17 +229,29 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_last_state", "replay_rng"]
 
-    def _setup_learn(
-        self, total_timesteps: int, callback: Any = None, reset_num_timesteps: bool = True, tb_log_name: str = "run",
-        progress_bar: bool = False,
-    ) -> tuple[int, BaseCallback]:  # fmt: skip
-        out = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+    # --- the training state (saac.resume): the trajectory buffer, the LSTM state, the replay draws
+    def _extra_training_state(self) -> dict[str, Any]:
+        return {"last_state": None if self._last_state is None else self._last_state.numpy(), "replay_rng": self.replay_rng}
+
+    def _set_extra_training_state(self, state: dict[str, Any]) -> None:
+        self.replay_rng = state["replay_rng"]
+        if state["last_state"] is not None:
+            h, c = (torch.as_tensor(x, device=self.device) for x in state["last_state"])
+            self._last_state = ACERState(h, c)
+
+    def _dump_replay_buffer(self, f: IO[bytes]) -> None:
+        pickle.dump(self.replay_buffer, f, protocol=pickle.HIGHEST_PROTOCOL)
+
+    def _load_replay_buffer(self, f: IO[bytes]) -> None:
+        buf = pickle.load(f)
+        if not isinstance(buf, TrajectoryReplayBuffer):
+            raise ValueError(f"the training state holds a {type(buf).__name__}, not ACER's TrajectoryReplayBuffer")
+        buf.device = self.device
+        self.replay_buffer = self.rollout_buffer = buf
+
+    def _before_rollouts(self) -> None:
         if self.replay_buffer.n_envs != self.n_envs:  # a new env of another width: start a new buffer
             self._make_buffer()
-        # the env is reset with the counter: the LSTM state restarts with it, and carries on otherwise
-        if self._last_state is None or reset_num_timesteps or self._last_state.h.shape[0] != self.n_envs:
-            self._last_state = self.policy.initial_state(self.n_envs)
-        return out
 
     # --- acting -------------------------------------------------------------------------
     def collect_rollouts(  # type: ignore[override]
@@ -249,16 +275,15 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
                 return False
             self._update_info_buffer(infos, dones)
             rewards = rewards.astype(np.float32)
-            for i, done in enumerate(dones):
-                # bootstrap episodes cut by a time limit with the value of their last observation (as SB3)
-                if done and infos[i].get("terminal_observation") is not None and infos[i].get("TimeLimit.truncated", False):
-                    term = torch.as_tensor(infos[i]["terminal_observation"], device=self.device).unsqueeze(0)
-                    one = ACERState(out.state.h[i : i + 1], out.state.c[i : i + 1])
-                    with torch.no_grad():
-                        rewards[i] += self.gamma * float(self.policy.value(term, one, torch.zeros(1, device=self.device))[0])
-            rollout_buffer.add(t, self._last_obs, actions, rewards, dones, out.probs, out.eps)  # type: ignore[arg-type]  # one array of observations
-            self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, out.state  # type: ignore[assignment]
-        rollout_buffer.end_segment(self._last_obs)  # type: ignore[arg-type]
+            # episodes cut by a time limit: their final observation is kept, each update bootstraps from it
+            truncated = {
+                i: infos[i]["terminal_observation"]
+                for i, done in enumerate(dones)
+                if done and infos[i].get("terminal_observation") is not None and infos[i].get("TimeLimit.truncated", False)
+            }
+            rollout_buffer.add(t, self._last_obs, actions, rewards, dones, out.probs, out.eps, truncated)
+            self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, out.state
+        rollout_buffer.end_segment(self._last_obs)
         callback.update_locals(locals())
         callback.on_rollout_end()
         return True
@@ -266,9 +291,25 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
     # --- learning -----------------------------------------------------------------------
     def evaluate(self, segment: SegmentSamples, on_policy: bool) -> SegmentOutput:
         """The trained network on ``segment``: with the rollout's activation noise for the
-        on-policy update, fresh activations for a replayed one."""
-        noise = segment.noise if on_policy else None
+        on-policy update and, with ``replay_noise="stored"``, for a replayed one; fresh
+        activations for a replayed one with ``"fresh"``."""
+        noise = segment.noise if on_policy or self.replay_noise == "stored" else None
         return self.policy.evaluate_segment(segment.obs, segment.episode_starts, segment.initial_state, noise)
+
+    def bootstrapped_rewards(self, segment: SegmentSamples, out: SegmentOutput) -> torch.Tensor:
+        """The segment's rewards ``(T, N)`` with ``gamma V(x_final)`` added where a time limit cut
+        the episode, ``V`` that of the network being trained (``out``: it on the segment; with an
+        LSTM, one step on from its state after the cut step), constant in the loss."""
+        index = segment.truncated_index
+        if index.shape[0] == 0:
+            return segment.rewards
+        t, env = index[:, 0], index[:, 1]
+        with torch.no_grad():
+            state = ACERState(out.states.h[t, env], out.states.c[t, env])
+            values = self.policy.value(segment.truncated_obs, state, torch.zeros(len(t), device=self.device))
+        rewards = segment.rewards.clone()
+        rewards[t, env] += self.gamma * values
+        return rewards
 
     def update(self, segment: SegmentSamples, on_policy: bool) -> ACERLoss:
         """One gradient step of ACER on ``segment``, then the average network's update."""
@@ -281,7 +322,8 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
                 avg = self.policy.evaluate_segment(segment.obs, segment.episode_starts, segment.initial_state, out.eps, True)
             average = avg.logits[:-1]
         result = acer_loss(
-            out.logits, out.q, average, segment.actions, segment.rewards, segment.dones, segment.behaviour_probs,
+            out.logits, out.q, average, segment.actions, self.bootstrapped_rewards(segment, out), segment.dones,
+            segment.behaviour_probs,
             self.gamma, self.c, self.delta, self.q_coef, self.ent_coef,
         )  # fmt: skip
         self.policy.optimizer.zero_grad()
@@ -291,6 +333,15 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
         self.policy.update_average(self.alpha)
         self._n_updates += 1
         return result
+
+    def _update_learning_rate(self, optimizers: list[torch.optim.Optimizer] | torch.optim.Optimizer) -> None:
+        lr = self.lr_schedule(self._current_progress_remaining)
+        if self.lr_decay_steps is not None:  # env steps before this iteration's segment, over the decay's length
+            done = max(0, self.num_timesteps - self.n_steps * self.n_envs)
+            lr *= max(0.0, 1.0 - done / self.lr_decay_steps)
+        self.logger.record("train/learning_rate", lr)
+        for optimizer in optimizers if isinstance(optimizers, list) else [optimizers]:
+            update_learning_rate(optimizer, lr)
 
     def train(self) -> None:
         self.policy.set_training_mode(True)
@@ -315,4 +366,4 @@ class ACER(LiveProbeMixin, OnPolicyAlgorithm):
         return super().learn(total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar)
 
 
-__all__ = ["ACER", "ACER_DEFAULTS", "ACERHyperparams"]
+__all__ = ["ACER", "ACER_DEFAULTS", "REPLAY_NOISE", "ACERHyperparams"]

@@ -14,9 +14,12 @@ from saac.policies.acer import ACERState
 class SegmentSamples(NamedTuple):
     """One stored segment as tensors: ``obs`` ``(T + 1, N, *obs)`` (the last row is the bootstrap
     observation), ``actions``, ``rewards``, ``dones`` ``(T, N)`` (``dones[t]``: the episode ended
-    after step t), ``episode_starts`` ``(T + 1, N)``, the behaviour probabilities
-    ``mu(.|x_t)`` ``(T, N, A)``, the activation noise behind each action ``(T, N, w)`` (None when
-    the policy samples none) and the LSTM state before the segment's first step."""
+    after step t; ``rewards`` as the env gave them), ``episode_starts`` ``(T + 1, N)``, the
+    behaviour probabilities ``mu(.|x_t)`` ``(T, N, A)``, the activation noise behind each action
+    ``(T, N, w)`` (None when the policy samples none), the LSTM state before the segment's first
+    step, and the episodes a time limit cut: ``truncated_index`` ``(K, 2)`` rows ``(t, env)`` and
+    their final observations ``truncated_obs`` ``(K, *obs)``, whose value an update adds to the
+    reward (``r + gamma V(x_final)``) with the network it trains."""
 
     obs: torch.Tensor
     actions: torch.Tensor
@@ -26,6 +29,8 @@ class SegmentSamples(NamedTuple):
     behaviour_probs: torch.Tensor
     noise: torch.Tensor | None
     initial_state: ACERState
+    truncated_index: torch.Tensor
+    truncated_obs: torch.Tensor
 
 
 class TrajectoryReplayBuffer:
@@ -33,9 +38,10 @@ class TrajectoryReplayBuffer:
 
     Per step it keeps the observation, action, reward, done flag, the behaviour policy's
     probabilities ``mu(.|x)`` (the importance weights' denominators) and, for SACER, the noise
-    ``eps`` of the sampled activation the action came from; per segment the bootstrap observation
-    and the LSTM state at its start (so a replay restarts the recurrence where the rollout had
-    it). A segment being written is not sampled until it is complete.
+    ``eps`` of the sampled activation the action came from; per segment the bootstrap observation,
+    the LSTM state at its start (so a replay restarts the recurrence where the rollout had it)
+    and the final observations of episodes cut by a time limit (few: kept per slot, not as a
+    dense array). A segment being written is not sampled until it is complete.
     """
 
     def __init__(
@@ -61,6 +67,7 @@ class TrajectoryReplayBuffer:
         self.initial_h = np.zeros((s, n, state_size), np.float32)
         self.initial_c = np.zeros((s, n, state_size), np.float32)
         self.noise: np.ndarray | None = None  # (s, t, n, w), allocated at the first noise row
+        self.truncated_obs: list[dict[tuple[int, int], np.ndarray]] = [{} for _ in range(s)]  # (t, env) -> x_final
         self.complete = np.zeros(s, dtype=bool)
         self.pos = 0  # the slot being written (or next to be written)
         self.latest_pos: int | None = None
@@ -73,6 +80,7 @@ class TrajectoryReplayBuffer:
     def begin_segment(self, initial_state: ACERState, episode_starts: np.ndarray) -> None:
         """Start writing the next slot: the LSTM state and episode-start flags before step 0."""
         self.complete[self.pos] = False
+        self.truncated_obs[self.pos] = {}
         h, c = initial_state.numpy()
         self.initial_h[self.pos], self.initial_c[self.pos] = h, c
         self.episode_starts[self.pos, 0] = episode_starts
@@ -86,8 +94,10 @@ class TrajectoryReplayBuffer:
         dones: np.ndarray,
         probs: torch.Tensor,
         eps: torch.Tensor | None,
+        truncated_obs: dict[int, np.ndarray] | None = None,
     ) -> None:
-        """Step ``t`` of the slot being written (one row per env)."""
+        """Step ``t`` of the slot being written (one row per env); ``truncated_obs`` maps the envs
+        whose episode a time limit cut at this step to their final observation."""
         p = self.pos
         self.obs[p, t] = np.asarray(obs).reshape(self.obs.shape[2:])
         self.actions[p, t] = actions
@@ -100,6 +110,8 @@ class TrajectoryReplayBuffer:
             if self.noise is None:
                 self.noise = np.zeros((self.n_segments, self.n_steps, self.n_envs, flat.shape[1]), np.float32)
             self.noise[p, t] = flat
+        for env, final in (truncated_obs or {}).items():
+            self.truncated_obs[p][(t, env)] = np.asarray(final, dtype=self.obs.dtype).reshape(self.obs.shape[3:])
 
     def end_segment(self, last_obs: np.ndarray) -> None:
         """Close the slot with its bootstrap observation; it becomes the latest and can be sampled."""
@@ -116,11 +128,15 @@ class TrajectoryReplayBuffer:
         def tensor(a: np.ndarray) -> torch.Tensor:
             return torch.as_tensor(a, device=self.device)
 
+        finals = self.truncated_obs[i]
+        keys = sorted(finals)
+        final_obs = np.stack([finals[k] for k in keys]) if keys else np.zeros((0, *self.obs.shape[3:]), self.obs.dtype)
         return SegmentSamples(
             tensor(self.obs[i]), tensor(self.actions[i]), tensor(self.rewards[i]), tensor(self.dones[i]),
             tensor(self.episode_starts[i]), tensor(self.behaviour_probs[i]),
             None if self.noise is None else tensor(self.noise[i]),
             ACERState(tensor(self.initial_h[i]), tensor(self.initial_c[i])),
+            tensor(np.asarray(keys, dtype=np.int64).reshape(-1, 2)), tensor(final_obs),
         )  # fmt: skip
 
     def latest(self) -> SegmentSamples:

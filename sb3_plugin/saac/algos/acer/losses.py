@@ -9,7 +9,9 @@ the behaviour policy that chose the stored action, ``rho = f / mu``.
 - Truncated importance sampling with bias correction (:func:`acer_policy_objective`):
   ``g = min(c, rho_t) grad log f(a_t) (Q_ret - V) + sum_a [1 - c / rho(a)]_+ f(a) grad log f(a) (Q(a) - V)``.
 - Efficient trust region (:func:`trust_region_projection`): with ``k = grad_f KL(f_avg || f)``,
-  ``z* = g - max(0, (k.g - delta) / |k|^2) k``, backpropagated from ``f`` into the network.
+  ``z* = g - max(0, (k.g - delta) / |k|^2) k``, backpropagated from ``f`` into the network. The
+  ``g`` projected is that of the whole policy objective, the entropy bonus included
+  (``g = grad_f [objective + ent_coef H(f)]``), as in the reference implementations.
 """
 
 from __future__ import annotations
@@ -114,8 +116,11 @@ def acer_loss(
 ) -> ACERLoss:
     """ACER's loss on one segment: ``logits`` and ``q`` of ``T + 1`` steps (the last is the bootstrap
     observation), the average network's ``average_logits`` of the ``T`` steps (None: no trust
-    region). ``-mean(z* . f) - ent_coef H(f) + q_coef 0.5 mean((Q_ret - Q(a))^2)``, so the policy
-    gradient is ``z*`` backpropagated through ``f`` and the Q head regresses on the Retrace target."""
+    region). ``-mean(z* . f) + q_coef 0.5 mean((Q_ret - Q(a))^2)`` with ``z*`` the projection of
+    ``g = grad_f [objective + ent_coef H(f)]`` per sample: the policy gradient, entropy bonus
+    included, is ``z*`` backpropagated through ``f`` (the reference implementations project the
+    whole policy objective), and the Q head regresses on the Retrace target. Without the trust
+    region ``z* = g``: the gradient of ``-objective - ent_coef H(f)``."""
     n_steps = actions.shape[0]
     f = torch.softmax(logits[:n_steps], -1)
     q_t = q[:n_steps]
@@ -126,7 +131,9 @@ def acer_loss(
     q_taken = q_t.gather(-1, actions.long().unsqueeze(-1)).squeeze(-1)
     q_ret = retrace_targets(rewards, dones, q_taken, values, rho_taken, bootstrap, gamma)
     objective = acer_policy_objective(f, actions, q_t, behaviour_probs, q_ret, c)
-    (g,) = torch.autograd.grad(objective.sum(), f, retain_graph=True)  # per sample: each row of f has its own term
+    entropies = -(f * torch.log(f + LOG_EPS)).sum(-1)
+    # per sample (each row of f has its own terms); the entropy bonus goes inside the trust region
+    (g,) = torch.autograd.grad((objective + ent_coef * entropies).sum(), f, retain_graph=True)
     z = g
     active = torch.zeros(())
     if average_logits is not None:
@@ -134,9 +141,9 @@ def acer_loss(
         z = trust_region_projection(g, k, delta)
         active = (((k * g).sum(-1) - delta) > 0).float().mean()
     surrogate = -(z.detach() * f).sum(-1).mean()  # its gradient is -z* through f
-    entropy = -(f * torch.log(f + LOG_EPS)).sum(-1).mean()
+    entropy = entropies.detach().mean()
     q_loss = 0.5 * (q_ret - q_taken).pow(2).mean()
-    loss = surrogate - ent_coef * entropy + q_coef * q_loss
+    loss = surrogate + q_coef * q_loss
     if not torch.isfinite(loss):
         raise FloatingPointError(
             f"ACER's loss is not finite (policy {surrogate.item()}, Q {q_loss.item()}, entropy {entropy.item()}): the network "

@@ -5,28 +5,38 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import numpy as np
+import torch
 from gymnasium import spaces
 from stable_baselines3 import DDPG as SB3DDPG
 from stable_baselines3.common.base_class import maybe_make_env
 from stable_baselines3.common.noise import ActionNoise, OrnsteinUhlenbeckActionNoise
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
 from stable_baselines3.td3.policies import TD3Policy
 
 from saac import validation
 from saac.algos.ddpg.param_noise import ParamNoiseMixin
-from saac.callbacks import LiveProbeMixin
-from saac.policies.ddpg import DDPG_POLICY_ALIASES, DDPG_VARIANTS, StochasticActorPolicy
+from saac.callbacks import LiveProbeMixin, untouched_randomness
+from saac.eval.exploration import BEHAVIOUR_SAMPLES, behaviour_action_std
+from saac.paper import DDPG_DEFAULTS, LILLICRAP_DDPG
+from saac.policies.ddpg import DDPG_POLICY_ALIASES, DDPG_VARIANTS, ParamNoisePolicy, StochasticActorPolicy
+from saac.resume import ResumableMixin
 
 VARIANT_DEFAULT = "variant"
 """``action_noise``'s default: the variant's own choice (see each algorithm's docstring)."""
 
 
-class BehaviourActorMixin(ParamNoiseMixin):
+class BehaviourActorMixin(ParamNoiseMixin, ResumableMixin):
     """What saac's TD3-family algorithms share (before the SB3 class in the bases): the policy is
     a variant name or a ``TD3Policy`` subclass; the env must have a Box action space; the
     variant picks the default action noise (:meth:`default_action_noise` unless the policy
     explores by itself); a copy of ``policy_kwargs`` is kept (SB3's DDPG writes into it);
-    the parameter-noise schedule of :class:`ParamNoiseMixin`."""
+    the parameter-noise schedule of :class:`ParamNoiseMixin`; the critic's own learning rate
+    (``critic_learning_rate``; none: ``learning_rate``, SB3's one rate for both); the measured
+    :meth:`behaviour_action_std`; the training state that a continued run needs beyond
+    ``save`` (``save_training_state`` / ``load_training_state``: the replay buffer, the
+    generators, the envs' episodes; ``saac.resume``)."""
 
     VARIANTS: ClassVar[tuple[str, ...]]
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]]
@@ -34,9 +44,16 @@ class BehaviourActorMixin(ParamNoiseMixin):
     action_space: Any
     action_noise: ActionNoise | None
 
+    lr_schedule: Schedule
+    _current_progress_remaining: float
+
     @staticmethod
     def default_action_noise(n_actions: int) -> ActionNoise:
         raise NotImplementedError
+
+    def variant_action_noise(self, n_actions: int) -> ActionNoise:
+        """The action noise of ``action_noise="variant"`` for a policy that does not explore by itself."""
+        return self.default_action_noise(n_actions)
 
     def __init__(
         self,
@@ -44,9 +61,15 @@ class BehaviourActorMixin(ParamNoiseMixin):
         env: Any,
         *args: Any,
         action_noise: ActionNoise | str | None = VARIANT_DEFAULT,
+        critic_learning_rate: float | Schedule | None = None,
         **kwargs: Any,
     ) -> None:
         validation.policy_class(policy, self.policy_aliases, TD3Policy)
+        if critic_learning_rate is not None and not callable(critic_learning_rate):
+            critic_learning_rate = validation.number(
+                "critic_learning_rate (None: learning_rate, or a schedule)", critic_learning_rate, low=0.0, low_open=True
+            )
+        self.critic_learning_rate = critic_learning_rate
         variant_noise = isinstance(action_noise, str) and action_noise == VARIANT_DEFAULT
         if not variant_noise and not isinstance(action_noise, (ActionNoise, type(None))):
             raise ValueError(
@@ -65,10 +88,40 @@ class BehaviourActorMixin(ParamNoiseMixin):
 
     def _setup_model(self) -> None:
         super()._setup_model()  # type: ignore[misc]
+        lr = getattr(self, "critic_learning_rate", None)  # a model saved before the setting existed has none
+        self.critic_lr_schedule = self.lr_schedule if lr is None else FloatSchedule(lr)
+        update_learning_rate(self.policy.critic.optimizer, self.critic_lr_schedule(1))
         if self._variant_action_noise:  # resolved once; a loaded model keeps the noise it saved
             explores = isinstance(self.policy, StochasticActorPolicy) and self.policy.explores
-            self.action_noise = None if explores else self.default_action_noise(int(np.prod(self.action_space.shape)))
+            self.action_noise = None if explores else self.variant_action_noise(int(np.prod(self.action_space.shape)))
             self._variant_action_noise = False
+
+    def _update_learning_rate(self, optimizers: list[torch.optim.Optimizer] | torch.optim.Optimizer) -> None:
+        """SB3's schedule for every optimizer but the critic's, which follows ``critic_learning_rate``."""
+        given = optimizers if isinstance(optimizers, list) else [optimizers]
+        critic = self.policy.critic.optimizer
+        super()._update_learning_rate([o for o in given if o is not critic])  # type: ignore[misc]
+        if any(o is critic for o in given):
+            lr = self.critic_lr_schedule(self._current_progress_remaining)
+            self.logger.record("train/critic_learning_rate", lr)
+            update_learning_rate(critic, lr)
+
+    def _episodes_restarted(self, restarted: np.ndarray) -> None:
+        super()._episodes_restarted(restarted)
+        if restarted.any() and isinstance(self.policy, ParamNoisePolicy):  # a new episode gets a new perturbation
+            self.policy.perturb_behaviour_actor()
+
+    def behaviour_action_std(self, observations: np.ndarray, n_samples: int = BEHAVIOUR_SAMPLES, seed: int = 0) -> float:
+        """How much the behaviour actions vary at ``observations``: the root mean (over states and
+        action dimensions) of the variance (ddof 1) of ``n_samples`` behaviour actions per state,
+        each from an independent draw of the exploration: the policy's own (sampled activations,
+        a perturbed actor) plus a draw of the action noise from its stationary distribution,
+        clipped to [-1, 1] as SB3 clips noisy actions (``saac.eval.exploration``). In the
+        action space scaled to [-1, 1]; draws seeded by ``seed``, training randomness untouched."""
+        obs_t, _ = self.policy.obs_to_tensor(observations)
+        with torch.no_grad(), untouched_randomness(self.policy):
+            torch.manual_seed(seed)
+            return behaviour_action_std(self.policy, obs_t, self.action_noise, n_samples, np.random.default_rng(seed))
 
 
 class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
@@ -84,8 +137,8 @@ class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
                                                                ``OrnsteinUhlenbeckActionNoise(0,
                                                                0.2 * ones)`` (Lillicrap et al.)
     ``"PN-DDPG"``  a perturbed copy of the LayerNorm actor     the parameter noise only (sigma0 =
-                   (Plappert et al.), adaptive sigma           delta = 0.2, re-perturbed at every
-                                                               episode end, adapted every 50
+                   (Plappert et al.), adaptive sigma; a        delta = 0.2, re-perturbed at every
+                   LayerNorm critic (their reference code)     episode end, adapted every 50
                                                                gradient steps)
     =============  ==========================================  ==================================
 
@@ -98,13 +151,35 @@ class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
 
     :param policy: a variant name (``DDPG.VARIANTS``: ``"DDPG"``, ``"SDDPG"``, ``"PN-DDPG"``) or a
         ``TD3Policy`` subclass (``saac.policies.ddpg``'s, or SB3's own ``MlpPolicy``).
+    :param defaults: what fills the arguments not given: ``"sb3"`` (SB3's DDPG defaults) or
+        ``"lillicrap"`` (Lillicrap et al. 2016, the paper's "[20]"; ``saac.paper.LILLICRAP_DDPG``),
+        ``"sb3"`` / ``"lillicrap"``:
+
+        - learning rates: 1e-3 for actor and critic / actor 1e-4 (``learning_rate``), critic
+          1e-3 (``critic_learning_rate``);
+        - ``tau`` 0.005 / 1e-3; ``batch_size`` 256 / 64;
+        - the critic: ``Q(cat[phi(s), a])`` / the action joining after its first hidden layer
+          (``critic_action_layer=1``), with L2 weight decay 1e-2 on its linear weights
+          (``critic_weight_decay``);
+        - final layers of actor and critic: torch's init / U(+-3e-3) (``final_layer_init``);
+        - ``"DDPG"``'s OU noise: theta 0.15, sigma 0.2, dt 1e-2 / theta 0.15, sigma 0.2, dt 1
+          (Lillicrap gives no dt: ``saac.paper.DDPGHyperparams`` says why 1).
+
+        Both keep SB3's buffer (1e6), gamma (0.99), ``learning_starts`` (100) and one gradient
+        step per env step; given arguments and ``policy_kwargs`` entries win. ``"lillicrap"``
+        needs one of saac's policies.
     :param action_noise: an SB3 ``ActionNoise`` (added to the behaviour actions of any variant),
         None, or ``"variant"``: the table's default (OU noise unless the policy explores by itself).
+    :param critic_learning_rate: the critic's learning rate (a float or a schedule); none: the
+        ``learning_rate`` (SB3's single rate, whose schedule then drives both).
     :param dict policy_kwargs: the policy's (``StochasticActorPolicy``'s ``stochastic``, ``sigma`` /
-        ``neg_log_var``, ``inference``, ``net_arch``, ...; ``ParamNoisePolicy``'s ``sigma0``,
-        ``delta``, ``adapt_every``); settings a variant cannot use raise ValueError.
+        ``neg_log_var``, ``inference``, ``net_arch``, the critic's ``critic_action_layer``,
+        ``critic_layer_norm``, ``critic_weight_decay``, ``final_layer_init``, ...;
+        ``ParamNoisePolicy``'s ``sigma0``, ``delta``, ``adapt_every``); settings a variant cannot
+        use raise ValueError.
     :param bool probe: with a ``tensorboard_log``, log the ``saac/`` scalars (``saac/q_variance``,
-        ``saac/action_std`` over sampled actor activations; ``saac.callbacks``); False: off.
+        ``saac/action_std`` over sampled actor activations, ``saac/behaviour_action_std``;
+        ``saac.callbacks``); False: off.
     :param int probe_every: iterations (rollout + gradient steps) between probes (default 1000).
     Other arguments as ``stable_baselines3.DDPG`` (``n_critics`` is 1 unless given).
     """
@@ -113,10 +188,66 @@ class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
     probe_every_default: ClassVar[int] = 1000
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = dict(DDPG_POLICY_ALIASES)
 
+    def __init__(
+        self,
+        policy: str | type[TD3Policy],
+        env: Any,
+        *args: Any,
+        defaults: str = "sb3",
+        action_noise: ActionNoise | str | None = VARIANT_DEFAULT,
+        critic_learning_rate: float | Schedule | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self.defaults = validation.choice("defaults", defaults, DDPG_DEFAULTS)
+        kwargs["action_noise"] = action_noise
+        if critic_learning_rate is not None:
+            kwargs["critic_learning_rate"] = critic_learning_rate
+        if self.defaults == "lillicrap":
+            kwargs = lillicrap_arguments(policy, self.policy_aliases, args, kwargs)
+        super().__init__(policy, env, *args, **kwargs)
+
     @staticmethod
     def default_action_noise(n_actions: int) -> ActionNoise:
         """DDPG's Ornstein-Uhlenbeck noise, mean 0, sigma 0.2 per action (SB3's theta 0.15, dt 1e-2)."""
         return OrnsteinUhlenbeckActionNoise(mean=np.zeros(n_actions), sigma=0.2 * np.ones(n_actions))
 
+    @staticmethod
+    def lillicrap_action_noise(n_actions: int) -> ActionNoise:
+        """Lillicrap et al.'s OU noise, theta 0.15, sigma 0.2, with our time step dt = 1 (``LILLICRAP_DDPG``)."""
+        c = LILLICRAP_DDPG
+        return OrnsteinUhlenbeckActionNoise(np.zeros(n_actions), c.ou_sigma * np.ones(n_actions), theta=c.ou_theta, dt=c.ou_dt)
 
-__all__ = ["DDPG", "VARIANT_DEFAULT", "BehaviourActorMixin"]
+    def variant_action_noise(self, n_actions: int) -> ActionNoise:
+        if getattr(self, "defaults", "sb3") == "lillicrap":
+            return self.lillicrap_action_noise(n_actions)
+        return self.default_action_noise(n_actions)
+
+
+def lillicrap_arguments(
+    policy: str | type[TD3Policy], aliases: dict[str, type[BasePolicy]], args: tuple[Any, ...], kwargs: dict[str, Any]
+) -> dict[str, Any]:
+    """``kwargs`` with Lillicrap et al.'s settings where they are not given (``DDPG``'s table)."""
+    if args:
+        raise TypeError("with defaults='lillicrap' pass saac.DDPG's settings after env by keyword")
+    cls = aliases.get(policy) if isinstance(policy, str) else policy
+    if not (isinstance(cls, type) and issubclass(cls, StochasticActorPolicy)):
+        raise ValueError(
+            f"defaults='lillicrap' needs one of saac's DDPG policies (a variant name {DDPG_VARIANTS} or a "
+            f"StochasticActorPolicy subclass) for its critic and initialisation, got {policy!r}"
+        )
+    c = LILLICRAP_DDPG
+    out: dict[str, Any] = dict(
+        learning_rate=c.actor_learning_rate, critic_learning_rate=c.critic_learning_rate, tau=c.tau,
+        batch_size=c.batch_size, buffer_size=c.buffer_size, gamma=c.gamma,
+    )  # fmt: skip
+    out.update(kwargs)
+    policy_kwargs: dict[str, Any] = dict(
+        critic_action_layer=c.critic_action_layer, critic_weight_decay=c.critic_weight_decay,
+        final_layer_init=c.final_layer_init,
+    )  # fmt: skip
+    policy_kwargs.update(kwargs.get("policy_kwargs") or {})
+    out["policy_kwargs"] = policy_kwargs
+    return out
+
+
+__all__ = ["DDPG", "DDPG_DEFAULTS", "VARIANT_DEFAULT", "BehaviourActorMixin", "lillicrap_arguments"]

@@ -3,21 +3,21 @@ algorithm of the A3C-LSTM family, which SB3 and sb3-contrib lack."""
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, NamedTuple, cast
+from typing import Any, ClassVar, NamedTuple, Unpack, cast
 
 import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.distributions import CategoricalDistribution
-from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs
 
 from saac import validation
-from saac.callbacks import LiveProbeMixin
+from saac.algos.own_policy import LoopSettings, OwnPolicyAlgorithm
 from saac.envs.vec import GroupSteppingVecEnv
 from saac.nn import DropoutActivation, HierarchicalPriorActivation
 from saac.noise_replay import NoiseStore
@@ -130,7 +130,7 @@ def _rows(state: RecurrentState, rows: slice) -> RecurrentState:
     return RecurrentState(state.h[rows], state.c[rows], state.z[rows])
 
 
-class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
+class RecurrentA2C(OwnPolicyAlgorithm):
     """Synchronous batched A2C with an LSTM, the paper's A3C-LSTM training (section 3).
 
     ``n_envs`` environments step together for ``n_steps`` (t_max) steps; the update runs
@@ -166,17 +166,20 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
         actions (EnvPool's async mode): the env must step in groups
         (``saac.envs.vec.GroupSteppingVecEnv``, e.g. ``saac.GroupedSubprocVecEnv`` with
         ``n_workers >= 2``). Each env sees exactly the trajectory of the synchronous rollout: the
-        step's noise is drawn for all envs at once and sliced (``StepDraws``).
-    :param probe: with a ``tensorboard_log``, log the ``saac/`` scalars (value variance, policy
-        disagreement, HPA3C's sigma, NoisyNet's |sigma|; ``saac.callbacks``) on a fixed probe
-        batch; False: off.
-    :param probe_every: iterations (rollout + update) between probes (default 100).
-    Other arguments as SB3's A2C.
+        step's noise is drawn for all envs at once and sliced (``StepDraws``). A callback that
+        stops the rollout at step k finds the envs' step k + 1 already in flight: it lands (and
+        counts), so that a next ``learn`` goes on as a synchronous run stopped at step k + 1 does
+        (both keep the envs and the last observation in step).
+    :param settings: SB3's loop settings as SB3's A2C takes them (``tensorboard_log``,
+        ``policy_kwargs``, ``seed``, ``device``, ...) and the live probe's: ``probe`` (with a
+        ``tensorboard_log``, log the ``saac/`` scalars: value variance, policy disagreement,
+        HPA3C's sigma, NoisyNet's |sigma|; ``saac.callbacks``; False: off) and ``probe_every``
+        (iterations, rollout + update, between probes; default 100).
     """
 
     policy_aliases: ClassVar[dict[str, type]] = dict(POLICY_ALIASES)
-    # OnPolicyAlgorithm types these as ActorCriticPolicy and RolloutBuffer; this family brings its own
-    policy: RecurrentStochasticPolicy  # type: ignore[assignment]
+    policy_base: ClassVar[type[BasePolicy]] = RecurrentStochasticPolicy
+    policy: RecurrentStochasticPolicy  # type: ignore[assignment]  # the family's own (SB3 types an ActorCriticPolicy)
     rollout_buffer: SequenceBuffer  # type: ignore[assignment]
 
     def __init__(
@@ -192,26 +195,14 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
         max_grad_norm: float = PAPER_A3C.max_grad_norm,
         clip_reward: float | None = None,
         async_rollout: bool = False,
-        stats_window_size: int = 100,
-        tensorboard_log: str | None = None,
-        policy_kwargs: dict[str, Any] | None = None,
-        verbose: int = 0,
-        seed: int | None = None,
-        device: torch.device | str = "auto",
-        probe: bool = True,
-        probe_every: int | None = None,
         _init_setup_model: bool = True,
+        **settings: Unpack[LoopSettings],
     ) -> None:
-        validation.policy_class(policy, self.policy_aliases, RecurrentStochasticPolicy)
         if clip_reward is not None:
             clip_reward = validation.number("clip_reward", clip_reward, low=0.0, low_open=True)
-        validation.integer("n_steps", n_steps, low=1)
         super().__init__(
-            policy, env, learning_rate=learning_rate, n_steps=n_steps, gamma=gamma, gae_lambda=gae_lambda,
-            ent_coef=ent_coef, vf_coef=vf_coef, max_grad_norm=max_grad_norm, use_sde=False, sde_sample_freq=-1,
-            stats_window_size=stats_window_size, tensorboard_log=tensorboard_log, policy_kwargs=policy_kwargs,
-            verbose=verbose, seed=seed, device=device, _init_setup_model=False,
-            supported_action_spaces=(spaces.Discrete, spaces.Box), probe=probe, probe_every=probe_every,
+            policy, env, learning_rate, n_steps, gamma, gae_lambda, ent_coef, vf_coef, max_grad_norm,
+            supported_action_spaces=(spaces.Discrete, spaces.Box), **settings,
         )  # fmt: skip
         self.clip_reward = clip_reward
         self.async_rollout = validation.boolean("async_rollout", async_rollout)
@@ -222,13 +213,7 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
             self._setup_model()
 
     def _setup_model(self) -> None:
-        self._setup_lr_schedule()
-        self.set_random_seed(self.seed)
-        kwargs = dict(self.policy_kwargs)
-        self.policy = self.policy_class(self.observation_space, self.action_space, self.lr_schedule, **kwargs)  # type: ignore[assignment]  # checked next
-        if not isinstance(self.policy, RecurrentStochasticPolicy):
-            raise ValueError(f"policy must be a RecurrentStochasticPolicy (or a variant name), got {type(self.policy).__name__}")
-        self.policy = self.policy.to(self.device)
+        self._build_policy()
         # conv weights in channels_last: oneDNN's convolutions then run the paper's trunk about
         # twice as fast on CPU, forward and backward (benchmarks/atari_throughput.py); 2-d layers are untouched
         self.policy.features_extractor.to(memory_format=torch.channels_last)
@@ -238,22 +223,6 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_last_state"]
-
-    def _setup_learn(
-        self,
-        total_timesteps: int,
-        callback: Any = None,
-        reset_num_timesteps: bool = True,
-        tb_log_name: str = "run",
-        progress_bar: bool = False,
-    ) -> Any:
-        # SB3's learn() passes these positionally; the envs restart when the step count does or when
-        # there is no last observation (a loaded model), and the recurrent state restarts with them
-        fresh_envs = reset_num_timesteps or self._last_obs is None
-        out = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
-        if fresh_envs or self._last_state is None or self._last_state.h.shape[0] != self.n_envs:
-            self._last_state = self.policy.initial_state(self.n_envs)
-        return out
 
     def _async_halves(self, env: VecEnv) -> tuple[list[int], list[int]]:
         """The env's step groups in two halves of about equal env counts (``async_rollout``)."""
@@ -369,9 +338,13 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
                 step = self._act(obs, state, starts, self._draw_step(env.num_envs), slice(None))
             acts = step.actions.cpu().numpy()  # the one copy to the host the envs need
             new_obs, rewards, dones, infos = env.step(self._env_actions(acts))
-            if not self._record_step(env, callback, rollout_buffer, step, acts, cast(np.ndarray, new_obs), rewards, dones, infos):
-                return False
+            recorded = self._record_step(
+                env, callback, rollout_buffer, step, acts, cast(np.ndarray, new_obs), rewards, dones, infos
+            )
+            # stopped or not, the envs took the step: a next learn goes on from it (SB3 would keep the step's inputs)
             self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, step.state  # type: ignore[assignment]
+            if not recorded:
+                return False
         return True
 
     def _collect_async(self, env: VecEnv, callback: BaseCallback, rollout_buffer: SequenceBuffer, n_rollout_steps: int) -> bool:
@@ -419,9 +392,10 @@ class RecurrentA2C(LiveProbeMixin, OnPolicyAlgorithm):
                     draws = self._draw_step(n) if k == 0 else draws  # once per step, for all envs, before any half acts
                     parts.append(launch(k, new_obs, dones, step.state, draws))
             if not self._record_step(env, callback, rollout_buffer, step, acts, new_obs, rewards, dones, infos):
-                if parts:  # the next step is in flight: let it land so that the envs and _last_obs agree
+                if parts:  # the next step is in flight: let it land so that the envs and _last_obs agree (and count it)
                     for half in halves:
                         wait(half, new_obs, rewards, dones, infos)
+                    self.num_timesteps += n
                     self._update_info_buffer(infos, dones)
                     step, acts = joined(parts)
                 self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, step.state

@@ -33,7 +33,8 @@ class TD3(BehaviourActorMixin, LiveProbeMixin, SB3TD3):
     :param action_noise: an SB3 ``ActionNoise``, None, or ``"variant"`` (the table's default).
     :param bool probe: the live ``saac/`` scalars, as for ``saac.DDPG``.
     :param int probe_every: iterations between probes (default 1000).
-    Other arguments as ``stable_baselines3.TD3``; ``policy_kwargs`` as for ``saac.DDPG``.
+    Other arguments as ``stable_baselines3.TD3``; ``policy_kwargs`` and ``critic_learning_rate``
+    as for ``saac.DDPG`` (its ``defaults="lillicrap"`` is DDPG's alone).
     """
 
     VARIANTS: ClassVar[tuple[str, ...]] = TD3_VARIANTS

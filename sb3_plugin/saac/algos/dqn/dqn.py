@@ -1,0 +1,175 @@
+"""``saac.DQN``: SB3's DQN with the exploration noise chosen by name (SA-DQN, NN-DQN, DQN)."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import torch
+from gymnasium import spaces
+from stable_baselines3 import DQN as SB3DQN
+from stable_baselines3.common.base_class import maybe_make_env
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.dqn.policies import DQNPolicy
+
+from saac import validation
+from saac.algos.dqn.settings import DQN_DEFAULTS, MINATAR_DQN
+from saac.callbacks import LiveProbeMixin
+from saac.policies.dqn import DQN_POLICY_ALIASES, DQN_VARIANTS
+
+EPSILON_SETTINGS = ("exploration_fraction", "exploration_initial_eps", "exploration_final_eps", "exploration_steps")
+"""The epsilon-greedy settings: SB3's three and ``exploration_steps``."""
+
+
+class QExplorationMixin:
+    """What ``saac.DQN`` and ``saac.QRDQN`` share (before the SB3 class in the bases): the policy is
+    a variant name or a subclass of the SB3 policy; the env must have a Discrete action space;
+    epsilon-greedy is on for the variants that do not explore by themselves and off (epsilon 0)
+    for the noise variants, whose epsilon settings are then refused (they would be ignored);
+    ``exploration_steps``, an annealing measured in env steps after ``learning_starts``;
+    ``defaults="minatar"`` (MinAtar's DQN settings, :data:`saac.algos.dqn.settings.MINATAR_DQN`)."""
+
+    VARIANTS: ClassVar[tuple[str, ...]]
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]]
+    policy_base: ClassVar[type[BasePolicy]]
+    num_timesteps: int
+    learning_starts: int
+    exploration_initial_eps: float
+    exploration_final_eps: float
+    exploration_rate: float
+    logger: Any
+
+    def __init__(
+        self,
+        policy: str | type[BasePolicy],
+        env: Any,
+        *,
+        defaults: str = "sb3",
+        epsilon_greedy: bool | None = None,
+        exploration_steps: int | None = None,
+        **kwargs: Any,
+    ) -> None:
+        cls = validation.policy_class(policy, self.policy_aliases, self.policy_base)
+        name = f"saac.{type(self).__name__}"
+        self.defaults = validation.choice("defaults", defaults, DQN_DEFAULTS)
+        if env is not None:
+            env = maybe_make_env(env, kwargs.get("verbose", 0))
+            if not isinstance(env.action_space, spaces.Discrete):
+                raise ValueError(
+                    f"the env's action_space must be a gymnasium.spaces.Discrete for {name} (one Q-value per action), "
+                    f"got {env.action_space}; for continuous actions use saac.DDPG or saac.TD3"
+                )
+        explores = bool(getattr(cls, "explores", False))
+        self.epsilon_greedy = validation.boolean("epsilon_greedy", not explores if epsilon_greedy is None else epsilon_greedy)
+        given = [k for k in EPSILON_SETTINGS if k in kwargs or (k == "exploration_steps" and exploration_steps is not None)]
+        if not self.epsilon_greedy and given:
+            variant = policy if isinstance(policy, str) else cls.__name__
+            raise ValueError(
+                f"{', '.join(given)} would be ignored: {variant!r} acts without epsilon-greedy (epsilon 0"
+                f"{', its noise explores' if explores else ''}); pass epsilon_greedy=True to add epsilon-greedy "
+                f"{'on top of the noise ' if explores else ''}with these settings, or leave them out"
+            )
+        if exploration_steps is not None and "exploration_fraction" in kwargs:
+            raise ValueError(
+                "give exploration_steps (env steps of annealing after learning_starts) or exploration_fraction "
+                "(a fraction of the learn() budget), not both"
+            )
+        if kwargs.get("policy_kwargs") is not None:
+            kwargs["policy_kwargs"] = dict(kwargs["policy_kwargs"])
+        if self.defaults == "minatar":
+            kwargs, exploration_steps = minatar_arguments(kwargs, exploration_steps, self.epsilon_greedy)
+        if not self.epsilon_greedy:
+            kwargs.update(exploration_initial_eps=0.0, exploration_final_eps=0.0)
+        self.exploration_steps = validation.optional_integer(
+            "exploration_steps (env steps of epsilon's annealing after learning_starts)", exploration_steps, low=1
+        )
+        super().__init__(policy, env, **kwargs)  # type: ignore[call-arg]
+
+    def _on_step(self) -> None:
+        super()._on_step()  # type: ignore[misc]  # SB3's: the target network, then its schedule
+        if self.exploration_steps is not None:  # MinAtar's (and Mnih et al.'s) schedule in env steps
+            done = min(max((self.num_timesteps - self.learning_starts) / self.exploration_steps, 0.0), 1.0)
+            self.exploration_rate = self.exploration_initial_eps + done * (
+                self.exploration_final_eps - self.exploration_initial_eps
+            )
+            self.logger.record("rollout/exploration_rate", self.exploration_rate)
+
+
+def minatar_arguments(
+    kwargs: dict[str, Any], exploration_steps: int | None, epsilon_greedy: bool
+) -> tuple[dict[str, Any], int | None]:
+    """``kwargs`` (and ``exploration_steps``) with MinAtar's DQN settings where they are not given."""
+    c = MINATAR_DQN
+    out: dict[str, Any] = dict(
+        learning_rate=c.learning_rate, buffer_size=c.buffer_size, batch_size=c.batch_size, learning_starts=c.learning_starts,
+        train_freq=c.train_freq, gradient_steps=c.gradient_steps, target_update_interval=c.target_update_interval,
+        gamma=c.gamma, max_grad_norm=c.max_grad_norm,
+    )  # fmt: skip
+    if epsilon_greedy:
+        out.update(exploration_initial_eps=c.exploration_initial_eps, exploration_final_eps=c.exploration_final_eps)
+        if exploration_steps is None and "exploration_fraction" not in kwargs:
+            exploration_steps = c.exploration_steps
+    out.update(kwargs)
+    policy_kwargs = dict(kwargs.get("policy_kwargs") or {})
+    if "optimizer_class" not in policy_kwargs:
+        policy_kwargs.update(optimizer_class=torch.optim.RMSprop, optimizer_kwargs=c.optimizer_kwargs())
+    out["policy_kwargs"] = policy_kwargs
+    return out, exploration_steps
+
+
+class DQN(QExplorationMixin, LiveProbeMixin, SB3DQN):
+    """Deep Q-network (Mnih et al. 2015; SB3's DQN) with the choice of exploration noise SB3's
+    actor-critics have in saac:
+
+    ============  ==============================================  ================================
+    variant       Q-network                                       exploration by default
+    ============  ==============================================  ================================
+    ``"SA-DQN"``  the SA layer as its last hidden layer: ``z =     the activations only (epsilon 0)
+                  mu + sigma * eps`` sampled for each action
+    ``"NN-DQN"``  NoisyNet-DQN (Fortunato et al. 2018): every      the noise only (epsilon 0)
+                  fully connected layer factorised-noisy, sigma0
+                  0.5, new noise per acting step and per network
+                  in each update
+    ``"DQN"``     the SA layer's shapes with ``z = mu``            epsilon-greedy (SB3's: 1 -> 0.05
+                                                                  over 10% of the budget)
+    ============  ==============================================  ================================
+
+    SA-DQN's update reads ``z = mu`` in the online and the target network (the policy's
+    ``update_activations="map"``; ``"online"`` / ``"both"`` sample there instead): the reasons are
+    in :class:`saac.policies.dqn.StochasticQPolicy`. ``predict(deterministic=True)`` is MAP (the
+    mean weights for NN-DQN; the policy's ``inference`` can make it ``"sample"`` or ``"vote"``);
+    ``predict(deterministic=False)`` acts as in training (epsilon-greedy where it is on, then the
+    policy's noise). Replay, the target network, callbacks, the logger, save / load and
+    ``progress_bar`` are SB3's.
+
+    :param policy: a variant name (``DQN.VARIANTS``: ``"DQN"``, ``"SA-DQN"``, ``"NN-DQN"``) or a
+        ``DQNPolicy`` subclass (``saac.policies.dqn``'s, or SB3's own ``MlpPolicy``).
+    :param defaults: what fills the arguments not given: ``"sb3"`` (SB3's DQN defaults) or
+        ``"minatar"`` (MinAtar's ``examples/dqn.py``: centered RMSprop lr 2.5e-4, alpha 0.95,
+        momentum 0.95, eps 0.01; replay 100k, batch 32, one update per env step, the target
+        copied every 1000 steps, 5000 random steps first, epsilon 1 -> 0.1 over the next 100k
+        steps, gamma 0.99, no gradient clipping; ``saac.algos.dqn.settings.MINATAR_DQN``). Given
+        arguments and ``policy_kwargs`` entries win.
+    :param epsilon_greedy: whether ``predict(deterministic=False)`` takes a random action with the
+        exploration rate; default: on for ``"DQN"`` (and SB3's policies), off (epsilon 0) for
+        the noise variants, which then refuse the epsilon settings (they would be ignored).
+        True adds epsilon-greedy on top of a noise variant's noise.
+    :param exploration_steps: anneal epsilon from ``exploration_initial_eps`` to
+        ``exploration_final_eps`` over this many env steps after ``learning_starts`` (then hold
+        it), as MinAtar and Mnih et al. do; None: SB3's ``exploration_fraction`` of the budget of
+        ``learn()``. Not both.
+    :param dict policy_kwargs: the policy's (``StochasticQPolicy``'s ``stochastic``, ``sigma`` /
+        ``neg_log_var``, ``update_activations``, ``inference``, ``net_arch``; ``NoisyQPolicy``'s
+        ``sigma0``, ``factorised``); settings a variant cannot use raise ValueError.
+    :param bool probe: with a ``tensorboard_log``, log the ``saac/`` scalars (``saac/q_variance``,
+        ``saac/policy_disagreement`` over 5 draws of the noise; ``saac.callbacks``); False: off.
+    :param int probe_every: iterations (rollout + gradient steps) between probes (default 1000).
+    Other arguments as ``stable_baselines3.DQN``, by keyword.
+    """
+
+    VARIANTS: ClassVar[tuple[str, ...]] = DQN_VARIANTS
+    probe_every_default: ClassVar[int] = 1000
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = dict(DQN_POLICY_ALIASES)
+    policy_base: ClassVar[type[BasePolicy]] = DQNPolicy
+
+
+__all__ = ["DQN", "EPSILON_SETTINGS", "QExplorationMixin", "minatar_arguments"]

@@ -1,0 +1,89 @@
+"""The ``dqn`` preset end to end at a tiny budget: DQN, SA-DQN and NN-DQN trained by the protocol on
+real MinAtar games (saac's native vector env) with MinAtar's DQN settings and network, validated
+and tested under their schemes, SA-DQN's value variance probed, and the rliable aggregate with
+P(X > DQN)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+import saac
+from saac.algos.dqn.settings import MINATAR_DQN
+from saac.bench import RunOptions, from_preset, report, run
+from saac.bench.config import SOURCES, preset_table, validate
+from saac.bench.runner import ProtocolRun, read_json, run_dir
+from saac.policies.minatar import MinAtarConvTrunk
+
+INLINE = RunOptions(executor="inline", progress=False)
+GAMES = ["saac/MinAtar-Breakout-v0", "saac/MinAtar-SpaceInvaders-v0"]
+TINY = dict(runs=1, frames=600, learning_starts=100, buffer_size=1_000, val_every=300, val_episodes=1, test_seeds=2,
+            test_episodes=1, max_eval_steps=60, variance_checkpoints=2, variance_steps=20, vote_states=2)  # fmt: skip
+
+
+def test_the_dqn_preset_is_minatars_dqn_with_each_settings_source(tmp_path):
+    cfg = from_preset("dqn")
+    rows = {name: (value, source) for name, value, source in preset_table("dqn")}
+    assert cfg.models == ["DQN", "SA-DQN", "NN-DQN"] and cfg.envs == GAMES and cfg.runs == 5
+    assert (cfg.n_envs, cfg.n_steps, cfg.gradient_steps, cfg.total_frames) == (1, 1, 1, 5_000_000)  # an update per frame
+    assert (cfg.learning_rate, cfg.buffer_size, cfg.batch_size, cfg.learning_starts, cfg.gamma) == (
+        2.5e-4,
+        100_000,
+        32,
+        5_000,
+        0.99,
+    )
+    assert (cfg.trunk, cfg.net_arch, cfg.neg_log_var, cfg.dqn_defaults) == ("minatar_conv", [128], 4.0, "minatar")
+    for name in ("frames", "learning_rate", "buffer_size", "batch_size", "learning_starts", "gamma", "dqn_defaults", "trunk",
+                 "net_arch", "neg_log_var", "envs", "env_kwargs", "table_scheme"):  # fmt: skip
+        assert rows[name][1] == SOURCES["dqn"][name], name
+    assert "MinAtar (examples/dqn.py" in rows["dqn_defaults"][1] and "full set" not in rows["envs"][1]
+    assert "minimal action set" in rows["env_kwargs"][1]
+    # the models the protocol builds: MinAtar's network and optimiser, s = 4, DQN's epsilon schedule
+    env = saac.MinAtarVecEnv(GAMES[0], 1, seed=0)
+    built = {name: ProtocolRun(cfg, GAMES[0], name, 0, tmp_path / name).new_model(env) for name in cfg.models}
+    for model in built.values():
+        group = model.policy.optimizer.param_groups[0]
+        assert isinstance(model.policy.optimizer, torch.optim.RMSprop) and group["centered"] and group["momentum"] == 0.95
+        assert isinstance(model.q_net.features_extractor, MinAtarConvTrunk)
+        assert (model.target_update_interval, model.max_grad_norm, model.train_freq.frequency) == (1_000, math.inf, 1)
+    assert built["SA-DQN"].q_net.sa.sigma == pytest.approx(math.exp(-2.0)) and built["SA-DQN"].q_net.sa.out_features == 128
+    assert (built["DQN"].exploration_initial_eps, built["DQN"].exploration_final_eps, built["DQN"].exploration_steps) == (
+        MINATAR_DQN.exploration_initial_eps, MINATAR_DQN.exploration_final_eps, MINATAR_DQN.exploration_steps)  # fmt: skip
+    for name in ("SA-DQN", "NN-DQN"):
+        assert built[name].exploration_initial_eps == built[name].exploration_final_eps == 0.0
+    env.close()
+
+
+def test_the_dqn_family_runs_the_protocol_on_minatar_and_aggregates(tmp_path):
+    cfg = from_preset("dqn", **TINY)
+    out = run(cfg, tmp_path, INLINE)
+    assert len(out) == 6 and all(o["status"] == "done" for o in out)
+    for env in GAMES:
+        for model in cfg.models:
+            d = run_dir(tmp_path, env, model, 0)
+            state = read_json(d / "state.json")
+            assert state["frames"] == 600 and [h["update"] for h in state["history"]] == [0, 300, 600]
+            assert sorted(state["tests"]) == (["map", "sample", "vote5"] if model == "SA-DQN" else ["map"])
+            assert (d / "probes" / "votes.npz").exists() == (model == "SA-DQN")
+            trained = saac.DQN.load(d / state["best"]["checkpoint"])
+            assert trained.policy.q_net.head.out_features == {"Breakout": 3, "SpaceInvaders": 4}[env.split("-")[1]]
+        probes = sorted((run_dir(tmp_path, env, "SA-DQN", 0) / "probes").glob("variance_*.npz"))
+        assert len(probes) == 2  # Fig. 4's checkpoints: the first and the last
+        values = np.load(probes[-1])["values"]  # max_a Q over 5 sampled activations at each step
+        assert values.shape[1] == 5 and np.isfinite(values).all() and (values.var(axis=1) > 0).any()
+    rep = report(tmp_path, plots=True, reps=50)
+    assert all(f"| {env} |" in rep.table2 for env in GAMES)
+    assert "| model | runs used | IQM | 95% CI | P(X > DQN) | 95% CI |" in rep.aggregate  # the baseline: the first model
+    assert any(f.name == "aggregate_iqm.png" for f in rep.files)
+
+
+def test_a_dqn_model_on_a_box_env_fails_before_training():
+    cfg = from_preset("dqn", **TINY, envs=["Pendulum-v1"])
+    with pytest.raises(ValueError, match="model 'DQN' needs a Discrete action space"):
+        validate(cfg)
+    with pytest.raises(ValueError, match=r"dqn_defaults must be one of \('sb3', 'minatar'\)"):
+        validate(from_preset("dqn", dqn_defaults="nature"))
