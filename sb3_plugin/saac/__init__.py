@@ -13,23 +13,10 @@ import importlib.metadata
 
 import torch  # noqa: F401  (libtorch must be loaded before the extension links against it)
 
-from saac import _core
+from saac import _core, envs
 from saac.algos import A2C, ACER, DDPG, DQN, PPO, QRDQN, TD3, NoiseRolloutBuffer, RecurrentA2C
 from saac.callbacks import ActivationProbe
-from saac.envs import (
-    CropResize,
-    CueRecall,
-    DiscretizeActions,
-    GroupedSubprocVecEnv,
-    GroupSteppingVecEnv,
-    MinAtarEnv,
-    MinAtarVecEnv,
-    ObservationNormalizer,
-    SaacAtariEnv,
-    StochasticFrameSkip,
-    make_car_racing,
-    register_envs,
-)
+from saac.envs import *  # noqa: F403  (the environments, wrappers and vector envs, as saac.envs lists them)
 from saac.eval import value_variance
 from saac.paper import PAPER_A3C
 from saac.policies import (
@@ -101,19 +88,8 @@ __all__ = [
     "value_variance",
     "CAR_RACING_ACTIONS",
     "CAR_RACING_ACTION_NAMES",
-    "CropResize",
-    "CueRecall",
-    "DiscretizeActions",
-    "GroupedSubprocVecEnv",
-    "GroupSteppingVecEnv",
-    "MinAtarEnv",
-    "MinAtarVecEnv",
-    "ObservationNormalizer",
-    "SaacAtariEnv",
-    "StochasticFrameSkip",
-    "make_car_racing",
-    "register_envs",
     "ActivationProbe",
 ]
+__all__ += envs.__all__
 
-register_envs()
+envs.register_envs()
