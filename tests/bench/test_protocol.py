@@ -71,6 +71,16 @@ def test_every_env_sees_only_its_own_seeds(tmp_path):
     assert state["validation_seed"] == plan.validation and state["test_seeds"] == plan.test
 
 
+def test_runs_go_in_run_major_order_so_a_stopped_study_stays_balanced(tmp_path):
+    cfg = from_preset(
+        "demo", **{**TINY, "runs": 2, "n_envs": 2, "frames": 2 * 20, "val_every": 1, "test_seeds": 1, "test_episodes": 1,
+                   "schemes": ["map"], "table_scheme": "map", "variance_checkpoints": 0},
+        models=["A3C-LSTM", "SA3C"], envs=["saac-test/SeedLog-v0"], env_kwargs={},
+    )  # fmt: skip
+    summaries = run(cfg, tmp_path, INLINE)
+    assert [(s["model"], s["run"]) for s in summaries] == [("A3C-LSTM", 0), ("SA3C", 0), ("A3C-LSTM", 1), ("SA3C", 1)]
+
+
 def test_a_real_protocol_on_local_ray_then_report(tmp_path):
     cfg = from_preset("demo", **TINY, models=["A3C-LSTM", "SA3C", "SA-A2C"])
     summaries = run(cfg, tmp_path, RunOptions(num_cpus=2, progress=False))

@@ -171,10 +171,12 @@ def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = N
     results = Path(results)
     claim_results(cfg, results)
 
+    # Run-major order: every (env, model) gets its run r before any gets run r + 1, so a study
+    # stopped part way leaves the same number of finished runs per cell (give or take one).
     todo, summaries = [], []
-    for env_id in cfg.envs:
-        for model in cfg.models:
-            for r in range(cfg.runs):
+    for r in range(cfg.runs):
+        for env_id in cfg.envs:
+            for model in cfg.models:
                 d = run_dir(results, env_id, model, r)
                 if _status(d) == "done":
                     summaries.append({"env": env_id, "model": model, "run": r, "status": "done", "skipped": True})
