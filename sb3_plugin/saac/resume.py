@@ -4,11 +4,12 @@
 it with the model: OU's last value included; parameter noise's sigma and perturbed copy are
 buffers and modules of the policy), but not the replay buffer, the random generators or the
 envs' episodes, so a run continued from it trains on an almost empty buffer with other random
-numbers. :class:`ResumableMixin` (in the bases of ``saac.DDPG``, ``saac.TD3`` and ``saac.ACER``)
+numbers. :class:`ResumableMixin` (in the bases of ``saac.DDPG``, ``saac.TD3``, ``saac.ACER``,
+``saac.DQN`` and ``saac.QRDQN``)
 saves and restores the rest with :meth:`~ResumableMixin.save_training_state` /
 :meth:`~ResumableMixin.load_training_state`:
 
-- the replay buffer (SB3's ``save_replay_buffer`` for the DDPG family; ACER's trajectory buffer
+- the replay buffer (SB3's ``save_replay_buffer`` for the DDPG and DQN families; ACER's trajectory buffer
   with the behaviour probabilities, SACER's activation noise and the LSTM states at the segments'
   starts) and what an algorithm keeps beside it (ACER: the LSTM state the next step starts from
   and the generator of the replay draws);
@@ -165,7 +166,7 @@ class ResumableMixin:
     its own buffer through :meth:`_dump_replay_buffer` / :meth:`_load_replay_buffer`."""
 
     num_timesteps: int
-    policy: torch.nn.Module
+    policy: Any  # the algorithm's policy, an nn.Module (each SB3 class narrows the type)
     env: VecEnv | None
     action_space: gym.Space
     replay_buffer: Any

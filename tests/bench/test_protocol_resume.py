@@ -1,7 +1,7 @@
 """A killed off-policy protocol run resumes to the run it would have been: the CLI's process is
 killed with SIGKILL after some iterations, ``run`` is called again, and the result equals an
 uninterrupted run of the same settings bit for bit (weights, optimizer moments, validation
-history, test scores). The episodes are of fixed length and end with the validations (Pendulum
+history, test scores), for the DDPG, ACER and DQN families. The episodes are of fixed length and end with the validations (Pendulum
 cut at 50 steps, CueRecall's 6 steps), so every checkpoint falls at an episode start, where the
 training state redraws the envs' episodes exactly (``saac.resume``)."""
 
@@ -36,8 +36,15 @@ ACER_ARGS = ["--preset", "acer", "--env", "saac/CueRecall-v0", "--env-kwargs", "
              "--head-dim", "16", "--model-policy-kwargs", '{"ACER": {"lstm": true, "lstm_hidden_size": 8}, "SACER": '
              '{"lstm": true, "lstm_hidden_size": 8}}', "--max-eval-steps", "20",
              "--solve-episodes", "none"]  # fmt: skip
+DQN_ARGS = ["--preset", "dqn", "--env", "saac/CueRecall-v0", "--env-kwargs", "{}", "--trunk", "none", "--net-arch", "16",
+            "--updates", "72", "--val-every", "12", "--learning-starts", "12", "--buffer-size", "40", "--batch-size", "8",
+            "--max-eval-steps", "20", "--solve-episodes", "none"]  # fmt: skip
 CASES = {"DDPG": (DDPG_ARGS, "Pendulum-v1"), "SDDPG": (DDPG_ARGS, "Pendulum-v1"), "PN-DDPG": (DDPG_ARGS, "Pendulum-v1"),
-         "ACER": (ACER_ARGS, "saac/CueRecall-v0"), "SACER": (ACER_ARGS, "saac/CueRecall-v0")}  # fmt: skip
+         "ACER": (ACER_ARGS, "saac/CueRecall-v0"), "SACER": (ACER_ARGS, "saac/CueRecall-v0"),
+         "DQN": (DQN_ARGS, "saac/CueRecall-v0"), "SA-DQN": (DQN_ARGS, "saac/CueRecall-v0"),
+         "NN-DQN": (DQN_ARGS, "saac/CueRecall-v0")}  # fmt: skip
+ALGOS = {"ACER": saac.ACER, "SACER": saac.ACER, "DQN": saac.DQN, "SA-DQN": saac.DQN, "NN-DQN": saac.DQN}
+"""The class that loads each case's checkpoints (the DDPG family's: saac.DDPG)."""
 
 
 def _validations(d: Path) -> int:
@@ -86,7 +93,7 @@ def test_a_killed_off_policy_run_resumes_to_the_uninterrupted_run_bit_for_bit(tm
     if model.endswith("ACER"):  # whole segments of 2 x 6; the one the next rollout writes is not complete
         assert buffer.n_transitions == min(before["frames"], 120 - 12)
     else:
-        assert buffer.size() == min(before["frames"], 300)
+        assert buffer.size() == min(before["frames"], int(args[args.index("--buffer-size") + 1]))
 
     cfg, _, _ = _protocol(parser().parse_args(["run", *argv]))
     run(cfg, killed, INLINE)  # resumes
@@ -97,7 +104,7 @@ def test_a_killed_off_policy_run_resumes_to_the_uninterrupted_run_bit_for_bit(tm
     assert strip == [{k: v for k, v in h.items() if k != "wall_s"} for h in reference["history"]]
     assert after["tests"] == reference["tests"] and after["best"]["update"] == reference["best"]["update"]
     assert "training_state" not in after and not list((d / "checkpoints").glob("*.train.pkl"))  # training done: no buffer kept
-    algo = saac.ACER if model.endswith("ACER") else saac.DDPG
+    algo = ALGOS.get(model, saac.DDPG)
     got = _weights_and_moments(d / after["checkpoint"], algo)
     want = _weights_and_moments(run_dir(whole, env_id, model, 0) / reference["checkpoint"], algo)
     assert sorted(got) == sorted(want) and any(k.startswith("opt") for k in want)

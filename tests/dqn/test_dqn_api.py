@@ -5,12 +5,14 @@ progress bar and the live TensorBoard probe."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 import torch
 from stable_baselines3 import DQN as SB3DQN
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 from stable_baselines3.dqn.policies import MlpPolicy
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -19,6 +21,7 @@ import saac
 from saac.algos.dqn.settings import MINATAR_DQN
 from saac.nn import NoisyLinear
 from saac.policies.minatar import MinAtarConvTrunk
+from saac.resume import ResumableEnv
 from tests.dqn.test_dqn_acting import FAST, SMALL, cartpole_obs
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -183,6 +186,33 @@ def test_save_and_load_keep_the_variant_its_settings_and_its_actions(algo, varia
     assert np.array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
     loaded.learn(60, reset_num_timesteps=False)  # and it trains on
     assert loaded.num_timesteps == 180
+
+
+@pytest.mark.parametrize("algo,variant", [(saac.DQN, "DQN"), (saac.QRDQN, "SA-QRDQN"), (saac.QRDQN, "NN-QRDQN")])
+def test_a_model_resumed_from_its_checkpoint_and_training_state_trains_on_bit_for_bit(algo, variant, tmp_path):
+    # CueRecall's episodes are 6 steps: the checkpoint at step 36 falls at an episode start
+    def model() -> Any:
+        env = make_vec_env("saac/CueRecall-v0", 1, seed=3, wrapper_class=ResumableEnv)
+        return algo(variant, env, seed=0, learning_starts=12, buffer_size=30, batch_size=8, policy_kwargs=SMALL)
+
+    whole = model()  # uninterrupted; the global generators are its own until it is done
+    whole.learn(36)
+    whole.learn(36, reset_num_timesteps=False)
+    first = model()
+    first.learn(36)
+    first.save(tmp_path / "m.zip")
+    first.save_training_state(tmp_path / "m.train.pkl")
+    resumed = algo.load(tmp_path / "m.zip", env=make_vec_env("saac/CueRecall-v0", 1, seed=99, wrapper_class=ResumableEnv))
+    restarted = resumed.load_training_state(tmp_path / "m.train.pkl")
+    assert not restarted.any() and resumed.replay_buffer.size() == 30
+    resumed.learn(36, reset_num_timesteps=False)
+    a, b = whole.policy.state_dict(), resumed.policy.state_dict()
+    assert resumed.num_timesteps == whole.num_timesteps == 72 and resumed._n_updates == whole._n_updates
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert np.array_equal(whole.replay_buffer.observations, resumed.replay_buffer.observations)
+    bare = algo.load(tmp_path / "m.zip", env=make_vec_env("saac/CueRecall-v0", 1, seed=3, wrapper_class=ResumableEnv))
+    bare.learn(36, reset_num_timesteps=False)  # without the training state: an empty buffer, other numbers
+    assert not all(torch.equal(a[k], v) for k, v in bare.policy.state_dict().items())
 
 
 def test_sb3s_own_policy_runs_under_saac_dqn_with_epsilon_greedy():

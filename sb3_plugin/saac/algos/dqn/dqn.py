@@ -15,18 +15,21 @@ from saac import validation
 from saac.algos.dqn.settings import DQN_DEFAULTS, MINATAR_DQN
 from saac.callbacks import LiveProbeMixin
 from saac.policies.dqn import DQN_POLICY_ALIASES, DQN_VARIANTS
+from saac.resume import ResumableMixin
 
 EPSILON_SETTINGS = ("exploration_fraction", "exploration_initial_eps", "exploration_final_eps", "exploration_steps")
 """The epsilon-greedy settings: SB3's three and ``exploration_steps``."""
 
 
-class QExplorationMixin:
+class QExplorationMixin(ResumableMixin):
     """What ``saac.DQN`` and ``saac.QRDQN`` share (before the SB3 class in the bases): the policy is
     a variant name or a subclass of the SB3 policy; the env must have a Discrete action space;
     epsilon-greedy is on for the variants that do not explore by themselves and off (epsilon 0)
     for the noise variants, whose epsilon settings are then refused (they would be ignored);
     ``exploration_steps``, an annealing measured in env steps after ``learning_starts``;
-    ``defaults="minatar"`` (MinAtar's DQN settings, :data:`saac.algos.dqn.settings.MINATAR_DQN`)."""
+    ``defaults="minatar"`` (MinAtar's DQN settings, :data:`saac.algos.dqn.settings.MINATAR_DQN`);
+    the training state of :class:`saac.resume.ResumableMixin` (the replay buffer, the generators,
+    the envs' episodes), so that a resumed run loses nothing."""
 
     VARIANTS: ClassVar[tuple[str, ...]]
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]]
