@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -115,6 +116,15 @@ def test_a_real_protocol_on_local_ray_then_report(tmp_path):
     import matplotlib.image
 
     assert matplotlib.image.imread(tmp_path / "report" / f"fig4_value_variance_{slug}_SA3C.png").ndim == 3
+    # report.md: every table and every figure on one page, each image linked beside it
+    page = (tmp_path / "report" / "report.md").read_text()
+    embedded = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", page)
+    assert sorted(embedded) == sorted(n for n in names if n.endswith(".png")) and "aggregate_iqm.png" in embedded
+    assert all((tmp_path / "report" / n).is_file() for n in embedded)
+    for md in ("table2.md", "table3.md", "aggregate.md"):
+        body = (tmp_path / "report" / md).read_text().split("\n", 1)[1].rsplit("\nCode:", 1)[0].strip()
+        assert body in page, md
+    assert page.count("Code: ") == 1 and rep.code in page
     # the table's numbers are those of the runs' test scores
     sa = [read_json(run_dir(tmp_path, cfg.envs[0], "SA3C", r) / "state.json")["tests"]["vote5"] for r in range(2)]
     best = max(sa, key=np.mean)

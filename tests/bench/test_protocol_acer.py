@@ -43,6 +43,36 @@ def test_the_acer_preset_has_an_lstm_16_envs_the_indicator_bar_and_exact_replaye
     cut.close()
 
 
+def test_the_acer_minatar_preset_runs_the_acer_family_on_the_study_games_with_minatars_trunk(tmp_path):
+    from saac.bench.config import MINATAR_STUDY_FRAMES, STUDY_GAMES
+    from saac.policies.minatar import MinAtarTrunk
+
+    cfg = from_preset("acer-minatar")
+    assert cfg.envs == list(STUDY_GAMES) and cfg.total_frames == MINATAR_STUDY_FRAMES == from_preset("minatar-study").frames
+    assert (cfg.models, cfg.runs, cfg.neg_log_var, cfg.replay_noise) == (["ACER", "SACER", "NN-ACER"], 5, 4.0, "stored")
+    assert abs(cfg.val_every * cfg.n_envs * cfg.n_steps - 100_000) < cfg.n_envs * cfg.n_steps  # every ~100k frames
+    rows = {name: (value, source) for name, value, source in preset_table("acer-minatar")}
+    for name in ("models", "envs", "frames", "trunk", "replay_ratio", "lr_schedule", "neg_log_var"):
+        assert rows[name][1] == SOURCES["acer-minatar"][name]
+    tiny = from_preset("acer-minatar", envs=[STUDY_GAMES[0]], runs=1, updates=3, learning_starts=320, buffer_size=1_000,
+                       val_every=1, val_episodes=1, test_seeds=2, test_episodes=1, max_eval_steps=40)  # fmt: skip
+    out = run(tiny, tmp_path, INLINE)
+    assert len(out) == 3 and all(o["status"] == "done" for o in out)
+    import saac
+
+    for model in cfg.models:
+        state = read_json(run_dir(tmp_path, STUDY_GAMES[0], model, 0) / "state.json")
+        assert state["frames"] == 3 * 16 * 20 and sorted(state["tests"]) == (
+            ["map", "sample", "vote5"] if model == "SACER" else ["map"]
+        )
+        trained = saac.ACER.load(run_dir(tmp_path, STUDY_GAMES[0], model, 0) / state["best"]["checkpoint"])
+        assert isinstance(trained.policy.net.features_extractor, MinAtarTrunk) and trained.policy.latent_dim == 128
+        assert trained.policy.lstm is False and trained.lr_decay_steps == 3 * 16 * 20  # feed-forward; the decay spans the budget
+        if model == "SACER":
+            assert trained.policy.neg_log_var == 4.0
+    assert "| saac/MinAtar-Breakout-v0 |" in report(tmp_path, plots=False, reps=20).table2
+
+
 def test_a_constant_learning_rate_in_the_protocol_is_no_decay_and_a_bad_schedule_raises(tmp_path):
     env = DummyVecEnv([lambda: gym.make("CartPole-v1")] * 2)
     cfg = from_preset("acer", **TINY, lr_schedule="constant", replay_noise="fresh")
@@ -74,9 +104,9 @@ def test_the_acer_family_runs_the_protocol_and_reports_table_4(tmp_path):
     rep = report(tmp_path, plots=True, reps=50)
     for model, update in solved.items():
         assert (
-            f"| CartPole-v1 | {model} | {update} | 1/1 |"
+            f"| CartPole-v1 | {model} | {threshold:g} | {update} | 1/1 |"
             if update is not None
-            else f"| CartPole-v1 | {model} | not solved | 0/1 |"
+            else f"| CartPole-v1 | {model} | {threshold:g} | not solved | 0/1 |"
         ) in rep.table4
     assert any(f.name == "fig2_training_CartPole-v1.png" for f in rep.files)
 

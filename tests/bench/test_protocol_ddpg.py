@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ import torch
 
 from saac.bench import PRESETS, RunOptions, from_preset, report, run
 from saac.bench.__main__ import _protocol, main, parser
-from saac.bench.config import SOURCES
+from saac.bench.config import SOURCES, preset_table, validate
 from saac.bench.protocol import ConfigMismatch, claim_results, load_config
 from saac.bench.report import collect, table4
 from saac.bench.runner import ProtocolRun, read_json, row_solves, run_dir
@@ -53,14 +54,60 @@ def test_the_ddpg_family_runs_the_protocol_and_reports_table_4(tmp_path):
     rep = report(tmp_path, plots=True)
     for model, update in solved.items():
         assert (
-            f"| Pendulum-v1 | {model} | {update} | 1/1 |"
+            f"| Pendulum-v1 | {model} | {threshold:g} | {update} | 1/1 |"
             if update is not None
-            else f"| Pendulum-v1 | {model} | not solved | 0/1 |"
+            else f"| Pendulum-v1 | {model} | {threshold:g} | not solved | 0/1 |"
         ) in rep.table4
     assert "the mean of 2 greedy episode(s) from the validation seed reached" in rep.table4
     assert f"| Pendulum-v1 | DDPG | {stds['DDPG']['init']:.4f} | {stds['DDPG']['final']:.4f} | 1 |" in rep.exploration
     assert (tmp_path / "report" / "table4.csv").exists() and (tmp_path / "report" / "fig2_training_Pendulum-v1.png").exists()
     assert (tmp_path / "report" / "exploration.csv").exists()
+
+
+def test_the_ddpg_explore_preset_gives_each_env_its_own_budget_and_solve_threshold(tmp_path):
+    from saac.bench.config import EXPLORE_FRAMES, EXPLORE_SOLVE_AT
+
+    cfg = from_preset("ddpg-explore")
+    mc, ll = "MountainCarContinuous-v0", "LunarLanderContinuous-v3"
+    assert cfg.models == ["DDPG", "SDDPG", "PN-DDPG", "TD3", "SA-TD3"] and cfg.envs == [mc, ll] and cfg.runs == 5
+    assert cfg.env_solve_at == EXPLORE_SOLVE_AT == {mc: 90.0, ll: 200.0} and cfg.solve_episodes == 100
+    assert {e: cfg.for_env(e).total_frames for e in cfg.envs} == EXPLORE_FRAMES == {mc: 50_000, ll: 150_000}
+    assert {e: cfg.for_env(e).solve_at for e in cfg.envs} == {e: float(gym_threshold(e)) for e in cfg.envs}
+    for name in ("models", "envs", "env_frames", "env_solve_at", "solve_episodes", "ddpg_defaults", "net_arch"):
+        assert dict((n, src) for n, _, src in preset_table("ddpg-explore"))[name] == SOURCES["ddpg-explore"][name]
+    # tiny: MountainCar solves at once (a threshold nothing misses), LunarLander never; each its own budget
+    tiny = from_preset("ddpg-explore", runs=1, env_frames={mc: 200, ll: 300}, env_solve_at={mc: -1e9, ll: 1e9},
+                       learning_starts=100, buffer_size=1_000, batch_size=16, net_arch=[16, 16], val_every=1,
+                       val_episodes=1, solve_episodes=None, test_seeds=2, test_episodes=1, max_eval_steps=30)  # fmt: skip
+    out = run(tiny, tmp_path, INLINE)
+    assert len(out) == 10 and all(o["status"] == "done" for o in out)
+    for model in tiny.models:
+        a, b = (read_json(run_dir(tmp_path, e, model, 0) / "state.json") for e in (mc, ll))
+        assert (a["frames"], a["total_frames"], b["frames"], b["total_frames"]) == (200, 200, 300, 300)
+        assert a["solved"]["update"] == 0 and b["solved"] is None
+    rep = report(tmp_path, plots=False, reps=20)
+    for model in tiny.models:
+        assert f"| {mc} | {model} | -1e+09 | 0 | 1/1 |" in rep.table4
+        assert f"| {ll} | {model} | 1e+09 | not solved | 0/1 |" in rep.table4
+    assert f"frames per run: {mc} 200, {ll} 300" in (tmp_path / "report" / "report.md").read_text()
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"env_frames": {"MountainCarContinuous-v0": 0}}, "env_frames['MountainCarContinuous-v0'] (the training budget)"),
+    ({"env_frames": {"MountainCarContinuous-v0": 1.5}}, "env_frames['MountainCarContinuous-v0']"),
+    ({"env_solve_at": {"MountainCarContinuous-v0": "high"}}, "env_solve_at['MountainCarContinuous-v0']"),
+    ({"env_solve_at": [90]}, "env_solve_at must be a dict"),
+    ({"env_solve_at": {}, "stop_when_solved": True}, "stop_when_solved needs solve_at"),
+])  # fmt: skip
+def test_bad_per_env_budgets_and_thresholds_name_the_setting(overrides, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        validate(from_preset("ddpg-explore", **overrides), make_envs=False)
+
+
+def gym_threshold(env_id: str) -> float:
+    import gymnasium as gym
+
+    return gym.spec(env_id).reward_threshold
 
 
 def out_models(out: list[dict]) -> list[str]:

@@ -12,6 +12,7 @@ import torch
 from stable_baselines3.common.env_util import make_vec_env
 
 import saac
+from saac.eval.exploration import random_action_states
 from saac.nn import NoisyLinear
 from saac.policies.dqn import StochasticQNetwork
 
@@ -25,16 +26,7 @@ pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 def cartpole_obs(n: int, seed: int = 0) -> np.ndarray:
     """``n`` CartPole states along a random-action trajectory."""
-    env = gym.make("CartPole-v1")
-    obs, _ = env.reset(seed=seed)
-    env.action_space.seed(seed)
-    states = []
-    for _ in range(n):
-        states.append(obs)
-        obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
-        if terminated or truncated:
-            obs, _ = env.reset()
-    return np.stack(states)
+    return random_action_states(gym.make("CartPole-v1"), n, seed)
 
 
 def noise_of(net: StochasticQNetwork) -> list[torch.Tensor]:

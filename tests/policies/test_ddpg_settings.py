@@ -17,7 +17,7 @@ from stable_baselines3.td3.policies import MlpPolicy
 from torch import nn
 
 import saac
-from saac.eval.exploration import ou_stationary_std, stationary_noise
+from saac.eval.exploration import ou_stationary_std, random_action_states, stationary_noise
 from saac.policies.ddpg_critic import DDPGCritic
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -28,16 +28,9 @@ WALKER = "saac/BipedalWalker-v0"
 def walker_states(n: int = 64, seed: int = 0) -> np.ndarray:
     """States of BipedalWalker under uniformly random actions (as the protocol measures on)."""
     env = gym.make(WALKER)
-    obs, _ = env.reset(seed=seed)
-    env.action_space.seed(seed)
-    states = []
-    for _ in range(n):
-        states.append(obs)
-        obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
-        if terminated or truncated:
-            obs, _ = env.reset()
+    states = random_action_states(env, n, seed)
     env.close()
-    return np.stack(states)
+    return states
 
 
 # --- how much each variant explores ---------------------------------------------------------

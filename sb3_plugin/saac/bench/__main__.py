@@ -138,9 +138,10 @@ def _main(ns: argparse.Namespace) -> int:
         cfg, opts, results = _protocol(ns)
         validate(cfg, make_envs=False)  # the cheap checks before the summary line; run() makes the envs
         n = len(cfg.envs) * len(cfg.models) * cfg.runs
-        print(f"Protocol: {', '.join(cfg.models)} on {', '.join(cfg.envs)}; {cfg.runs} run(s) each ({n} in all), "
-              f"{cfg.total_updates:,} updates of {cfg.n_envs} envs x {cfg.n_steps} steps = {cfg.total_frames:,} frames per run; "
-              f"results in {results}", flush=True)  # fmt: skip
+        print(f"Protocol: {', '.join(cfg.models)} on {', '.join(cfg.envs)}; {cfg.runs} run(s) each ({n} in all); "
+              + "; ".join(f"{e}: {c.total_updates:,} updates of {c.n_envs} envs x {c.n_steps} steps = {c.total_frames:,} frames"
+                          for e, c in ((e, cfg.for_env(e)) for e in cfg.envs))
+              + f" per run; results in {results}", flush=True)  # fmt: skip
         t0 = time.monotonic()
         summaries = run(cfg, results, opts)
         worked = sum(not s.get("skipped") for s in summaries)

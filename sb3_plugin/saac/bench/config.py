@@ -109,6 +109,10 @@ class ProtocolConfig:
     """cut validation and test episodes after this many steps; none for no cut."""
     solve_at: float | None = None
     """validation mean that counts as solving the env (Table 4: the iteration of solving); none for no Table 4."""
+    env_solve_at: dict[str, float] = field(default_factory=dict)
+    """per-env solve_at, {env: score} (JSON; e.g. each env's Gymnasium reward_threshold); an env not named takes solve_at."""
+    env_frames: dict[str, int] = field(default_factory=dict)
+    """per-env training budget in env steps, {env: frames} (JSON), over frames and updates; an env not named takes those."""
     stop_when_solved: bool = False
     """stop a run's training once its validation mean reaches solve_at (then test its best checkpoint)."""
     solve_episodes: int | None = None
@@ -144,6 +148,16 @@ class ProtocolConfig:
         """The scheme of Table 2 for the stochastic-activation models on ``env_id``."""
         return self.env_table_scheme.get(env_id, self.table_scheme)
 
+    def for_env(self, env_id: str) -> ProtocolConfig:
+        """This config as ``env_id``'s runs see it: its ``env_frames`` budget (``updates`` then
+        follows from it) and its ``env_solve_at`` threshold in place of the common ones."""
+        changes: dict[str, Any] = {}
+        if env_id in self.env_frames:
+            changes.update(frames=self.env_frames[env_id], updates=None)
+        if env_id in self.env_solve_at:
+            changes.update(solve_at=self.env_solve_at[env_id])
+        return dataclasses.replace(self, **changes) if changes else self
+
     @property
     def total_updates(self) -> int:
         if self.updates is not None:
@@ -174,6 +188,21 @@ MINATAR_STUDY_VAL_EVERY = 100_000 // (MINATAR_STUDY_ENVS * MINATAR_STUDY_T_MAX)
 TRUNKS: dict[str, type] = {"paper": PaperConvTrunk, "minatar": MinAtarTrunk, "minatar_conv": MinAtarConvTrunk}
 """Features extractors a config may name (``trunk``)."""
 
+MINATAR_STUDY_FRAMES = 2_000_000
+"""Frames per run of the MinAtar studies (issue 20: at least 2M)."""
+STUDY_GAMES = ("saac/MinAtar-Breakout-v0", "saac/MinAtar-Asterix-v0")
+"""The two MinAtar games the noise sweep and the ACER family run on: those where the A3C-LSTM
+check (docs/results/minatar_study) learned clearly within 2M frames (test 21.1 and 25.0 against
+a random policy's 0.29 and 0.41), and the first the A3C study runs."""
+ACER_MINATAR_VAL_EVERY = 100_000 // (16 * 20)
+"""Validation every ~100k frames (312 iterations of 16 envs x 20 steps), as the A3C study's."""
+EXPLORE_FRAMES = {"MountainCarContinuous-v0": 50_000, "LunarLanderContinuous-v3": 150_000}
+"""The ``ddpg-explore`` budget per env (env steps per run)."""
+EXPLORE_SOLVE_AT = {"MountainCarContinuous-v0": 90.0, "LunarLanderContinuous-v3": 200.0}
+"""Each env's Gymnasium ``reward_threshold``: its "solved"."""
+EXPLORE_LEARNING_STARTS = 1_000
+"""Uniformly random env steps before the ``ddpg-explore`` models train (one MountainCar episode)."""
+
 PRESETS: dict[str, dict[str, Any]] = {
     "short": {},
     "demo": dict(runs=2),
@@ -196,6 +225,16 @@ PRESETS: dict[str, dict[str, Any]] = {
         solve_episodes=100, schemes=["map", "sample", "vote5"], table_scheme="map", variance_checkpoints=0, vote_states=0,
         model_policy_kwargs={"SDDPG": {"final_layer_init": None}},
     ),
+    "ddpg-explore": dict(
+        models=["DDPG", "SDDPG", "PN-DDPG", "TD3", "SA-TD3"], envs=list(EXPLORE_FRAMES), env_kwargs={}, runs=5,
+        frames=max(EXPLORE_FRAMES.values()), env_frames=dict(EXPLORE_FRAMES), n_envs=1, n_steps=100, ddpg_defaults="lillicrap",
+        learning_rate=LILLICRAP_DDPG.actor_learning_rate, critic_learning_rate=LILLICRAP_DDPG.critic_learning_rate,
+        gamma=LILLICRAP_DDPG.gamma, tau=LILLICRAP_DDPG.tau, buffer_size=LILLICRAP_DDPG.buffer_size,
+        batch_size=LILLICRAP_DDPG.batch_size, learning_starts=EXPLORE_LEARNING_STARTS, gradient_steps=-1, net_arch=[64, 64],
+        neg_log_var=4.0, val_every=20, val_episodes=5, test_episodes=2, env_solve_at=dict(EXPLORE_SOLVE_AT),
+        solve_episodes=100, schemes=["map", "sample", "vote5"], table_scheme="map", variance_checkpoints=0, vote_states=0,
+        model_policy_kwargs={"SDDPG": {"final_layer_init": None}, "SA-TD3": {"final_layer_init": None}},
+    ),
     "acer": dict(
         models=["ACER", "SACER", "NN-ACER"], envs=["saac/CarRacing-v0"], env_kwargs={"cut_bar": False}, runs=3, updates=10_000,
         n_envs=16, n_steps=20, learning_rate=7e-4, lr_schedule="linear", gamma=0.99, ent_coef=0.01, max_grad_norm=10.0,
@@ -203,6 +242,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         lstm_hidden_size=PAPER_A3C.lstm_hidden_size,
         model_policy_kwargs={m: {"lstm": True, "lstm_hidden_size": PAPER_A3C.lstm_hidden_size} for m in ("ACER", "SACER", "NN-ACER")},
         val_every=100, val_episodes=10, test_episodes=1, solve_at=900.0, solve_episodes=10, stop_when_solved=True,
+        schemes=["map", "sample", "vote5"], table_scheme="vote5", variance_checkpoints=0, vote_states=0,
+    ),
+    "acer-minatar": dict(
+        models=["ACER", "SACER", "NN-ACER"], envs=list(STUDY_GAMES), env_kwargs={}, runs=5, frames=MINATAR_STUDY_FRAMES,
+        n_envs=16, n_steps=20, learning_rate=7e-4, lr_schedule="linear", gamma=0.99, ent_coef=0.01, max_grad_norm=10.0,
+        buffer_size=50_000, learning_starts=10_000, replay_ratio=4.0, replay_noise="stored", net_arch=None, head_dim=128,
+        trunk="minatar", neg_log_var=4.0, val_every=ACER_MINATAR_VAL_EVERY, val_episodes=8, test_episodes=5,
         schemes=["map", "sample", "vote5"], table_scheme="vote5", variance_checkpoints=0, vote_states=0,
     ),
     "dqn": dict(
@@ -243,6 +289,30 @@ leaderboard; the paper's text gives 300+ and no count): 100 greedy episodes from
 seed, played when a validation episode reaches 300.
 Ours: an iteration of 100 env steps followed by 100 gradient steps (SB2's DDPG cycle), 10k
 random steps first, a greedy validation episode every 10 iterations, 10k iterations (1M frames).
+
+The ``ddpg-explore`` preset: the DDPG family where exploration decides and a run fits these
+CPUs (issue 20, part 3): DDPG, SDDPG (s = 4), PN-DDPG, TD3 and SA-TD3 on
+``MountainCarContinuous-v0`` (a sparse goal: an agent that does not explore learns to stand
+still, parameter noise's showcase in Plappert et al. 2018) and ``LunarLanderContinuous-v3``, 5
+runs, 50k env steps per run on MountainCar and 150k on LunarLander (``env_frames``), solved at
+each env's Gymnasium ``reward_threshold`` (90 and 200, ``env_solve_at``) as the mean of 100
+greedy episodes from the validation seed. The ``ddpg`` preset's Lillicrap settings for DDPG
+(learning rates, tau, batch, critic L2, final-layer init, OU) and for what the others share;
+TD3 and SA-TD3 are SB3's TD3 (Gaussian action noise 0.1 for TD3, twin critics, delayed actor,
+target smoothing) on the same learning rates, tau and batch. Ours: [64, 64] networks
+(Plappert et al.'s size; Lillicrap's [400, 300] trains 2.4x slower here), 1000 random steps
+first, an iteration of 100 env steps and 100 gradient steps, validation every 20 iterations
+over 5 greedy episodes, 10 test seeds x 2 episodes. The SA actors keep torch's final-layer
+init, as in the ``ddpg`` preset.
+
+The ``acer-minatar`` preset: the ACER family on MinAtar beside the A3C study (issue 20, part 4):
+ACER, SACER (s = 4, stored-noise replay with the exact importance weights) and NN-ACER on the two
+games of ``STUDY_GAMES`` at the A3C study's 2M frames, 5 runs, MinAtar's trunk (conv + 128) and a
+shared layer of 128 (``cat[x, z]``: the A3C study's head width), feed-forward as Wang et al.'s
+Atari networks; ACER's common defaults as the ``acer`` preset (16 envs x 20 steps, RMSprop 7e-4
+decayed linearly to 0, replay ratio 4 from 10k stored transitions, a 50k-transition buffer,
+entropy 0.01, clip 10); validation every ~100k frames over 8 greedy episodes; schemes and
+tests as ``minatar-study``.
 
 The ``acer`` preset: Table 4's right half, ACER, SACER and NN-ACER on ``saac/CarRacing-v0`` (the
 discrete action table) with its indicator bar kept (``cut_bar=False``: the paper's observations
@@ -348,6 +418,26 @@ SOURCES: dict[str, dict[str, str]] = {
         "activation noise reaching the action by ~20x (behaviour-action std at init 0.0018 with it, 0.035 without, DDPG's "
         "OU 0.378); the other settings are Lillicrap's for all three",
     },
+    "ddpg-explore": {
+        "models": "issue 20, part 3 (the paper's DDPG family with SB3's TD3 beside it: DDPG, SDDPG, PN-DDPG, TD3, SA-TD3)",
+        "envs": "issue 20, part 3 (a sparse-reward env where exploration decides, and one that fits the CPUs)",
+        "runs": "issue 20 (5 runs, for power)",
+        "env_frames": "ours (what fits about 2 hours of the 2-core machine; the preset's docstring has the numbers)",
+        "frames": "ours (the largest of env_frames; each env runs its own)",
+        "env_solve_at": "env's spec (Gymnasium's reward_threshold: 90 for MountainCarContinuous-v0, 200 for "
+        "LunarLanderContinuous-v3)",
+        "solve_episodes": "env's spec (Gym's 'average over 100 consecutive episodes'): 100 greedy episodes from the "
+        "validation seed",
+        "ddpg_defaults": "paper text (the baseline 'follows exactly as in [20]'): Lillicrap et al.'s critic, final "
+        "layers, OU; for DDPG, SDDPG and PN-DDPG",
+        "learning_rate": "cited paper (Lillicrap et al. 2016: the actor's 1e-4), every model",
+        "critic_learning_rate": "cited paper (Lillicrap et al. 2016: the critic's 1e-3), every model",
+        **dict.fromkeys(["tau", "batch_size", "buffer_size", "gamma"], "cited paper (Lillicrap et al. 2016)"),
+        "net_arch": "cited paper (Plappert et al. 2018: 64, 64; Lillicrap's 400, 300 trains 2.4x slower here)",
+        "neg_log_var": "paper code (s = 4 in its published A3C runs)",
+        "n_steps": "SB2's DDPG (100 env steps per cycle)",
+        "model_policy_kwargs": "ours: the SA actors keep torch's final-layer init (the ddpg preset's reason)",
+    },
     "acer": {
         "models": "paper text (section 4.2: ACER, SACER, NoisyNet-ACER)",
         "envs": "paper text (Table 4: CarRacing with discretised actions)",
@@ -391,6 +481,21 @@ SOURCES: dict[str, dict[str, str]] = {
         "head_dim": "ours (128, to match MinAtar's network)",
         "gamma": "MinAtar (0.99)",
         "val_every": "ours (every ~100k frames)",
+    },
+    "acer-minatar": {
+        "models": "issue 20, part 4 (the paper's ACER family: ACER, SACER, NoisyNet-ACER)",
+        "envs": "issue 20, part 4 (two MinAtar games: STUDY_GAMES, where A3C-LSTM learned within 2M frames)",
+        "runs": "issue 20 (5 runs, for power)",
+        "frames": "issue 20, part 4 (the A3C study's frames)",
+        **dict.fromkeys(
+            ["learning_rate", "n_steps", "gamma", "ent_coef", "max_grad_norm", "replay_ratio", "n_envs"],
+            "ACER's common defaults (Wang et al. 2017; the acer preset's)",
+        ),
+        "lr_schedule": "reference code (OpenAI baselines' ACER: lrschedule='linear', to 0 over the budget)",
+        "trunk": "MinAtar's network (Young & Tian 2019: 16 3x3 filters, a 128 layer), as the A3C study",
+        "head_dim": "ours (the A3C study's head width 128)",
+        "neg_log_var": "paper code (s = 4 in its published runs)",
+        "replay_noise": "ours (the stored activation noise: exact importance weights, issue 19)",
     },
     "dqn": {
         "models": "ours (SB3's DQN with epsilon-greedy, SA-DQN, NoisyNet-DQN as Fortunato et al. 2018)",
@@ -507,14 +612,23 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
         validation.integer("gradient_steps (-1, or an int >= 1)", cfg.gradient_steps, low=1)
     if cfg.solve_at is not None:
         validation.number("solve_at", cfg.solve_at)
+    _check_mapping("env_solve_at", cfg.env_solve_at)
+    for env_id, score in cfg.env_solve_at.items():
+        validation.number(f"env_solve_at[{env_id!r}]", score)
+    _check_mapping("env_frames", cfg.env_frames)
+    for env_id, frames in cfg.env_frames.items():
+        validation.integer(f"env_frames[{env_id!r}] (the training budget)", frames, low=1)
     validation.boolean("stop_when_solved", cfg.stop_when_solved)
     validation.optional_integer("solve_episodes", cfg.solve_episodes, low=1)
     validation.choice("ddpg_defaults", cfg.ddpg_defaults, DDPG_DEFAULTS)
     validation.choice("dqn_defaults", cfg.dqn_defaults, DQN_DEFAULTS)
     if cfg.critic_learning_rate is not None:
         validation.number("critic_learning_rate", cfg.critic_learning_rate, low=0.0, low_open=True)
-    if cfg.stop_when_solved and cfg.solve_at is None:
-        raise ValueError("stop_when_solved needs solve_at (the validation mean that counts as solved)")
+    if cfg.stop_when_solved and any(cfg.for_env(e).solve_at is None for e in cfg.envs):
+        raise ValueError(
+            "stop_when_solved needs solve_at (the validation mean that counts as solved) for every env, "
+            f"or env_solve_at naming each env without it; envs: {cfg.envs}"
+        )
     validation.optional_integer("max_eval_steps", cfg.max_eval_steps, low=1)
     if cfg.vote_steps is not None:
         if not cfg.vote_steps or not isinstance(cfg.vote_steps, list):

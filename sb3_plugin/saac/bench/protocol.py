@@ -190,7 +190,7 @@ def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = N
     device = "cuda" if opts.gpus_per_run > 0 else "cpu"
     threads = max(1, int(opts.cpus_per_run))
     kwargs: dict[str, Any] = dict(vec_env=opts.vec_env, workers=opts.workers, threads=threads, device=device)
-    progress = _Progress([(m, d) for _, m, _, d in todo], cfg.total_frames * len(todo), opts.progress)
+    progress = _Progress([(m, d) for _, m, _, d in todo], sum(cfg.for_env(e).total_frames for e, *_ in todo), opts.progress)
     failures: list[str] = []
     try:
         if opts.executor == "inline":

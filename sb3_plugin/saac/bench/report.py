@@ -185,35 +185,37 @@ def table3(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
 
 def table4(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]]]:
     """Table 4 (its left half for the DDPG family, its right half for the ACER family): per model, the median over runs of the first iteration whose
-    validation mean reached ``solve_at`` (an unsolved run counts as never: if half the runs or
+    validation mean reached the env's threshold (``env_solve_at``, else ``solve_at``; envs with neither are left out) (an unsolved run counts as never: if half the runs or
     more did not solve, the median is "not solved"), with the runs solved and the median best
     validation score."""
-    if cfg.solve_at is None:
-        return "", []
     envs, models = _ordered([r.env for r in records]), _ordered([r.model for r in records])
+    thresholds = {e: cfg.for_env(e).solve_at for e in envs}  # env_solve_at, else solve_at
+    envs = [e for e in envs if thresholds[e] is not None]
+    if not envs:
+        return "", []
     per_iteration = cfg.n_envs * cfg.n_steps
-    lines = ["| env | model | median iteration of solving | runs solved | median best validation | iterations run |",
-             "|---|---|---|---|---|---|"]  # fmt: skip
+    lines = ["| env | model | solved at | median iteration of solving | runs solved | median best validation | iterations run |",
+             "|---|---|---|---|---|---|---|"]  # fmt: skip
     rows = []
     for env_id in envs:
         for m in models:
             runs = [r for r in records if r.env == env_id and r.model == m and r.history]
             if not runs:
                 continue
-            solved_at = [next((h["update"] for h in r.history if row_solves(h, cfg.solve_at)), None) for r in runs]
+            solved_at = [next((h["update"] for h in r.history if row_solves(h, thresholds[env_id])), None) for r in runs]
             keyed = sorted(math.inf if u is None else float(u) for u in solved_at)
             median = float(np.median(keyed)) if keyed else math.inf
             best = float(np.median([max(h["val_mean"] for h in r.history) for r in runs]))
             ran = int(np.median([r.history[-1]["update"] for r in runs]))
             n_solved = sum(u is not None for u in solved_at)
             cell = "not solved" if not math.isfinite(median) else f"{median:g}"
-            lines.append(f"| {env_id} | {m} | {cell} | {n_solved}/{len(runs)} | {best:.1f} | {ran} |")
-            rows.append({"env": env_id, "model": m, "median_iteration_solved": median if math.isfinite(median) else "",
+            lines.append(f"| {env_id} | {m} | {thresholds[env_id]:g} | {cell} | {n_solved}/{len(runs)} | {best:.1f} | {ran} |")
+            rows.append({"env": env_id, "model": m, "solve_at": thresholds[env_id], "median_iteration_solved": median if math.isfinite(median) else "",
                          "runs_solved": n_solved, "runs": len(runs), "median_best_validation": best, "median_iterations_run": ran,
                          "solved_iterations": ";".join("" if u is None else str(u) for u in solved_at)})  # fmt: skip
     n_solve = cfg.solve_episodes or cfg.val_episodes
     legend = (
-        f"Solved: the mean of {n_solve} greedy episode(s) from the validation seed reached {cfg.solve_at:g}. One iteration is {cfg.n_envs} env(s) x {cfg.n_steps} steps = "
+        f"Solved: the mean of {n_solve} greedy episode(s) from the validation seed reached the env's threshold (solved at). One iteration is {cfg.n_envs} env(s) x {cfg.n_steps} steps = "
         f"{per_iteration} env steps (for the off-policy models, followed by their gradient steps); validation every "
         f"{cfg.val_every} iterations over {cfg.val_episodes} greedy episode(s) (paper Table 4: DDPG's left half, ACER's right half)."
     )
@@ -396,7 +398,8 @@ def report(
     skip_unreadable: bool = False,
 ) -> Report:
     """Writes ``table2.{md,csv}``, ``table3.{md,csv}``, the rliable aggregate (``aggregate.md`` and
-    its CSVs and PNGs, see ``saac.eval.aggregate``) and the figures into ``out`` (default
+    its CSVs and PNGs, see ``saac.eval.aggregate``), the figures and ``report.md`` (all of it on
+    one page, the figures inline: :func:`report_page`) into ``out`` (default
     ``<results>/report``) and returns the tables. ``baseline`` is the model the probability of
     improvement compares with (default A3C-LSTM when present, else the first model);
     ``score_bounds`` (env id -> [low, high]) normalises the scores, by default min-max between a
@@ -470,7 +473,52 @@ def report(
                 ):
                     if fn(out / fig_name):
                         files.append(out / fig_name)
+    markdown = [(n, t) for n, t in [*outputs, *agg.outputs.items()] if n.endswith(".md") and isinstance(t, str)]
+    page = report_page(cfg, records, markdown, files, footer)
+    write_atomic(out / REPORT_PAGE, page)
+    files.append(out / REPORT_PAGE)
     return Report(t2, t3, files, t4, agg.markdown, tx, code_note, unreadable)
+
+
+REPORT_PAGE = "report.md"
+"""The one page of a report: every table, the aggregate and every figure, inline."""
+
+_FIGURE_CAPTIONS = {
+    "fig2_training_": "Validation score along training (Fig. 2: median and interquartile range over runs)",
+    "fig3_votes_": "Action votes over sampled activations (Fig. 3), the best run",
+    "fig4_value_variance_": "Value variance across sampled activations at the checkpoints (Fig. 4), the best run",
+    "fig5_value_variance_last_": "Value variance at the last checkpoint (Fig. 5), the best run",
+}
+
+
+def report_page(cfg: Any, records: list[RunRecord], markdown: list[tuple[str, str]], files: list[Path], footer: str) -> str:
+    """``report.md``: each Markdown file of the report (``(name, text)`` in ``markdown``) as a
+    section, the aggregate's figures after its section, then every other PNG in ``files``,
+    embedded with relative links (a docs site or a Git host shows them in place)."""
+    envs, models = _ordered([r.env for r in records]), _ordered([r.model for r in records])
+    runs = len({(r.env, r.model, r.run) for r in records})
+    lines = [
+        f"# Report: {', '.join(models)} on {', '.join(envs)}",
+        "",
+        f"{runs} run(s) read; frames per run: "
+        + ", ".join(f"{e} {cfg.for_env(e).total_frames:,}" for e in envs)
+        + ". The tables are also in the CSV files beside this page.",
+    ]
+    pngs = [f.name for f in files if f.suffix == ".png"]
+    aggregate_figures = [n for n in pngs if n in ("aggregate_iqm.png", "performance_profile.png")]
+    for name, text in markdown:
+        heading, _, body = text.partition("\n")
+        lines += ["", "#" + heading if heading.startswith("# ") else f"## {name}", "", body.strip()]
+        if name == "aggregate.md":
+            lines += ["", *(f"![{n[:-4].replace('_', ' ')}]({n})" for n in aggregate_figures)]
+    per_run = [n for n in pngs if n not in aggregate_figures]
+    if per_run:
+        lines += ["", "## Figures"]
+    for n in per_run:
+        prefix = max((p for p in _FIGURE_CAPTIONS if n.startswith(p)), key=len, default="")
+        caption = _FIGURE_CAPTIONS.get(prefix, n[:-4])
+        lines += ["", f"{caption}: `{n[len(prefix) : -4]}`" if prefix else caption, "", f"![{caption}]({n})"]
+    return "\n".join(lines) + "\n" + footer
 
 
 def code_line(trained: list[dict[str, Any]], now: dict[str, Any]) -> str:
@@ -481,4 +529,16 @@ def code_line(trained: list[dict[str, Any]], now: dict[str, Any]) -> str:
     return f"Code: trained by {by}; this report by {describe(now)}."
 
 
-__all__ = ["Report", "UnreadableRuns", "code_line", "collect", "exploration_table", "report", "table2", "table3", "table4"]
+__all__ = [
+    "REPORT_PAGE",
+    "Report",
+    "UnreadableRuns",
+    "code_line",
+    "collect",
+    "exploration_table",
+    "report",
+    "report_page",
+    "table2",
+    "table3",
+    "table4",
+]

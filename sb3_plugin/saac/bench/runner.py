@@ -36,6 +36,7 @@ from saac.bench.config import ProtocolConfig, policy_kwargs_of
 from saac.bench.models import model_spec
 from saac.envs.minatar_vec import MinAtarVecEnv, is_minatar_id
 from saac.eval.episodes import play, probe
+from saac.eval.exploration import random_action_states
 from saac.eval.seeds import SeedPlan
 from saac.resume import ResumableEnv, ResumableMixin
 
@@ -156,7 +157,8 @@ class ProtocolRun:
 
     def __init__(self, cfg: ProtocolConfig, env_id: str, model: str, run: int, directory: Path,
                  vec_env: str = "dummy", workers: int = 2, device: str = "cpu") -> None:  # fmt: skip
-        self.cfg, self.env_id, self.spec, self.run = cfg, env_id, model_spec(model), run
+        # the env's own budget and solve threshold (env_frames, env_solve_at) in place of the common ones
+        self.cfg, self.env_id, self.spec, self.run = cfg.for_env(env_id), env_id, model_spec(model), run
         self.dir = Path(directory)
         self.vec_env, self.workers, self.device = vec_env, workers, device
         self.seeds = SeedPlan(cfg.seed, cfg.n_envs, cfg.test_seeds)
@@ -387,16 +389,7 @@ class ProtocolRun:
     def behaviour_states(self, n: int = BEHAVIOUR_STATES) -> np.ndarray:
         """``n`` states of the validation env under uniformly random actions from the validation
         seed: the same states for every model and at every point of training."""
-        env, seed = self.eval_env, self.seeds.validation
-        obs, _ = env.reset(seed=seed)
-        env.action_space.seed(seed)
-        states = []
-        for _ in range(n):
-            states.append(obs)
-            obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
-            if terminated or truncated:
-                obs, _ = env.reset()
-        return np.stack(states)
+        return random_action_states(self.eval_env, n, self.seeds.validation)
 
     def record_behaviour_std(self, model: Any, when: str) -> None:
         """The off-policy models' behaviour-action std (``saac.eval.exploration``) on

@@ -14,6 +14,7 @@ from __future__ import annotations
 import copy
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3.common.noise import (
@@ -83,4 +84,26 @@ def behaviour_action_std(
     return float(np.sqrt(actions.var(axis=0, ddof=1).mean()))
 
 
-__all__ = ["BEHAVIOUR_SAMPLES", "behaviour_action_std", "behaviour_actions", "ou_stationary_std", "stationary_noise"]
+def random_action_states(env: gym.Env, n: int, seed: int) -> np.ndarray:
+    """``n`` observations of ``env`` along uniformly random actions from ``seed`` (the env reset
+    with it, the action space seeded with it; a new episode after each end): the states the
+    behaviour-action std is measured on, the same for every model."""
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    states = []
+    for _ in range(n):
+        states.append(obs)
+        obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            obs, _ = env.reset()
+    return np.stack(states)
+
+
+__all__ = [
+    "BEHAVIOUR_SAMPLES",
+    "behaviour_action_std",
+    "behaviour_actions",
+    "ou_stationary_std",
+    "random_action_states",
+    "stationary_noise",
+]
