@@ -50,6 +50,16 @@ def parser() -> argparse.ArgumentParser:
     rep.add_argument("--bootstrap-seed", type=int, default=0, help="np.random seed of the bootstrap (default: 0)")
     rep.add_argument("--skip-unreadable", action="store_true",
                      help="report without the runs whose state.json cannot be read (named in the output and the files); default: fail naming them")  # fmt: skip
+    sw = sub.add_parser(
+        "sweep", help="a noise sweep: one results folder per --neg-log-var, the model at each s beside the baseline"
+    )
+    sw.add_argument("folders", nargs="+", help="results folders, one per neg_log_var (the baseline's runs in one of them)")
+    sw.add_argument("--out", required=True, help="output folder for sweep.md, sweep.csv and sweep.png")
+    sw.add_argument("--model", default="SA3C", help="the stochastic-activation model swept (default: SA3C)")
+    sw.add_argument("--baseline", default="A3C-LSTM", help="the deterministic model at sigma = 0 (default: A3C-LSTM)")
+    sw.add_argument("--reps", type=int, default=2000, help="bootstrap resamples (default: 2000)")
+    sw.add_argument("--bootstrap-seed", type=int, default=0, help="np.random seed of the bootstrap (default: 0)")
+    sw.add_argument("--plots", action=argparse.BooleanOptionalAction, default=True, help="write sweep.png (default: yes)")
     _run_arguments(
         sub.add_parser("demo", help="the short protocol with 2 runs per model (`run --preset demo`), then its report"), "demo"
     )
@@ -129,6 +139,13 @@ def _main(ns: argparse.Namespace) -> int:
                 for setting, value, source in preset_table(name):
                     print(f"  {setting:<20} {json.dumps(value):<34} {source}")
                 print()
+            return 0
+        if ns.command == "sweep":
+            from saac.bench.sweep import sweep_report
+
+            sweep = sweep_report(ns.folders, ns.out, ns.model, ns.baseline, reps=ns.reps, seed=ns.bootstrap_seed, plots=ns.plots)
+            print(sweep.markdown)
+            print("Written:\n" + "\n".join(f"  {f}" for f in sweep.files))
             return 0
         if ns.command == "report":
             agg = dict(baseline=ns.baseline, score_bounds=ns.score_bounds, reps=ns.reps, seed=ns.bootstrap_seed,
