@@ -82,7 +82,9 @@ def test_the_sweep_puts_each_noise_level_beside_the_baseline_with_the_runs_own_n
 
 
 def test_the_cli_writes_the_sweep_and_bad_folders_are_named(folders, tmp_path, capsys):
-    assert main(["sweep", str(folders[2.0]), str(folders[6.0]), "--out", str(tmp_path / "cli"), "--reps", "50", "--no-plots"]) == 0
+    assert (
+        main(["sweep", str(folders[2.0]), str(folders[6.0]), "--out", str(tmp_path / "cli"), "--reps", "50", "--no-plots"]) == 0
+    )
     assert "| SA3C s=2 |" in capsys.readouterr().out and not (tmp_path / "cli" / "sweep.png").exists()
     # the same s twice, a folder without the model, no baseline, settings that differ besides s
     assert main(["sweep", str(folders[2.0]), str(folders[2.0]), "--out", str(tmp_path / "x")]) == 2
