@@ -14,8 +14,10 @@ shared 2-core machine: DQN reaches 492 at 30,000 steps, SA-DQN 500 at 37,500, NN
 
 The QR-DQN heads (``saac.QRDQN``, 10 quantiles, the same settings; the shipped rl-zoo3 file's):
 QRDQN reaches 500 at 47,500 steps and SA-QRDQN 500 at 35,000 at seed 0. NN-QRDQN is not
-learning-tested here: at seed 0 its best within the 50,000-step budget was 334 (its DQN twin
-NN-DQN solves, above, and both share the noisy layers and their tests in test_dqn_acting.py).
+learning-tested here: at seed 0 its best within the 50,000-step budget was 334, and it reached
+500 at 80,000 steps, a budget that would add minutes to every test run (its DQN twin NN-DQN
+solves within the budget, above, and both share the noisy layers and their tests in
+test_dqn_acting.py).
 """
 
 from __future__ import annotations
