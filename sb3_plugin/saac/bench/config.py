@@ -231,7 +231,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         learning_rate=LILLICRAP_DDPG.actor_learning_rate, critic_learning_rate=LILLICRAP_DDPG.critic_learning_rate,
         gamma=LILLICRAP_DDPG.gamma, tau=LILLICRAP_DDPG.tau, buffer_size=LILLICRAP_DDPG.buffer_size,
         batch_size=LILLICRAP_DDPG.batch_size, learning_starts=EXPLORE_LEARNING_STARTS, gradient_steps=-1, net_arch=[64, 64],
-        neg_log_var=4.0, val_every=20, val_episodes=5, test_episodes=2, env_solve_at=dict(EXPLORE_SOLVE_AT),
+        neg_log_var=4.0, val_every=50, val_episodes=5, test_episodes=2, env_solve_at=dict(EXPLORE_SOLVE_AT),
         solve_episodes=100, schemes=["map", "sample", "vote5"], table_scheme="map", variance_checkpoints=0, vote_states=0,
         model_policy_kwargs={"SDDPG": {"final_layer_init": None}, "SA-TD3": {"final_layer_init": None}},
     ),
@@ -301,8 +301,10 @@ greedy episodes from the validation seed. The ``ddpg`` preset's Lillicrap settin
 TD3 and SA-TD3 are SB3's TD3 (Gaussian action noise 0.1 for TD3, twin critics, delayed actor,
 target smoothing) on the same learning rates, tau and batch. Ours: [64, 64] networks
 (Plappert et al.'s size; Lillicrap's [400, 300] trains 2.4x slower here), 1000 random steps
-first, an iteration of 100 env steps and 100 gradient steps, validation every 20 iterations
-over 5 greedy episodes, 10 test seeds x 2 episodes. The SA actors keep torch's final-layer
+first, an iteration of 100 env steps and 100 gradient steps, validation every 50 iterations
+(5000 env steps) over 5 greedy episodes (up to 1000 steps each: an agent that stands still on
+MountainCar plays all 999, so validating more often would cost more inference than training),
+10 test seeds x 2 episodes. The SA actors keep torch's final-layer
 init, as in the ``ddpg`` preset.
 
 The ``acer-minatar`` preset: the ACER family on MinAtar beside the A3C study (issue 20, part 4):
