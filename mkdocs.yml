@@ -61,8 +61,8 @@ nav:
   - Results:
       - results.md
       - DDPG on BipedalWalker: results/ddpg_bipedal/README.md
-      - A3C family on MinAtar at the paper's noise (s = 4): results/minatar_study/README.md
-      - A3C family on MinAtar (s = 6, 600k frames): results/minatar/README.md
+      - A3C family on MinAtar at the paper's noise (s = 4): results/minatar_s4_2m/README.md
+      - A3C family on MinAtar (s = 6, 600k frames): results/minatar_s6_600k/README.md
       - MinAtar, 16 or 64 envs: results/minatar_batch/README.md
       - ACER family on CarRacing: results/acer_carracing/README.md
   - API reference: api.md

@@ -192,7 +192,7 @@ MINATAR_STUDY_FRAMES = 2_000_000
 """Frames per run of the MinAtar studies (issue 20: at least 2M)."""
 STUDY_GAMES = ("saac/MinAtar-Breakout-v0", "saac/MinAtar-Asterix-v0")
 """The two MinAtar games the noise sweep and the ACER family run on: those where the A3C-LSTM
-check (docs/results/minatar_study) learned clearly within 2M frames (test 21.1 and 25.0 against
+check (docs/results/minatar_s4_2m) learned clearly within 2M frames (test 21.1 and 25.0 against
 a random policy's 0.29 and 0.41), and the first the A3C study runs."""
 ACER_MINATAR_VAL_EVERY = 100_000 // (16 * 20)
 """Validation every ~100k frames (312 iterations of 16 envs x 20 steps), as the A3C study's."""
