@@ -28,7 +28,12 @@ class ProtocolConfig:
     The defaults (``PRESETS["short"]``) are a short protocol on a memory task with the MLP trunk;
     ``"demo"`` is the same with 2 runs per model; ``"paper"`` holds the paper's Atari settings
     (64 envs x 20 steps, 150k updates, LSTM 512); ``"ddpg"`` the DDPG family on BipedalWalker
-    (Table 4's left half); ``"minatar"`` the A3C family on three MinAtar games with MinAtar's trunk.
+    (Table 4's left half); ``"minatar"`` the A3C family on three MinAtar games with MinAtar's trunk;
+    ``"minatar-study"`` the A3C family on MinAtar at the paper's s = 4; ``"ddpg-explore"`` the DDPG
+    family (with TD3 and SA-TD3) on MountainCarContinuous and LunarLanderContinuous, each env with
+    its own budget and solve threshold; ``"acer"`` Table 4's right half on CarRacing;
+    ``"acer-minatar"`` the ACER family on MinAtar; ``"dqn"`` the DQN family on MinAtar. Each
+    setting's source: ``python -m saac.bench presets <name>``.
 
     One *iteration* ("update" in the files) is ``n_envs x n_steps`` env steps: for the on-policy
     models one rollout and its update; for the off-policy models the env steps collected between
