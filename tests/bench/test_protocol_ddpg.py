@@ -124,6 +124,8 @@ def test_table_4_takes_the_median_over_runs_and_counts_unsolved_runs_as_never(tm
     cfg.solve_at = 0.0
     text, rows = table4(cfg, records)
     assert rows[0]["median_iteration_solved"] == 7.0 and rows[0]["runs_solved"] == 2
+    assert rows[0]["median_steps_solved"] == 7.0 * cfg.n_envs * cfg.n_steps  # iterations of n_envs x n_steps env steps
+    assert f"| {7 * cfg.n_envs * cfg.n_steps:,} |" in text
     assert rows[0]["solved_iterations"] == "3;7;"
     assert rows[0]["median_best_validation"] == float(np.median([20, 5, -800]))
     records[1].state["history"][-1]["val_mean"] = -1.0  # now 2 of 3 never solve: the median is "never"

@@ -194,8 +194,8 @@ def table4(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
     if not envs:
         return "", []
     per_iteration = cfg.n_envs * cfg.n_steps
-    lines = ["| env | model | solved at | median iteration of solving | runs solved | median best validation | iterations run |",
-             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = ["| env | model | solved at | median iteration of solving | runs solved | median best validation | iterations run | median env steps to solve |",
+             "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     rows = []
     for env_id in envs:
         for m in models:
@@ -209,8 +209,12 @@ def table4(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
             ran = int(np.median([r.history[-1]["update"] for r in runs]))
             n_solved = sum(u is not None for u in solved_at)
             cell = "not solved" if not math.isfinite(median) else f"{median:g}"
-            lines.append(f"| {env_id} | {m} | {thresholds[env_id]:g} | {cell} | {n_solved}/{len(runs)} | {best:.1f} | {ran} |")
+            steps = "not solved" if not math.isfinite(median) else f"{median * per_iteration:,.0f}"
+            lines.append(
+                f"| {env_id} | {m} | {thresholds[env_id]:g} | {cell} | {n_solved}/{len(runs)} | {best:.1f} | {ran} | {steps} |"
+            )
             rows.append({"env": env_id, "model": m, "solve_at": thresholds[env_id], "median_iteration_solved": median if math.isfinite(median) else "",
+                         "median_steps_solved": median * per_iteration if math.isfinite(median) else "",
                          "runs_solved": n_solved, "runs": len(runs), "median_best_validation": best, "median_iterations_run": ran,
                          "solved_iterations": ";".join("" if u is None else str(u) for u in solved_at)})  # fmt: skip
     n_solve = cfg.solve_episodes or cfg.val_episodes
