@@ -82,6 +82,29 @@ def test_runs_go_in_run_major_order_so_a_stopped_study_stays_balanced(tmp_path):
     assert [(s["model"], s["run"]) for s in summaries] == [("A3C-LSTM", 0), ("SA3C", 0), ("A3C-LSTM", 1), ("SA3C", 1)]
 
 
+def test_status_names_the_runs_done_training_and_not_started_and_the_time_left(tmp_path, capsys):
+    from saac.bench.__main__ import main
+    from saac.bench.protocol import claim_results, folder_status
+
+    cfg = from_preset(
+        "demo", **{**TINY, "runs": 2, "n_envs": 2, "frames": 2 * 20 * 2, "val_every": 1, "test_seeds": 1, "test_episodes": 1,
+                   "schemes": ["map"], "table_scheme": "map", "variance_checkpoints": 0},
+        models=["A3C-LSTM"], envs=["saac-test/SeedLog-v0"], env_kwargs={},
+    )  # fmt: skip
+    run(cfg, tmp_path, INLINE)
+    path = run_dir(tmp_path, cfg.envs[0], "A3C-LSTM", 1) / "state.json"
+    state = read_json(path)
+    path.write_text(json.dumps({**state, "status": "training", "frames": 20}))  # stopped a quarter of the way
+    claim_results(from_preset("demo", **{**vars(cfg), "runs": 4}), tmp_path)  # two more, not started
+    st = folder_status(tmp_path, parallel=2)
+    assert st.cells[cfg.envs[0], "A3C-LSTM"] == {"done": [0], "training": [1], "not started": [2, 3]}
+    assert st.frames_left == 60 + 80 + 80 and st.walls == [read_json(path.parent.parent / "run0" / "state.json")["wall_s"]]
+    assert f"{tmp_path}: 1 of 4 run(s) done" in st.text and "| saac-test/SeedLog-v0 | A3C-LSTM | 0 | 1 | 2,3 |" in st.text
+    assert f"about {(0.75 + 2) * st.walls[0] / 2 / 3600:.1f} h at 2 run(s) at once" in st.text
+    assert main(["status", str(tmp_path)]) == 0 and "1 of 4 run(s) done" in capsys.readouterr().out
+    assert main(["status", str(tmp_path / "nothing")]) == 2 and "no config.json" in capsys.readouterr().err
+
+
 def test_a_real_protocol_on_local_ray_then_report(tmp_path):
     cfg = from_preset("demo", **TINY, models=["A3C-LSTM", "SA3C", "SA-A2C"])
     summaries = run(cfg, tmp_path, RunOptions(num_cpus=2, progress=False))

@@ -50,6 +50,9 @@ def parser() -> argparse.ArgumentParser:
     rep.add_argument("--bootstrap-seed", type=int, default=0, help="np.random seed of the bootstrap (default: 0)")
     rep.add_argument("--skip-unreadable", action="store_true",
                      help="report without the runs whose state.json cannot be read (named in the output and the files); default: fail naming them")  # fmt: skip
+    st = sub.add_parser("status", help="how far a results folder is: runs done, training and not started, and the time left")
+    st.add_argument("results", help="results folder written by `run`")
+    st.add_argument("--parallel", type=int, default=2, help="runs at once, for the time left (default: 2)")
     sw = sub.add_parser(
         "sweep", help="a noise sweep: one results folder per --neg-log-var, the model at each s beside the baseline"
     )
@@ -139,6 +142,11 @@ def _main(ns: argparse.Namespace) -> int:
                 for setting, value, source in preset_table(name):
                     print(f"  {setting:<20} {json.dumps(value):<34} {source}")
                 print()
+            return 0
+        if ns.command == "status":
+            from saac.bench.protocol import folder_status
+
+            print(folder_status(ns.results, ns.parallel).text)
             return 0
         if ns.command == "sweep":
             from saac.bench.sweep import sweep_report

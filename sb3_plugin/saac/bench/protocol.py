@@ -125,6 +125,68 @@ def _status(directory: Path) -> str | None:
         return None
 
 
+@dataclass
+class FolderStatus:
+    """Where a results folder stands: per (env, model) the run ids done, training and not started,
+    the finished runs' wall times and the frames still to train."""
+
+    cells: dict[tuple[str, str], dict[str, list[int]]]
+    walls: list[float]
+    """wall seconds of every finished run."""
+    frames_left: int
+    text: str
+
+
+def folder_status(results: str | Path, parallel: int = 1) -> FolderStatus:
+    """Reads every run's ``state.json`` of ``results`` (a folder written by :func:`run`) and says
+    how far the study is: a table of done / training / not started per env and model, and the
+    time left at the finished runs' median wall time with ``parallel`` runs at once."""
+    validation.integer("parallel (runs at once)", parallel, low=1)
+    results = Path(results)
+    cfg, keys = load_config(results)
+    cells: dict[tuple[str, str], dict[str, list[int]]] = {}
+    walls, frames_left, partial = [], 0, 0.0
+    for env_id, model, r in keys:
+        cell = cells.setdefault((env_id, model), {"done": [], "training": [], "not started": []})
+        budget = cfg.for_env(env_id).total_frames
+        try:
+            state = read_json(run_dir(results, env_id, model, r) / "state.json")
+        except (FileNotFoundError, json.JSONDecodeError):
+            state = None
+        if state is not None and state.get("status") == "done":
+            cell["done"].append(r)
+            walls.append(float(state.get("wall_s", 0.0)))
+        elif state is not None:
+            cell["training"].append(r)
+            frames_left += max(budget - int(state.get("frames", 0)), 0)
+            partial += 1 - min(int(state.get("frames", 0)) / budget, 1.0)
+        else:
+            cell["not started"].append(r)
+            frames_left += budget
+            partial += 1.0
+    n = sum(len(c["done"]) for c in cells.values())
+    lines = [f"{results}: {n} of {len(keys)} run(s) done", "", "| env | model | done | training | not started |",
+             "|---|---|---|---|---|"]  # fmt: skip
+    ids = lambda xs: ",".join(map(str, xs)) or "—"  # noqa: E731
+    env_rank = {e: i for i, e in enumerate(cfg.envs)}
+    model_rank = {m: i for i, m in enumerate(cfg.models)}
+    order = sorted(cells, key=lambda k: (env_rank.get(k[0], len(env_rank)), k[0], model_rank.get(k[1], len(model_rank)), k[1]))
+    for env_id, model in order:
+        c = cells[env_id, model]
+        lines.append(f"| {env_id} | {model} | {ids(c['done'])} | {ids(c['training'])} | {ids(c['not started'])} |")
+    lines.append("")
+    if walls:
+        median = sorted(walls)[len(walls) // 2]
+        left = partial * median / parallel
+        lines.append(
+            f"Finished runs took {min(walls) / 60:.1f}-{max(walls) / 60:.1f} min (median {median / 60:.1f}); "
+            f"{frames_left:,} frames left, about {left / 3600:.1f} h at {parallel} run(s) at once."
+        )
+    else:
+        lines.append(f"No run finished yet; {frames_left:,} frames left.")
+    return FolderStatus(cells, walls, frames_left, "\n".join(lines) + "\n")
+
+
 class _Progress:
     """A tqdm bar over all runs' frames, fed from their progress files."""
 
@@ -295,9 +357,11 @@ def _run_on_ray(
 __all__ = [
     "CONFIG_ADVICE",
     "ConfigMismatch",
+    "FolderStatus",
     "RayUnreachable",
     "RunOptions",
     "claim_results",
+    "folder_status",
     "load_config",
     "read_config",
     "recorded_codes",
