@@ -147,13 +147,15 @@ def sweep_report(
         raise ValueError(f"no folder holds the baseline {baseline!r}")
     points_meta.sort(key=lambda p: -(p[1] or 0.0))  # largest s (least noise) first
     points_meta.append((baseline, None, base_dir))
-    schemes = {(r.env, r.model): table_scheme(first_cfg, model if r.model != baseline else baseline, r.env) for r in labelled}
+    # the relabelled runs ("SA3C s=4") take their model's Table 2 scheme
+    schemes = {(r.env, r.model): table_scheme(first_cfg, r.model if r.model == baseline else model, r.env) for r in labelled}
     matrix = score_matrix(labelled, schemes)
     missing = [label for label, _, _ in points_meta if label not in matrix.scores]
     if missing:
         raise ValueError(f"no run tested on every env yet for {missing}: nothing to compare")
     cache_path = base_dir / RANDOM_SCORES
-    rand, cache = random_scores(first_cfg, matrix.envs, make_env, read_json(cache_path) if cache_path.exists() else None)
+    cached = read_json(cache_path) if cache_path.exists() else None
+    rand, cache = random_scores(first_cfg, matrix.envs, make_env, cached)
     bounds = min_max_bounds(matrix, rand)
     norm = normalise(matrix, bounds)
     agg = aggregate(norm, baseline, reps=reps, seed=seed)
@@ -177,7 +179,7 @@ def sweep_report(
     if plots:
         files.append(out / "sweep.png")
         write_atomic(files[-1], plot_sweep(points, matrix.envs, baseline, model))
-    if cache != (read_json(cache_path) if cache_path.exists() else None):
+    if cache != cached:  # rewritten only when something was played
         write_json(cache_path, cache)
     return SweepReport(points, markdown, files)
 
