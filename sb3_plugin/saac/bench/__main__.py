@@ -1,4 +1,4 @@
-"""``python -m saac.bench {run,report,demo,models,presets}``: the paper's protocol from the command line."""
+"""``python -m saac.bench {run,report,status,export,sweep,demo,models,presets}``: the paper's protocol from the command line."""
 
 from __future__ import annotations
 
@@ -53,6 +53,11 @@ def parser() -> argparse.ArgumentParser:
     st = sub.add_parser("status", help="how far a results folder is: runs done, training and not started, and the time left")
     st.add_argument("results", help="results folder written by `run`")
     st.add_argument("--parallel", type=int, default=2, help="runs at once, for the time left (default: 2)")
+    ex = sub.add_parser(
+        "export", help="copy the finished runs' small files (no checkpoints, no TensorBoard) and the config to a folder to commit"
+    )
+    ex.add_argument("results", help="results folder written by `run`")
+    ex.add_argument("dest", help="folder to copy into (its finished runs of the same config stay)")
     sw = sub.add_parser(
         "sweep", help="a noise sweep: one results folder per --neg-log-var, the model at each s beside the baseline"
     )
@@ -147,6 +152,14 @@ def _main(ns: argparse.Namespace) -> int:
             from saac.bench.protocol import folder_status
 
             print(folder_status(ns.results, ns.parallel).text)
+            return 0
+        if ns.command == "export":
+            from saac.bench.protocol import export_finished
+
+            ex = export_finished(ns.results, ns.dest)
+            print(
+                f"{len(ex.runs)} finished run(s) copied to {ns.dest} ({len(ex.files)} files); {len(ex.left)} not finished, left out"
+            )
             return 0
         if ns.command == "sweep":
             from saac.bench.sweep import sweep_report

@@ -16,7 +16,7 @@ from filelock import FileLock
 from saac import validation
 from saac.bench.config import ProtocolConfig, validate
 from saac.bench.provenance import OtherCodeWarning, code_identity, describe, same_code
-from saac.bench.runner import execute_run, read_json, run_dir, write_json
+from saac.bench.runner import execute_run, read_json, run_dir, write_atomic, write_json
 
 EXECUTORS = ("ray", "inline")
 VEC_ENVS = ("dummy", "subproc", "grouped")
@@ -77,6 +77,11 @@ def _warn_other_code(results: Path, codes: list[dict[str, Any]], now: dict[str, 
     )
 
 
+def _filled(identity: dict[str, Any]) -> dict[str, Any]:
+    """A folder's stored settings, a setting added after the folder was written counting as its default there."""
+    return {**json.loads(json.dumps(ProtocolConfig().identity())), **identity}
+
+
 def claim_results(cfg: ProtocolConfig, results: Path) -> None:
     """Writes ``config.json`` on first use; afterwards refuses other settings (the models, envs
     and number of runs may grow)."""
@@ -87,8 +92,7 @@ def claim_results(cfg: ProtocolConfig, results: Path) -> None:
         code = code_identity()
         if path.exists():
             saved = read_config(results)
-            # a setting added after the folder was written counts as its default there
-            old = {**json.loads(json.dumps(ProtocolConfig().identity())), **saved.get("identity", {})}
+            old = _filled(saved.get("identity", {}))
             diff = sorted(k for k in set(old) | set(identity) if old.get(k) != identity.get(k))
             if diff:
                 detail = "; ".join(f"{k}: folder has {old.get(k)!r}, this call {identity.get(k)!r}" for k in diff)
@@ -185,6 +189,71 @@ def folder_status(results: str | Path, parallel: int = 1) -> FolderStatus:
     else:
         lines.append(f"No run finished yet; {frames_left:,} frames left.")
     return FolderStatus(cells, walls, frames_left, "\n".join(lines) + "\n")
+
+
+RUN_FILES = ("state.json", "metrics.csv", "test_scores.csv")
+"""The small files of a finished run that a report reads (beside ``probes/*.npz``); checkpoints,
+TensorBoard logs, the progress file and the lock stay behind."""
+
+
+@dataclass
+class Exported:
+    """What :func:`export_finished` copied: the finished runs, the runs left behind (not done) and
+    every file written."""
+
+    runs: list[tuple[str, str, int]]
+    left: list[tuple[str, str, int]]
+    files: list[Path]
+
+
+def export_finished(results: str | Path, dest: str | Path) -> Exported:
+    """Copies what a report of ``results`` needs, and nothing a commit should not hold, into
+    ``dest``: ``config.json``, the cached random-policy scores, and for every finished run its
+    ``state.json``, ``metrics.csv``, ``test_scores.csv`` and probes. ``saac.bench report`` on
+    ``dest`` writes the same tables as on ``results`` restricted to the finished runs, and
+    ``saac.bench run`` on a copy of ``dest`` resumes the study (the unfinished runs start again).
+
+    Runs already in ``dest`` that ``results`` no longer has stay; a ``dest`` holding another
+    config's runs is refused (:class:`ConfigMismatch`), as is ``dest`` inside ``results``."""
+    results, dest = Path(results), Path(dest)
+    _, keys = load_config(results)
+    if dest.resolve() == results.resolve() or results.resolve() in dest.resolve().parents:
+        raise ValueError(f"dest ({str(dest)!r}) must be outside the results folder {str(results)!r}")
+    saved = read_config(results)
+    if (dest / "config.json").exists():
+        theirs = read_config(dest)
+        ours, other = _filled(saved.get("identity", {})), _filled(theirs.get("identity", {}))
+        diff = sorted(k for k in set(ours) | set(other) if ours.get(k) != other.get(k))
+        if diff:
+            raise ConfigMismatch(
+                f"dest {str(dest)!r} holds runs of another config (differs in {', '.join(diff)}); export to another folder"
+            )
+        # keep the runs listed there that this folder does not list
+        saved = {**saved, "runs": sorted({tuple(k) for k in saved.get("runs", []) + theirs.get("runs", [])})}
+    files: list[Path] = []
+
+    def put(src: Path, to: Path) -> None:
+        write_atomic(to, src.read_bytes())
+        files.append(to)
+
+    write_json(dest / "config.json", saved)
+    files.append(dest / "config.json")
+    if (results / "random_scores.json").exists():
+        put(results / "random_scores.json", dest / "random_scores.json")
+    done, left = [], []
+    for env_id, model, r in keys:
+        src = run_dir(results, env_id, model, r)
+        if _status(src) != "done":
+            left.append((env_id, model, r))
+            continue
+        to = run_dir(dest, env_id, model, r)
+        for name in RUN_FILES:
+            if (src / name).exists():
+                put(src / name, to / name)
+        for p in sorted((src / "probes").glob("*.npz")):
+            put(p, to / "probes" / p.name)
+        done.append((env_id, model, r))
+    return Exported(done, left, files)
 
 
 class _Progress:
