@@ -31,7 +31,9 @@ def test_the_minatar_preset_runs_the_protocol_and_aggregates(tmp_path):
     rep = report(tmp_path, plots=True, reps=50)
     assert all(f"| {env} |" in rep.table2 for env in GAMES)
     assert "IQM of normalised scores over 1 run(s) x 2 env(s)" in rep.aggregate
-    for name in ("aggregate_iqm.png", "performance_profile.png", "fig2_training_saac-MinAtar-Breakout-v0.png"):
+    # MinAtar's published curves beside Table 2: 320 frames is before their first read point
+    assert "| saac/MinAtar-Breakout-v0 | 320 | " in (tmp_path / "report" / "published.md").read_text()
+    for name in ("aggregate_iqm.png", "performance_profile.png", "fig2_training_saac-MinAtar-Breakout-v0.png", "published.csv"):
         assert any(f.name == name for f in rep.files), name
 
 

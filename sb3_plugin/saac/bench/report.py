@@ -96,6 +96,42 @@ def collect(results: Path) -> tuple[Any, list[RunRecord], list[str]]:
     return cfg, records, unreadable
 
 
+def published_table(cfg: Any, rows2: list[dict[str, Any]]) -> tuple[str, list[dict[str, Any]]]:
+    """MinAtar's published curves (:mod:`saac.eval.published`) at each MinAtar env's frames of this
+    folder, beside every model's Table 2 Avg; empty when no env is a MinAtar game."""
+    from saac.eval.published import CURVES, minatar_game, published_at
+
+    envs = [e for e in _ordered([r["env"] for r in rows2]) if minatar_game(e)]
+    if not envs:
+        return "", []
+    models = _ordered([r["model"] for r in rows2])
+    avg = {(r["env"], r["model"]): r for r in rows2}
+    lines = ["| env | frames | " + " | ".join(models) + " | " + " | ".join(f"published {c}" for c in CURVES) + " |",
+             "|---|---|" + "---|" * (len(models) + len(CURVES))]  # fmt: skip
+    rows: list[dict[str, Any]] = []
+    for env_id in envs:
+        frames = cfg.for_env(env_id).total_frames
+        theirs = published_at(minatar_game(env_id) or "", frames)
+        ours = []
+        for m in models:
+            r = avg.get((env_id, m))
+            ours.append(f"{r['avg_mean']:.2f} ({r['runs']})" if r else "—")
+            if r:
+                rows.append({"env": env_id, "frames": frames, "source": "saac (Table 2 Avg)", "model": m, "value": r["avg_mean"]})
+        for c in CURVES:
+            rows.append({"env": env_id, "frames": frames, "source": "published", "model": c, "value": theirs[c]})
+        pub = ["—" if theirs[c] is None else f"{theirs[c]:.1f}" for c in CURVES]
+        lines.append(f"| {env_id} | {frames:,} | " + " | ".join(ours) + " | " + " | ".join(pub) + " |")
+    legend = (
+        "Each model's Table 2 Avg (the runs in brackets) at the folder's frames, beside MinAtar's published curves at "
+        "the same frames (Young & Tian 2019, read off their figure: `saac.eval.published`; — where another curve hides "
+        "the one read, or past their 5M frames). Theirs are the returns seen while training (the last 100 episodes; "
+        "epsilon-greedy DQN, sampled-action AC(lambda); 30 runs; all 6 actions; Seaquest before MinAtar's oxygen fix), "
+        "ours the trained agents' test scores on each game's minimal action set: a reference, not a like-for-like baseline."
+    )
+    return "\n".join(lines) + "\n\n" + legend + "\n", rows
+
+
 def table_scheme(cfg: Any, model: str, env_id: str) -> str:
     """The scheme of a model's Table 2 cells on ``env_id``: the env's (``env_table_scheme``, the
     paper's one sample on Freeway) or ``table_scheme`` for stochastic-activation models, MAP for the others."""
@@ -441,6 +477,9 @@ def report(
     ]
     if t4:
         outputs += [("table4.md", "# Table 4\n\n" + t4), ("table4.csv", _csv(rows4))]
+    tp, rowsp = published_table(cfg, rows2)
+    if tp:
+        outputs += [("published.md", "# MinAtar's published curves at these frames\n\n" + tp), ("published.csv", _csv(rowsp))]
     tx, rowsx = exploration_table(records)
     if tx:
         outputs += [("exploration.md", "# Behaviour-action std\n\n" + tx), ("exploration.csv", _csv(rowsx))]
