@@ -32,7 +32,7 @@ test-rust: setup
 	LD_LIBRARY_PATH=$(TORCH_LIB) cargo test --release -p saac-core
 
 test-python: setup
-	python -m pytest -q tests
+	python -m pytest -q --durations=25 tests
 
 bench: setup
 	python benchmarks/env_throughput.py

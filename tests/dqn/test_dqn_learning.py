@@ -13,11 +13,9 @@ shared 2-core machine: DQN reaches 492 at 30,000 steps, SA-DQN 500 at 37,500, NN
 40,000 steps (best 182) in these settings.
 
 The QR-DQN heads (``saac.QRDQN``, 10 quantiles, the same settings; the shipped rl-zoo3 file's):
-QRDQN reaches 500 at 47,500 steps and SA-QRDQN 500 at 35,000 at seed 0. NN-QRDQN is not
-learning-tested here: at seed 0 its best within the 50,000-step budget was 334, and it reached
-500 at 80,000 steps, a budget that would add minutes to every test run (its DQN twin NN-DQN
-solves within the budget, above, and both share the noisy layers and their tests in
-test_dqn_acting.py).
+QRDQN reaches 500 at 47,500 steps and SA-QRDQN 500 at 35,000 at seed 0, within the same budget;
+NN-QRDQN's best within 50,000 steps is 334 and it reaches 500 at 80,000, so its budget is 100,000
+(the file's longest test: 11 minutes beside a two-run study on the 2-core machine).
 """
 
 from __future__ import annotations
@@ -35,15 +33,17 @@ pytestmark = pytest.mark.usefixtures("one_torch_thread")
 CARTPOLE = dict(learning_rate=2.3e-3, batch_size=64, buffer_size=100_000, learning_starts=1_000, gamma=0.99,
                 target_update_interval=10, train_freq=256, gradient_steps=64)  # fmt: skip
 BUDGET, EVAL_EVERY, EPISODES, SOLVED = 50_000, 2_500, 10, 475
+NN_QRDQN_BUDGET = 100_000
+"""NN-QRDQN's budget: it solves at 80,000 steps at seed 0 (best 334 within the others' 50,000)."""
 
 
-def best_eval_return(model: saac.DQN) -> float:
+def best_eval_return(model: saac.DQN, budget: int = BUDGET) -> float:
     stop = StopTrainingOnRewardThreshold(reward_threshold=SOLVED, verbose=0)
     eval_env = DummyVecEnv([lambda: Monitor(gym.make("CartPole-v1"))])
     eval_env.seed(1)  # seeded evaluation episodes: training and its stopping point are reproducible
     cb = EvalCallback(eval_env, n_eval_episodes=EPISODES, eval_freq=EVAL_EVERY, callback_on_new_best=stop,
                       deterministic=True, verbose=0)  # fmt: skip
-    model.learn(BUDGET, callback=cb)
+    model.learn(budget, callback=cb)
     return float(cb.best_mean_reward)
 
 
@@ -53,7 +53,7 @@ def test_cartpole_is_solved(variant):
     assert best_eval_return(model) >= SOLVED
 
 
-@pytest.mark.parametrize("variant", ["QRDQN", "SA-QRDQN"])
-def test_cartpole_is_solved_by_the_quantile_heads(variant):
+@pytest.mark.parametrize(("variant", "budget"), [("QRDQN", BUDGET), ("SA-QRDQN", BUDGET), ("NN-QRDQN", NN_QRDQN_BUDGET)])
+def test_cartpole_is_solved_by_the_quantile_heads(variant, budget):
     model = saac.QRDQN(variant, "CartPole-v1", seed=0, policy_kwargs={"net_arch": [64, 64], "n_quantiles": 10}, **CARTPOLE)
-    assert best_eval_return(model) >= SOLVED
+    assert best_eval_return(model, budget) >= SOLVED
