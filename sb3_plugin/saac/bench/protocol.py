@@ -17,6 +17,7 @@ from saac import validation
 from saac.bench.config import ProtocolConfig, validate
 from saac.bench.provenance import OtherCodeWarning, code_identity, describe, same_code
 from saac.bench.runner import execute_run, read_json, run_dir, write_atomic, write_json
+from saac.eval.aggregate import RANDOM_SCORES
 
 EXECUTORS = ("ray", "inline")
 VEC_ENVS = ("dummy", "subproc", "grouped")
@@ -82,6 +83,11 @@ def _filled(identity: dict[str, Any]) -> dict[str, Any]:
     return {**json.loads(json.dumps(ProtocolConfig().identity())), **identity}
 
 
+def _differing(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
+    """The settings whose values differ between two (filled) identities, sorted."""
+    return sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+
+
 def claim_results(cfg: ProtocolConfig, results: Path) -> None:
     """Writes ``config.json`` on first use; afterwards refuses other settings (the models, envs
     and number of runs may grow)."""
@@ -93,7 +99,7 @@ def claim_results(cfg: ProtocolConfig, results: Path) -> None:
         if path.exists():
             saved = read_config(results)
             old = _filled(saved.get("identity", {}))
-            diff = sorted(k for k in set(old) | set(identity) if old.get(k) != identity.get(k))
+            diff = _differing(old, identity)
             if diff:
                 detail = "; ".join(f"{k}: folder has {old.get(k)!r}, this call {identity.get(k)!r}" for k in diff)
                 raise ConfigMismatch(
@@ -112,11 +118,15 @@ def claim_results(cfg: ProtocolConfig, results: Path) -> None:
         write_json(path, saved)
 
 
-def load_config(results: Path) -> tuple[ProtocolConfig, list[tuple[str, str, int]]]:
-    path = Path(results) / "config.json"
-    if not path.exists():
+def _saved_config(results: Path) -> dict[str, Any]:
+    """``read_config`` of a folder that must be a results folder (a clear error where it has no config.json)."""
+    if not (Path(results) / "config.json").exists():
         raise FileNotFoundError(f"{str(results)!r} is not a results folder of saac.bench (no config.json)")
-    saved = read_config(results)
+    return read_config(results)
+
+
+def load_config(results: Path) -> tuple[ProtocolConfig, list[tuple[str, str, int]]]:
+    saved = _saved_config(results)
     last = saved.get("last_call", {})
     cfg = ProtocolConfig(**{**saved["identity"], **{k: last[k] for k in ("models", "envs", "runs") if k in last}})
     return cfg, [tuple(k) for k in saved.get("runs", [])]
@@ -216,14 +226,13 @@ def export_finished(results: str | Path, dest: str | Path) -> Exported:
     Runs already in ``dest`` that ``results`` no longer has stay; a ``dest`` holding another
     config's runs is refused (:class:`ConfigMismatch`), as is ``dest`` inside ``results``."""
     results, dest = Path(results), Path(dest)
-    _, keys = load_config(results)
+    saved = _saved_config(results)
+    keys = [(str(e), str(m), int(r)) for e, m, r in saved.get("runs", [])]
     if dest.resolve() == results.resolve() or results.resolve() in dest.resolve().parents:
         raise ValueError(f"dest ({str(dest)!r}) must be outside the results folder {str(results)!r}")
-    saved = read_config(results)
     if (dest / "config.json").exists():
         theirs = read_config(dest)
-        ours, other = _filled(saved.get("identity", {})), _filled(theirs.get("identity", {}))
-        diff = sorted(k for k in set(ours) | set(other) if ours.get(k) != other.get(k))
+        diff = _differing(_filled(saved.get("identity", {})), _filled(theirs.get("identity", {})))
         if diff:
             raise ConfigMismatch(
                 f"dest {str(dest)!r} holds runs of another config (differs in {', '.join(diff)}); export to another folder"
@@ -238,8 +247,8 @@ def export_finished(results: str | Path, dest: str | Path) -> Exported:
 
     write_json(dest / "config.json", saved)
     files.append(dest / "config.json")
-    if (results / "random_scores.json").exists():
-        put(results / "random_scores.json", dest / "random_scores.json")
+    if (results / RANDOM_SCORES).exists():
+        put(results / RANDOM_SCORES, dest / RANDOM_SCORES)
     done, left = [], []
     for env_id, model, r in keys:
         src = run_dir(results, env_id, model, r)

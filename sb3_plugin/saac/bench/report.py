@@ -101,17 +101,17 @@ def published_table(cfg: Any, rows2: list[dict[str, Any]]) -> tuple[str, list[di
     folder, beside every model's Table 2 Avg; empty when no env is a MinAtar game."""
     from saac.eval.published import CURVES, minatar_game, published_at
 
-    envs = [e for e in _ordered([r["env"] for r in rows2]) if minatar_game(e)]
-    if not envs:
+    games = {e: g for e in _ordered([r["env"] for r in rows2]) if (g := minatar_game(e))}
+    if not games:
         return "", []
     models = _ordered([r["model"] for r in rows2])
     avg = {(r["env"], r["model"]): r for r in rows2}
     lines = ["| env | frames | " + " | ".join(models) + " | " + " | ".join(f"published {c}" for c in CURVES) + " |",
              "|---|---|" + "---|" * (len(models) + len(CURVES))]  # fmt: skip
     rows: list[dict[str, Any]] = []
-    for env_id in envs:
+    for env_id, game in games.items():
         frames = cfg.for_env(env_id).total_frames
-        theirs = published_at(minatar_game(env_id) or "", frames)
+        theirs = published_at(game, frames)
         ours = []
         for m in models:
             r = avg.get((env_id, m))
