@@ -39,6 +39,7 @@ bench: setup
 	python benchmarks/overhead.py
 	python benchmarks/ddpg_overhead.py
 	python benchmarks/dqn_overhead.py
+	python benchmarks/optim_step.py
 	python benchmarks/atari_throughput.py
 	python benchmarks/minatar_throughput.py
 	python benchmarks/acer_throughput.py

@@ -14,7 +14,9 @@ forward pass) is timed as well and reported. Rows are timed in interleaved round
 leading a round in turn); each keeps its best round, the spread over rounds is printed; wall
 time and the process's CPU time are both kept (one torch thread: CPU time is the work done,
 which a busy machine disturbs less). Goals, on the update: SA-DQN / DQN <= 1.1, NN-DQN / DQN <= 1.1, saac's
-DQN / SB3's DQN <= 1.05 (judged on CPU time; the wall-clock ratio beside it).
+DQN / SB3's DQN <= 1.05 (judged on CPU time; the wall-clock ratio beside it). saac's models train
+with ``saac.optim.RMSprop`` (the fused step); the wrapper's own cost is measured on a twin with
+torch's RMSprop, as SB3's DQN has, and the fused step's gain is a row of its own.
 
     python benchmarks/dqn_overhead.py --rounds 15 --updates 200
 """
@@ -86,9 +88,11 @@ def main() -> None:
     )  # fmt: skip
     sb3_policy = dict(features_extractor_class=saac.MinAtarTrunk, net_arch=[], optimizer_class=torch.optim.RMSprop,
                       optimizer_kwargs=MINATAR_DQN.optimizer_kwargs())  # fmt: skip
+    torch_rmsprop = dict(optimizer_class=torch.optim.RMSprop, optimizer_kwargs=MINATAR_DQN.optimizer_kwargs())
     models: dict[str, Any] = {
         "SB3 DQN (MinAtarTrunk)": sb3.DQN("MlpPolicy", env(), policy_kwargs=sb3_policy, **sb3_kwargs),
         "DQN": saac.DQN("DQN", env(), epsilon_greedy=False, **minatar),
+        "DQN, torch's RMSprop": saac.DQN("DQN", env(), epsilon_greedy=False, policy_kwargs=torch_rmsprop, **minatar),
         "SA-DQN": saac.DQN("SA-DQN", env(), policy_kwargs=dict(neg_log_var=args.neg_log_var), **minatar),
         "NN-DQN": saac.DQN("NN-DQN", env(), **minatar),
     }
@@ -115,10 +119,10 @@ def main() -> None:
           f"{args.rounds} rounds x {args.updates} updates / {args.train_steps} training steps, torch threads "
           f"{torch.get_num_threads()}; trainable Q-network parameters: "
           + ", ".join(f"{k} {v:,}" for k, v in params.items()))  # fmt: skip
-    print(f"{'row':<34} {'best ms':>8} {'median ms':>10} {'spread':>7} {'best CPU ms':>12} {'CPU spread':>11}")
+    print(f"{'row':<40} {'best ms':>8} {'median ms':>10} {'spread':>7} {'best CPU ms':>12} {'CPU spread':>11}")
     for label, table in (("update", update), ("training step", step)):
         for k, (wall, cpu) in table.items():
-            print(f"{label + ': ' + k:<34} {min(wall) * 1e3:>8.3f} {statistics.median(wall) * 1e3:>10.3f} "
+            print(f"{label + ': ' + k:<40} {min(wall) * 1e3:>8.3f} {statistics.median(wall) * 1e3:>10.3f} "
                   f"{(max(wall) - min(wall)) / min(wall):>7.0%} {min(cpu) * 1e3:>12.3f} {(max(cpu) - min(cpu)) / min(cpu):>11.0%}")  # fmt: skip
 
     def ratio(table: dict[str, tuple[list[float], list[float]]], a: str, b: str, cpu: bool) -> float:
@@ -129,10 +133,12 @@ def main() -> None:
     checks = [
         ("update: SA-DQN / DQN", update, "SA-DQN", "DQN", 1.1),
         ("update: NN-DQN / DQN", update, "NN-DQN", "DQN", 1.1),
-        ("update: DQN (saac twin) / SB3 DQN", update, "DQN", "SB3 DQN (MinAtarTrunk)", 1.05),
+        ("update: DQN (saac twin) / SB3 DQN", update, "DQN, torch's RMSprop", "SB3 DQN (MinAtarTrunk)", 1.05),
+        ("update: fused RMSprop / torch's (saac DQN)", update, "DQN", "DQN, torch's RMSprop", None),
         ("training step: SA-DQN / DQN", step, "SA-DQN", "DQN", None),
         ("training step: NN-DQN / DQN", step, "NN-DQN", "DQN", None),
-        ("training step: DQN (saac twin) / SB3 DQN", step, "DQN", "SB3 DQN (MinAtarTrunk)", None),
+        ("training step: DQN (saac twin) / SB3 DQN", step, "DQN, torch's RMSprop", "SB3 DQN (MinAtarTrunk)", None),
+        ("training step: fused RMSprop / torch's", step, "DQN", "DQN, torch's RMSprop", None),
     ]
     for name, table, a, b, goal in checks:
         cpu, wall = ratio(table, a, b, True), ratio(table, a, b, False)

@@ -17,6 +17,7 @@ SCRIPTS = [
       "--rounds", "1"], "PN-DDPG / DDPG"),
     (["benchmarks/dqn_overhead.py", "--warmup", "60", "--updates", "5", "--train-steps", "5", "--rounds", "1"],
      "update: NN-DQN / DQN"),
+    (["benchmarks/optim_step.py", "--steps", "3", "--rounds", "1"], "ratio fused / torch"),
     (["benchmarks/atari_throughput.py", "--n-envs", "2", "--n-workers", "1", "--n-steps", "2", "--updates", "1"], "of floor"),
     (["benchmarks/minatar_throughput.py", "--games", "Breakout,Seaquest", "--wide-envs", "4", "--narrow-envs", "2",
       "--n-steps", "2", "--env-steps", "20", "--updates", "1", "--rounds", "1"], "env share"),

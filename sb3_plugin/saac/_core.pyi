@@ -27,6 +27,7 @@ __all__ = [
     "noisy_noise",
     "bernoulli_dropout",
     "crelu",
+    "rmsprop_step",
 ]
 
 # (x_w, x_b, mu_w, mu_b, logvar_w, logvar_b, prior_w, prior_b): the weight and bias of the x,
@@ -271,3 +272,24 @@ def bernoulli_dropout(x: torch.Tensor, p: float, mask: torch.Tensor | None = Non
 
 def crelu(x: torch.Tensor) -> torch.Tensor:
     """CReLU, ``cat[relu(x), relu(-x)]`` on the last dimension."""
+
+def rmsprop_step(
+    params: list[torch.Tensor],
+    grads: list[torch.Tensor],
+    square_avgs: list[torch.Tensor],
+    grad_avgs: list[torch.Tensor],
+    momentum_buffers: list[torch.Tensor],
+    *,
+    lr: float,
+    alpha: float,
+    eps: float,
+    weight_decay: float,
+    momentum: float,
+    centered: bool,
+    maximize: bool,
+) -> None:
+    """One fused RMSprop step over a parameter group, in place, as ``torch.optim.RMSprop`` computes it.
+
+    ``grad_avgs`` is empty unless ``centered``, ``momentum_buffers`` unless ``momentum > 0``;
+    every tensor a contiguous CPU float32/float64 tensor, no two sharing memory.
+    """

@@ -4,12 +4,13 @@
 //! One file per domain it binds: [`errors`] (the one mapping onto exceptions), [`atari`] (the
 //! frame-skip loop over ale-py and the preprocessing kernels), [`actions`] (action tables),
 //! [`minatar`] (the MinAtar games and their vector), [`units`] (the stochastic units on torch
-//! tensors).
+//! tensors), [`optim`] (the fused optimizer step).
 
 mod actions;
 mod atari;
 mod errors;
 mod minatar;
+mod optim;
 mod units;
 
 use pyo3::prelude::*;
@@ -19,5 +20,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     atari::register(m)?;
     actions::register(m)?;
     minatar::register(m)?;
+    optim::register(m)?;
     units::register(m)
 }

@@ -8,7 +8,7 @@ use saac_core::CoreError;
 
 use crate::errors::CoreResult;
 
-fn unpack(o: &Bound<'_, PyAny>, name: &str) -> CoreResult<tch::Tensor> {
+pub(crate) fn unpack(o: &Bound<'_, PyAny>, name: &str) -> CoreResult<tch::Tensor> {
     // SAFETY: a live PyObject pointer; pyobject_unpack checks that it is a torch.Tensor.
     let t = unsafe { tch::Tensor::pyobject_unpack(o.as_ptr() as *mut tch::python::CPyObject) }?;
     t.ok_or_else(|| PyTypeError::new_err(format!("invalid {name}: expected a torch.Tensor, got {}", o.get_type())).into())

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import torch
 from gymnasium import spaces
 from stable_baselines3 import DQN as SB3DQN
 from stable_baselines3.common.base_class import maybe_make_env
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.dqn.policies import DQNPolicy
 
+from saac import optim as saac_optim
 from saac import validation
 from saac.algos.dqn.settings import DQN_DEFAULTS, MINATAR_DQN
 from saac.callbacks import LiveProbeMixin
@@ -114,7 +114,7 @@ def minatar_arguments(
     out.update(kwargs)
     policy_kwargs = dict(kwargs.get("policy_kwargs") or {})
     if "optimizer_class" not in policy_kwargs:
-        policy_kwargs.update(optimizer_class=torch.optim.RMSprop, optimizer_kwargs=c.optimizer_kwargs())
+        policy_kwargs.update(optimizer_class=saac_optim.RMSprop, optimizer_kwargs=c.optimizer_kwargs())
     out["policy_kwargs"] = policy_kwargs
     return out, exploration_steps
 
