@@ -210,6 +210,10 @@ def test_the_core_names_bad_arguments_and_changes_nothing():
         _core.rmsprop_step([p], [g.double()], [v], [], [], **kw)
     with pytest.raises(ValueError, match="shares its memory"):
         _core.rmsprop_step([p], [p], [v], [], [], **kw)
+    flat = torch.zeros(6)  # views into one buffer that overlap without starting at the same place
+    with pytest.raises(ValueError, match="shares its memory"):
+        _core.rmsprop_step([p], [g], [flat[:4]], [], [flat[2:]], **dict(kw, momentum=0.9))
+    _core.rmsprop_step([torch.ones(3)], [torch.ones(3)], [flat[:3]], [], [flat[3:]], **dict(kw, momentum=0.9))  # adjacent: fine
     with pytest.raises(ValueError, match="non-contiguous"):
         _core.rmsprop_step([p], [g], [torch.zeros(8)[::2]], [], [], **kw)
     for setting, value in (("alpha", 1.5), ("lr", -1.0), ("eps", float("nan")), ("momentum", -0.1)):

@@ -60,33 +60,27 @@ trait Element: Copy + std::ops::Add<Output = Self> + std::ops::Sub<Output = Self
     fn mul_add(self, a: Self, b: Self) -> Self;
 }
 
-impl Element for f32 {
-    fn of(v: f64) -> Self {
-        v as f32
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        f32::sqrt(self)
-    }
-    #[inline(always)]
-    fn mul_add(self, a: Self, b: Self) -> Self {
-        f32::mul_add(self, a, b)
-    }
+/// `Element` for a float type: its own `sqrt` and `mul_add` (one rounding).
+macro_rules! element {
+    ($t:ty) => {
+        impl Element for $t {
+            fn of(v: f64) -> Self {
+                v as $t
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                <$t>::sqrt(self)
+            }
+            #[inline(always)]
+            fn mul_add(self, a: Self, b: Self) -> Self {
+                <$t>::mul_add(self, a, b)
+            }
+        }
+    };
 }
 
-impl Element for f64 {
-    fn of(v: f64) -> Self {
-        v
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        f64::sqrt(self)
-    }
-    #[inline(always)]
-    fn mul_add(self, a: Self, b: Self) -> Self {
-        f64::mul_add(self, a, b)
-    }
-}
+element!(f32);
+element!(f64);
 
 /// The settings in the element type, each scalar rounded once as torch rounds a Python float.
 #[derive(Clone, Copy)]
@@ -187,7 +181,8 @@ fn dispatch<T: Element, const CENTERED: bool, const MOMENTUM: bool, const DECAY:
 /// SAFETY: the caller has checked that `t` is a defined, contiguous CPU tensor of `T`'s kind with
 /// `n` elements, that no other slice handed out for this step aliases it, and that nothing else
 /// touches its memory during the step (the binding holds the GIL).
-unsafe fn slice_of<'a, T>(t: &'a Tensor, n: usize) -> &'a mut [T] {
+#[allow(clippy::mut_from_ref)] // torch's tensors are shared handles to mutable memory; the checks above stand in for the borrow
+unsafe fn slice_of<T>(t: &Tensor, n: usize) -> &mut [T] {
     if n == 0 {
         return &mut [];
     }
@@ -249,10 +244,11 @@ pub fn rmsprop_step(params: &[Tensor], grads: &[Tensor], square_avgs: &[Tensor],
             ptrs.push(momentum_buffers[i].data_ptr());
         }
         if numel > 0 {
-            let mut sorted = ptrs.clone();
-            sorted.sort();
-            sorted.dedup();
-            if sorted.len() != ptrs.len() {
+            // [start, end) of each tensor's memory: any overlap (the same memory, or views into one buffer) is refused
+            let bytes = numel as usize * p.kind().elt_size_in_bytes();
+            let mut spans: Vec<(usize, usize)> = ptrs.iter().map(|&q| (q as usize, q as usize + bytes)).collect();
+            spans.sort();
+            if spans.windows(2).any(|w| w[1].0 < w[0].1) {
                 return Err(CoreError::invalid("params", "a parameter whose gradient or state shares its memory", "distinct tensors for the parameter, its gradient and each state"));
             }
         }
