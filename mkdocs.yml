@@ -60,6 +60,7 @@ nav:
   - The rl-zoo3 route: zoo.md
   - Results:
       - results.md
+      - DDPG family where exploration decides: results/ddpg_explore/README.md
       - DDPG on BipedalWalker: results/ddpg_bipedal/README.md
       - A3C family on MinAtar at the paper's noise (s = 4): results/minatar_s4_2m/README.md
       - A3C family on MinAtar (s = 6, 600k frames): results/minatar_s6_600k/README.md
