@@ -26,27 +26,13 @@ pub struct RmsPropSettings {
 
 impl RmsPropSettings {
     fn check(&self) -> Result<()> {
-        let finite = |name: &'static str, v: f64, allowed: &str| {
-            if v.is_finite() { Ok(()) } else { Err(CoreError::invalid(name, v, allowed)) }
-        };
-        finite("lr", self.lr, "a finite number >= 0")?;
-        if self.lr < 0.0 {
-            return Err(CoreError::invalid("lr", self.lr, "a finite number >= 0"));
-        }
         if !(0.0..=1.0).contains(&self.alpha) {
             return Err(CoreError::invalid("alpha", self.alpha, "a number in [0, 1]"));
         }
-        finite("eps", self.eps, "a finite number >= 0")?;
-        if self.eps < 0.0 {
-            return Err(CoreError::invalid("eps", self.eps, "a finite number >= 0"));
-        }
-        finite("weight_decay", self.weight_decay, "a finite number >= 0")?;
-        if self.weight_decay < 0.0 {
-            return Err(CoreError::invalid("weight_decay", self.weight_decay, "a finite number >= 0"));
-        }
-        finite("momentum", self.momentum, "a finite number >= 0")?;
-        if self.momentum < 0.0 {
-            return Err(CoreError::invalid("momentum", self.momentum, "a finite number >= 0"));
+        for (name, v) in [("lr", self.lr), ("eps", self.eps), ("weight_decay", self.weight_decay), ("momentum", self.momentum)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(CoreError::invalid(name, v, "a finite number >= 0"));
+            }
         }
         Ok(())
     }
@@ -94,6 +80,16 @@ struct Scalars<T> {
     maximize: bool,
 }
 
+/// One parameter's memory and its state's: the parameter, its gradient, the square average, the
+/// gradient average (empty unless centered) and the momentum buffer (empty without momentum).
+struct Slices<'a, T> {
+    p: &'a mut [T],
+    g: &'a [T],
+    v: &'a mut [T],
+    m: &'a mut [T],
+    b: &'a mut [T],
+}
+
 /// torch's `lerp(a, b, w)`: `a + w (b - a)` for |w| < 0.5, else `b - (b - a)(1 - w)`, each
 /// product-and-sum one fused multiply-add as in its vectorised kernel.
 #[inline(always)]
@@ -112,15 +108,8 @@ fn lerp<T: Element>(a: T, b: T, w: T) -> T {
 /// `d = sqrt(v - m m) + eps`, else `d = sqrt(v) + eps`; with momentum `b = momentum b + g / d`,
 /// `p = p - lr b`, else `p = p + (-lr g) / d`.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn kernel<T: Element, const CENTERED: bool, const MOMENTUM: bool, const DECAY: bool>(
-    p: &mut [T],
-    g: &[T],
-    v: &mut [T],
-    m: &mut [T],
-    b: &mut [T],
-    c: Scalars<T>,
-) {
+fn kernel<T: Element, const CENTERED: bool, const MOMENTUM: bool, const DECAY: bool>(s: Slices<'_, T>, c: Scalars<T>) {
+    let Slices { p, g, v, m, b } = s;
     for i in 0..p.len() {
         let mut gi = if c.maximize { -g[i] } else { g[i] };
         if DECAY {
@@ -149,31 +138,17 @@ fn kernel<T: Element, const CENTERED: bool, const MOMENTUM: bool, const DECAY: b
 /// `mul_add`), chosen at run time; elsewhere `mul_add` is libm's exact `fma`, slower.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn kernel_fma<T: Element, const CENTERED: bool, const MOMENTUM: bool, const DECAY: bool>(
-    p: &mut [T],
-    g: &[T],
-    v: &mut [T],
-    m: &mut [T],
-    b: &mut [T],
-    c: Scalars<T>,
-) {
-    kernel::<T, CENTERED, MOMENTUM, DECAY>(p, g, v, m, b, c)
+unsafe fn kernel_fma<T: Element, const CENTERED: bool, const MOMENTUM: bool, const DECAY: bool>(s: Slices<'_, T>, c: Scalars<T>) {
+    kernel::<T, CENTERED, MOMENTUM, DECAY>(s, c)
 }
 
-fn dispatch<T: Element, const CENTERED: bool, const MOMENTUM: bool, const DECAY: bool>(
-    p: &mut [T],
-    g: &[T],
-    v: &mut [T],
-    m: &mut [T],
-    b: &mut [T],
-    c: Scalars<T>,
-) {
+fn dispatch<T: Element, const CENTERED: bool, const MOMENTUM: bool, const DECAY: bool>(s: Slices<'_, T>, c: Scalars<T>) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: the processor has the features kernel_fma is compiled for.
-        return unsafe { kernel_fma::<T, CENTERED, MOMENTUM, DECAY>(p, g, v, m, b, c) };
+        return unsafe { kernel_fma::<T, CENTERED, MOMENTUM, DECAY>(s, c) };
     }
-    kernel::<T, CENTERED, MOMENTUM, DECAY>(p, g, v, m, b, c)
+    kernel::<T, CENTERED, MOMENTUM, DECAY>(s, c)
 }
 
 /// A tensor's memory as a mutable slice, after the checks [`rmsprop_step`] makes.
@@ -276,20 +251,19 @@ fn step_one<T: Element>(i: usize, params: &[Tensor], grads: &[Tensor], square_av
     // SAFETY: rmsprop_step checked each tensor (defined, CPU, this kind, n elements, contiguous)
     // and that the ones used here are distinct.
     let (p, g, v) = unsafe { (slice_of::<T>(&params[i], n), &*slice_of::<T>(&grads[i], n), slice_of::<T>(&square_avgs[i], n)) };
-    let mut none_m: [T; 0] = [];
-    let mut none_b: [T; 0] = [];
-    let m: &mut [T] = if s.centered { unsafe { slice_of::<T>(&grad_avgs[i], n) } } else { &mut none_m };
-    let b: &mut [T] = if s.momentum > 0.0 { unsafe { slice_of::<T>(&momentum_buffers[i], n) } } else { &mut none_b };
-    let decay = s.weight_decay != 0.0;
-    match (s.centered, s.momentum > 0.0, decay) {
-        (true, true, false) => dispatch::<T, true, true, false>(p, g, v, m, b, c),
-        (true, false, false) => dispatch::<T, true, false, false>(p, g, v, m, b, c),
-        (false, true, false) => dispatch::<T, false, true, false>(p, g, v, m, b, c),
-        (false, false, false) => dispatch::<T, false, false, false>(p, g, v, m, b, c),
-        (true, true, true) => dispatch::<T, true, true, true>(p, g, v, m, b, c),
-        (true, false, true) => dispatch::<T, true, false, true>(p, g, v, m, b, c),
-        (false, true, true) => dispatch::<T, false, true, true>(p, g, v, m, b, c),
-        (false, false, true) => dispatch::<T, false, false, true>(p, g, v, m, b, c),
+    let (centered, momentum, decay) = (s.centered, s.momentum > 0.0, s.weight_decay != 0.0);
+    let m: &mut [T] = if centered { unsafe { slice_of::<T>(&grad_avgs[i], n) } } else { &mut [] };
+    let b: &mut [T] = if momentum { unsafe { slice_of::<T>(&momentum_buffers[i], n) } } else { &mut [] };
+    let slices = Slices { p, g, v, m, b };
+    match (centered, momentum, decay) {
+        (true, true, false) => dispatch::<T, true, true, false>(slices, c),
+        (true, false, false) => dispatch::<T, true, false, false>(slices, c),
+        (false, true, false) => dispatch::<T, false, true, false>(slices, c),
+        (false, false, false) => dispatch::<T, false, false, false>(slices, c),
+        (true, true, true) => dispatch::<T, true, true, true>(slices, c),
+        (true, false, true) => dispatch::<T, true, false, true>(slices, c),
+        (false, true, true) => dispatch::<T, false, true, true>(slices, c),
+        (false, false, true) => dispatch::<T, false, false, true>(slices, c),
     }
 }
 
