@@ -25,6 +25,7 @@ __all__ = [
     "hierarchical_prior",
     "noisy_linear",
     "noisy_noise",
+    "noisy_noise_",
     "bernoulli_dropout",
     "crelu",
     "rmsprop_step",
@@ -266,6 +267,12 @@ def noisy_linear(
 
 def noisy_noise(out_features: int, in_features: int, factorised: bool, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Fresh NoisyNet noise ``(eps_w, eps_b)`` for an (out, in) layer, dtype and device of ``like``."""
+
+def noisy_noise_(eps_w: torch.Tensor, eps_b: torch.Tensor, factorised: bool) -> None:
+    """New NoisyNet noise written into a layer's ``eps_w`` (out, in) and ``eps_b`` (out,), in
+    place (their version counters move): independent N(0, 1), or factorised
+    ``eps_w = f(e_out) f(e_in)^T``, ``eps_b = f(e_out)``, ``f(e) = sgn(e) sqrt|e|``; the values
+    ``noisy_noise`` gives after the same seed."""
 
 def bernoulli_dropout(x: torch.Tensor, p: float, mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
     """Bernoulli dropout unit: ``(x * m / (1 - p), m)``, ``m ~ Bernoulli(1 - p)`` unless given."""

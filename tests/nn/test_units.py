@@ -175,6 +175,46 @@ def test_noisy_linear_matches_reference_gradchecks_and_uses_mean_at_test(factori
     assert torch.autograd.gradcheck(noisy, (x, layer.mu_w, layer.sigma_w, layer.mu_b, layer.sigma_b))
 
 
+@pytest.mark.parametrize("factorised", [False, True])
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64, torch.bfloat16])
+def test_noisy_noise_in_place_is_the_documented_draw_and_moves_the_version(factorised, dtype):
+    layer = NoisyLinear(37, 5, factorised=factorised).to(dtype)
+    w_ptr, version = layer.eps_w.data_ptr(), layer.eps_w._version
+    torch.manual_seed(3)
+    layer.reset_noise()
+    torch.manual_seed(3)
+    if factorised:  # e_in drawn first, then e_out; f(e) = sgn(e) sqrt|e|; eps_w = f(e_out) f(e_in)^T
+        e_in, e_out = (f.sign() * f.abs().sqrt() for f in (torch.randn(37, dtype=dtype), torch.randn(5, dtype=dtype)))
+        want_w, want_b = torch.outer(e_out, e_in), e_out
+    else:
+        want_w, want_b = torch.randn(5, 37, dtype=dtype), torch.randn(5, dtype=dtype)
+    assert torch.equal(layer.eps_w, want_w) and torch.equal(layer.eps_b, want_b)
+    assert layer.eps_w.data_ptr() == w_ptr and layer.eps_w._version > version  # written in place, autograd sees it
+    torch.manual_seed(3)
+    w, b = _core.noisy_noise(5, 37, factorised, layer.mu_w)
+    assert torch.equal(w, want_w) and torch.equal(b, want_b)
+
+
+def test_noisy_noise_in_place_refuses_what_it_cannot_fill():
+    with pytest.raises(ValueError, match="eps_w"):
+        _core.noisy_noise_(torch.zeros(3), torch.zeros(3), True)
+    with pytest.raises(ValueError, match=r"eps_b.*shape"):
+        _core.noisy_noise_(torch.zeros(3, 4), torch.zeros(4), True)
+    with pytest.raises(ValueError, match=r"eps_b.*dtype"):
+        _core.noisy_noise_(torch.zeros(3, 4), torch.zeros(3, dtype=torch.float64), False)
+    with pytest.raises(ValueError, match=r"eps_w.*floating-point"):
+        _core.noisy_noise_(torch.zeros(3, 4, dtype=torch.int64), torch.zeros(3, dtype=torch.int64), True)
+    with pytest.raises(TypeError, match="eps_b"):
+        _core.noisy_noise_(torch.zeros(3, 4), [0.0, 0.0, 0.0], True)
+    # a draw between forward and backward: autograd refuses, not a silent wrong gradient
+    x = torch.randn(2, 4, requires_grad=True)
+    layer = NoisyLinear(4, 3, factorised=True)
+    y = layer(x).sum()
+    layer.reset_noise()
+    with pytest.raises(RuntimeError, match="modified by an inplace operation"):
+        y.backward()
+
+
 def test_crelu_and_dropout_units():
     x = torch.randn(4, 3, dtype=D, requires_grad=True)
     torch.testing.assert_close(CReLU()(x), torch.cat([F.relu(x), F.relu(-x)], -1))

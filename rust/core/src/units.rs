@@ -245,23 +245,85 @@ pub fn hierarchical_prior(
 pub fn noisy_linear(x: &Tensor, mu_w: &Tensor, sigma_w: &Tensor, mu_b: &Tensor, sigma_b: &Tensor, eps_w: &Tensor, eps_b: &Tensor) -> Result<Tensor> {
     check_shape("eps_w", eps_w, &mu_w.size())?;
     check_shape("eps_b", eps_b, &mu_b.size())?;
+    // a product then a sum, not addcmul: the same passes over the weight counting autograd's
+    // backward (addcmul's multiplies eps by its scale first), and no fused multiply-add, whose
+    // other rounding would move every trained NoisyNet off the trajectories its seeds gave so far
     let w = mu_w.f_add(&sigma_w.f_mul(eps_w)?)?;
     let b = mu_b.f_add(&sigma_b.f_mul(eps_b)?)?;
     Ok(x.f_linear(&w, Some(&b))?)
 }
 
-/// Fresh NoisyNet noise for an `(out, in)` layer: independent N(0, 1) per weight, or
-/// factorised `eps_w = f(e_out) f(e_in)^T`, `eps_b = f(e_out)` with `f(e) = sgn(e) sqrt(|e|)`.
+/// `f(e) = sgn(e) sqrt(|e|)` of a fresh draw, in place: one pass over the values on the CPU
+/// (float32 / float64, contiguous, as `randn` gives), torch's ops elsewhere.
+fn signed_sqrt(mut e: Tensor) -> Result<Tensor> {
+    fn pass<T: Copy>(e: &Tensor, f: impl Fn(T) -> T) {
+        let n = e.numel();
+        // SAFETY: `e` is a fresh, contiguous CPU tensor of `n` values of `T` that nothing else holds.
+        let v = unsafe { std::slice::from_raw_parts_mut(e.data_ptr() as *mut T, n) };
+        for x in v.iter_mut() {
+            *x = f(*x);
+        }
+    }
+    if e.device() == tch::Device::Cpu && e.is_contiguous() {
+        match e.kind() {
+            Kind::Float => {
+                pass::<f32>(&e, |x| if x == 0.0 { x } else { x.signum() * x.abs().sqrt() });
+                return Ok(e);
+            }
+            Kind::Double => {
+                pass::<f64>(&e, |x| if x == 0.0 { x } else { x.signum() * x.abs().sqrt() });
+                return Ok(e);
+            }
+            _ => {}
+        }
+    }
+    let s = e.f_sign()?;
+    let _ = e.f_abs_()?.f_sqrt_()?.f_mul_(&s)?;
+    Ok(e)
+}
+
+/// New NoisyNet noise written into a layer's `(out, in)` and `(out,)` noise tensors, from
+/// torch's default generator: independent N(0, 1) per weight, or factorised
+/// `eps_w = f(e_out) f(e_in)^T`, `eps_b = f(e_out)` with `f(e) = sgn(e) sqrt(|e|)` (Fortunato et
+/// al., eq. 11), `e_in` drawn before `e_out`. In-place tensor ops, so autograd's version counters
+/// see the writes; the draws are the values `noisy_noise` returns after the same seed.
+pub fn noisy_noise_(eps_w: &mut Tensor, eps_b: &mut Tensor, factorised: bool) -> Result<()> {
+    let size = eps_w.size();
+    if size.len() != 2 || size.contains(&0) {
+        return Err(CoreError::invalid("eps_w", format!("shape {size:?}"), "a non-empty (out_features, in_features) tensor"));
+    }
+    check_shape("eps_b", eps_b, &[size[0]])?;
+    if !matches!(eps_w.kind(), Kind::Float | Kind::Double | Kind::Half | Kind::BFloat16) {
+        return Err(CoreError::invalid("eps_w", format!("dtype {:?}", eps_w.kind()), "a floating-point dtype"));
+    }
+    if eps_b.kind() != eps_w.kind() || eps_b.device() != eps_w.device() {
+        return Err(CoreError::invalid(
+            "eps_b",
+            format!("dtype {:?} on {:?}", eps_b.kind(), eps_b.device()),
+            format!("eps_w's dtype {:?} on {:?}", eps_w.kind(), eps_w.device()),
+        ));
+    }
+    if factorised {
+        let opts = (eps_w.kind(), eps_w.device());
+        let e_in = signed_sqrt(Tensor::f_randn([size[1]], opts)?)?;
+        let e_out = signed_sqrt(Tensor::f_randn([size[0]], opts)?)?;
+        let _ = e_out.f_outer_out(eps_w, &e_in)?;
+        eps_b.f_copy_(&e_out)?;
+    } else {
+        let _ = eps_w.f_normal_(0.0, 1.0)?;
+        let _ = eps_b.f_normal_(0.0, 1.0)?;
+    }
+    Ok(())
+}
+
+/// Fresh NoisyNet noise for an `(out, in)` layer, dtype and device of `like`: the tensors
+/// [`noisy_noise_`] fills.
 pub fn noisy_noise(out_features: i64, in_features: i64, factorised: bool, like: &Tensor) -> Result<(Tensor, Tensor)> {
     let opts = (like.kind(), like.device());
-    if factorised {
-        let f = |t: Tensor| -> Result<Tensor> { Ok(t.f_sign()?.f_mul(&t.f_abs()?.f_sqrt()?)?) };
-        let e_in = f(Tensor::f_randn([in_features], opts)?)?;
-        let e_out = f(Tensor::f_randn([out_features], opts)?)?;
-        Ok((e_out.f_outer(&e_in)?, e_out))
-    } else {
-        Ok((Tensor::f_randn([out_features, in_features], opts)?, Tensor::f_randn([out_features], opts)?))
-    }
+    let mut w = Tensor::f_empty([out_features, in_features], opts)?;
+    let mut b = Tensor::f_empty([out_features], opts)?;
+    noisy_noise_(&mut w, &mut b, factorised)?;
+    Ok((w, b))
 }
 
 /// Bernoulli dropout as a stochastic unit (the appendix's variant): `x * m / (1 - p)`,
@@ -370,5 +432,23 @@ mod tests {
         let want = 0.5 * dz as f64 / lv.exp();
         assert!(shifted.kl.allclose(&Tensor::full([5], want, opts), 1e-12, 1e-12, false));
         assert!(hierarchical_prior(&h, &weights(0.5), &z_prev, lv, (1.0, -1.0), false, Activation::Relu, None).is_err());
+    }
+
+    #[test]
+    fn noisy_noise_fills_in_place_rank_one_and_refuses_bad_tensors() {
+        let opts = (Kind::Double, Device::Cpu);
+        let (mut w, mut b) = (Tensor::zeros([4, 7], opts), Tensor::zeros([4], opts));
+        let ptr = w.data_ptr();
+        noisy_noise_(&mut w, &mut b, true).unwrap();
+        assert_eq!(w.data_ptr(), ptr);
+        // eps_w = f(e_out) f(e_in)^T with eps_b = f(e_out): every column is eps_b times one number
+        let row = w.get(0).f_div_scalar(b.double_value(&[0])).unwrap();
+        assert!(w.allclose(&b.unsqueeze(1).f_mul(&row.unsqueeze(0)).unwrap(), 1e-12, 1e-12, false));
+        noisy_noise_(&mut w, &mut b, false).unwrap();
+        assert!(w.std(true).double_value(&[]) > 0.3);
+        assert!(noisy_noise_(&mut Tensor::zeros([4], opts), &mut b, true).is_err());
+        assert!(noisy_noise_(&mut w, &mut Tensor::zeros([5], opts), true).is_err());
+        assert!(noisy_noise_(&mut w, &mut Tensor::zeros([4], (Kind::Float, Device::Cpu)), true).is_err());
+        assert!(noisy_noise_(&mut Tensor::zeros([4, 7], (Kind::Int64, Device::Cpu)), &mut Tensor::zeros([4], (Kind::Int64, Device::Cpu)), true).is_err());
     }
 }

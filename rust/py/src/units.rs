@@ -149,6 +149,14 @@ fn noisy_noise<'py>(py: Python<'py>, out_features: i64, in_features: i64, factor
     Ok((wrap(py, &w)?, wrap(py, &b)?))
 }
 
+/// New NoisyNet noise written into a layer's noise tensors eps_w (out, in) and eps_b (out,).
+#[pyfunction]
+fn noisy_noise_(eps_w: Bound<'_, PyAny>, eps_b: Bound<'_, PyAny>, factorised: bool) -> CoreResult<()> {
+    let (mut w, mut b) = (unpack(&eps_w, "eps_w")?, unpack(&eps_b, "eps_b")?);
+    saac_core::units::noisy_noise_(&mut w, &mut b, factorised)?;
+    Ok(())
+}
+
 /// Bernoulli dropout unit: returns (x * m / (1 - p), m).
 #[pyfunction]
 #[pyo3(signature = (x, p, mask=None))]
@@ -170,6 +178,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(hierarchical_prior, m)?)?;
     m.add_function(wrap_pyfunction!(noisy_linear, m)?)?;
     m.add_function(wrap_pyfunction!(noisy_noise, m)?)?;
+    m.add_function(wrap_pyfunction!(noisy_noise_, m)?)?;
     m.add_function(wrap_pyfunction!(bernoulli_dropout, m)?)?;
     m.add_function(wrap_pyfunction!(crelu, m)?)
 }

@@ -255,9 +255,7 @@ class NoisyLinear(nn.Module):
     @torch.no_grad()
     def reset_noise(self) -> None:
         """Draw new weight noise from torch's generator."""
-        w, b = _core.noisy_noise(self.out_features, self.in_features, self.factorised, self.mu_w)
-        self.eps_w.copy_(w)
-        self.eps_b.copy_(b)
+        _core.noisy_noise_(self.eps_w, self.eps_b, self.factorised)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if not self.noise_enabled:
