@@ -15,11 +15,13 @@ LSTMCell and heads of width 128, t_max ``n_steps``):
       synthetic observations and its update, the env removed)
   env alone: the native env stepped at the wide batch; its share of a training step is env time /
       training time over the same frames.
+  SA3C on the native env, narrow (the studies' batch), as saac builds it and with SB3's checked
+      Categorical swapped in (torch's ``validate_args`` on): what the unchecked distribution saves.
 Rows are timed in interleaved rounds over the same frames; each keeps its best round and prints
 its spread over rounds, (slowest - fastest) / fastest.
 Goals: native >= 1M steps/s for every game and >= 10x the package through DummyVecEnv; A3C-LSTM
 on the native env, wide, >= 3x today's path; the env's share <= 5%; SA3C / A3C-LSTM >= 0.95;
-RecurrentA2C / RecurrentPPO-as-A2C >= 1.0.
+RecurrentA2C / RecurrentPPO-as-A2C >= 1.0; SA3C unchecked / checked >= 1.05.
 
     python benchmarks/minatar_throughput.py --game Breakout --rounds 5
 """
@@ -33,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.distributions import CategoricalDistribution
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecEnv
 
@@ -188,7 +191,12 @@ def training_table(args: Args) -> dict[str, float]:
         f"A3C-LSTM, native, {wide} envs": model("A3C-LSTM", native_env(g, wide, args.seed), args),
         f"SA3C, native, {wide} envs": model("SA3C", native_env(g, wide, args.seed), args),
         f"RecurrentPPO as A2C, native, {wide} envs": recurrent_ppo_as_a2c(native_env(g, wide, args.seed), args),
+        f"SA3C, native, {narrow} envs": model("SA3C", native_env(g, narrow, args.seed), args),
+        f"SA3C, native, {narrow} envs, checked": model("SA3C", native_env(g, narrow, args.seed), args),
     }
+    # the row before with torch's argument checks on (SB3's Categorical): what saac's unchecked one saves
+    checked = models[f"SA3C, native, {narrow} envs, checked"].policy
+    checked.action_dist = CategoricalDistribution(checked.action_dist.action_dim)
     for m in models.values():  # warm-up: the first update builds the optimiser state
         m.learn(m.n_envs * args.n_steps)
     rows: dict[str, Callable[[], float]] = {k: training(m, frames) for k, m in models.items()}
@@ -229,6 +237,8 @@ def main() -> None:
             a_wide / r[f"RecurrentPPO as A2C, native, {wide} envs"],
             1.0,
         ),
+        (f"SA3C unchecked / checked Categorical, native {narrow} envs",
+         r[f"SA3C, native, {narrow} envs"] / r[f"SA3C, native, {narrow} envs, checked"], 1.05),  # fmt: skip
     ]
     for name, value, goal in goals:
         shown = f"{value:>10,.0f}" if goal >= 1e6 else f"{value:>10.2f}"

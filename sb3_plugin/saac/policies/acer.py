@@ -39,6 +39,7 @@ from saac import validation
 from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import ACTIVATIONS, NoisyLinear, StochasticActivation, sigma_from
 from saac.paper import PAPER_A3C
+from saac.policies.distributions import UncheckedCategoricalDistribution
 from saac.policies.feedforward import NoisePerUpdate, default_extractor
 from saac.policies.recurrent import RecurrentActing
 
@@ -243,7 +244,7 @@ class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[m
         self.sigma, self.neg_log_var, self.activation = sigma, neg_log_var, activation
         self.inference, self.n_votes, self.factorised, self.sigma0 = inference, n_votes, factorised, sigma0
         self.n_actions = int(action_space.n)
-        self.action_dist = CategoricalDistribution(self.n_actions)
+        self.action_dist = UncheckedCategoricalDistribution(self.n_actions)
         self.net = self._make_network()
         self.average_net = self._make_network()
         self.average_net.load_state_dict(self.net.state_dict())

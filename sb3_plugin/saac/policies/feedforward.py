@@ -32,6 +32,7 @@ from saac.nn import (
     sigma_from,
 )
 from saac.noise_replay import with_auxiliary_loss
+from saac.policies.distributions import unchecked
 from saac.policies.trunks import PAPER_FRAME_SHAPE, PaperConvTrunk
 
 POLICY_STOCHASTIC = (*STOCHASTIC_MODES, "hp", "dropout")
@@ -192,6 +193,7 @@ class StochasticActPolicy(ActorCriticPolicy):
             observation_space, action_space, lr_schedule, list(net_arch), activation_fn, *args,
             features_extractor_class=extractor, **kwargs,
         )  # type: ignore[misc]  # fmt: skip
+        self.action_dist = unchecked(self.action_dist)  # SB3's values, without torch's per-call checks
 
     # --- construction -------------------------------------------------------------------
     def _build_mlp_extractor(self) -> None:

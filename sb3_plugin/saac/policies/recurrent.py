@@ -25,6 +25,7 @@ from saac import validation
 from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import DropoutActivation, HierarchicalPriorActivation, NoisyLinear, StochasticActivation
 from saac.paper import PAPER_A3C
+from saac.policies.distributions import unchecked
 from saac.policies.feedforward import NoisePerUpdate, default_extractor
 
 VARIANTS = ("A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C", "Dropout-A3C")
@@ -248,7 +249,7 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
             self.head = StochasticActivation(lstm_hidden_size, head_dim, mode, sigma, neg_log_var)
             self.z_dim = 0
         out = self.head.out_features
-        self.action_dist = make_proba_distribution(action_space)
+        self.action_dist = unchecked(make_proba_distribution(action_space))  # SB3's values, without torch's per-call checks
         if not isinstance(self.action_dist, (CategoricalDistribution, DiagGaussianDistribution)):
             raise ValueError(f"action_space must be Discrete or Box, got {action_space}")
         n_out = (

@@ -3,6 +3,7 @@ algorithm of the A3C-LSTM family, which SB3 and sb3-contrib lack."""
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar, NamedTuple, Unpack, cast
 
 import numpy as np
@@ -427,6 +428,13 @@ class RecurrentA2C(OwnPolicyAlgorithm):
         loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
         if kl is not None:
             loss = loss + self.policy.kl_coef * kl.sum() / t_len
+        parts = {"policy_loss": policy_loss.item(), "value_loss": value_loss.item(), "entropy_loss": entropy_loss.item()}
+        if not all(math.isfinite(v) for v in parts.values()):
+            # torch's Categorical checks no logits here (saac's policies build it unchecked): say it before a step spreads it
+            raise FloatingPointError(
+                f"RecurrentA2C: the loss is not finite at update {self._n_updates + 1} ({parts}); training diverged: "
+                "a lower learning_rate or max_grad_norm may help"
+            )
         self.policy.optimizer.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
@@ -435,9 +443,8 @@ class RecurrentA2C(OwnPolicyAlgorithm):
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/explained_variance", explained_variance(buf.values.flatten(), buf.returns.flatten()))
         per_env = 1.0 / self.n_envs  # logged per env, comparable across n_envs
-        self.logger.record("train/entropy_loss", entropy_loss.item() * per_env)
-        self.logger.record("train/policy_loss", policy_loss.item() * per_env)
-        self.logger.record("train/value_loss", value_loss.item() * per_env)
+        for name, value in parts.items():
+            self.logger.record(f"train/{name}", value * per_env)
         if kl is not None:
             self.logger.record("train/kl", kl.mean().item())
 
