@@ -237,8 +237,11 @@ def main() -> None:
             a_wide / r[f"RecurrentPPO as A2C, native, {wide} envs"],
             1.0,
         ),
-        (f"SA3C unchecked / checked Categorical, native {narrow} envs",
-         r[f"SA3C, native, {narrow} envs"] / r[f"SA3C, native, {narrow} envs, checked"], 1.05),  # fmt: skip
+        (
+            f"SA3C unchecked / checked Categorical, native {narrow} envs",
+            r[f"SA3C, native, {narrow} envs"] / r[f"SA3C, native, {narrow} envs, checked"],
+            1.05,
+        ),
     ]
     for name, value, goal in goals:
         shown = f"{value:>10,.0f}" if goal >= 1e6 else f"{value:>10.2f}"

@@ -70,7 +70,9 @@ def test_a_recurrent_run_is_bit_identical_with_torchs_checks_on(variant):
 
     def trained(checked: bool) -> dict[str, torch.Tensor]:
         env = make_vec_env("saac/CueRecall-v0", n_envs=4, seed=0)
-        model = saac.RecurrentA2C(variant, env, n_steps=5, seed=7, policy_kwargs=dict(lstm_hidden_size=16, head_dim=16, net_arch=[16]))
+        model = saac.RecurrentA2C(
+            variant, env, n_steps=5, seed=7, policy_kwargs=dict(lstm_hidden_size=16, head_dim=16, net_arch=[16])
+        )
         if checked:
             model.policy.action_dist = CategoricalDistribution(model.policy.action_dist.action_dim)
         model.learn(400)
@@ -87,13 +89,14 @@ def test_a_recurrent_run_is_bit_identical_with_torchs_checks_on(variant):
 
 def test_a_diverged_recurrent_network_stops_at_the_update_with_a_clear_error():
     env = make_vec_env("CartPole-v1", n_envs=2, seed=0)
-    model = saac.RecurrentA2C("A3C-LSTM", env, n_steps=5, seed=0, policy_kwargs=dict(lstm_hidden_size=16, head_dim=16, net_arch=[16]))
+    model = saac.RecurrentA2C(
+        "A3C-LSTM", env, n_steps=5, seed=0, policy_kwargs=dict(lstm_hidden_size=16, head_dim=16, net_arch=[16])
+    )
     with torch.no_grad():
         next(p for p in model.policy.value_net.parameters()).fill_(float("nan"))
     before = {k: v.clone() for k, v in model.policy.state_dict().items()}
-    with pytest.raises(FloatingPointError, match="not finite at update 1.*diverged"):
+    with pytest.raises(FloatingPointError, match=r"not finite at update 1 .*diverged"):
         model.learn(20)
     after = model.policy.state_dict()
     for k in before:  # the error comes before the step: no NaN spread into the other weights
         assert torch.equal(before[k], after[k]) or torch.isnan(before[k]).all(), k
-
