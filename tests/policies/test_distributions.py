@@ -68,21 +68,20 @@ def test_a_recurrent_run_is_bit_identical_with_torchs_checks_on(variant):
     """The checks only read the logits and actions: training with SB3's checked Categorical swapped
     back in ends at the same weights, bit for bit."""
 
-    def trained(checked: bool) -> dict[str, torch.Tensor]:
+    def trained(checked: bool) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
         env = make_vec_env("saac/CueRecall-v0", n_envs=4, seed=0)
         model = saac.RecurrentA2C(
             variant, env, n_steps=5, seed=7, policy_kwargs=dict(lstm_hidden_size=16, head_dim=16, net_arch=[16])
         )
         if checked:
             model.policy.action_dist = CategoricalDistribution(model.policy.action_dist.action_dim)
+        start = {k: v.clone() for k, v in model.policy.state_dict().items()}
         model.learn(400)
-        return {k: v.clone() for k, v in model.policy.state_dict().items()}
+        return start, {k: v.clone() for k, v in model.policy.state_dict().items()}
 
-    a, b = trained(False), trained(True)
+    (start, a), (_, b) = trained(False), trained(True)
     assert a.keys() == b.keys()
-    moved = saac.RecurrentA2C(variant, make_vec_env("saac/CueRecall-v0", n_envs=4, seed=0), n_steps=5, seed=7,
-                              policy_kwargs=dict(lstm_hidden_size=16, head_dim=16, net_arch=[16])).policy.state_dict()  # fmt: skip
-    assert any(not torch.equal(a[k], moved[k]) for k in a)  # training moved the weights
+    assert any(not torch.equal(a[k], start[k]) for k in a)  # training moved the weights
     for k in a:
         assert torch.equal(a[k], b[k]), k
 

@@ -429,7 +429,7 @@ class RecurrentA2C(OwnPolicyAlgorithm):
         if kl is not None:
             loss = loss + self.policy.kl_coef * kl.sum() / t_len
         parts = {"policy_loss": policy_loss.item(), "value_loss": value_loss.item(), "entropy_loss": entropy_loss.item()}
-        if not all(math.isfinite(v) for v in parts.values()):
+        if not math.isfinite(loss.item()):  # the whole loss, so that HPA3C's KL term is covered too
             # torch's Categorical checks no logits here (saac's policies build it unchecked): say it before a step spreads it
             raise FloatingPointError(
                 f"RecurrentA2C: the loss is not finite at update {self._n_updates + 1} ({parts}); training diverged: "
