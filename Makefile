@@ -31,8 +31,11 @@ test: setup test-rust test-python
 test-rust: setup
 	LD_LIBRARY_PATH=$(TORCH_LIB) cargo test --release -p saac-core
 
+# One pytest worker per core; the tests that start a Ray instance run on one of them, one at a time
+# (xdist_group "ray", --dist loadgroup). PYTEST_WORKERS=0 runs them all in this process.
+PYTEST_WORKERS ?= auto
 test-python: setup
-	python -m pytest -q --durations=25 tests
+	python -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup --durations=25 tests
 
 bench: setup
 	python benchmarks/env_throughput.py

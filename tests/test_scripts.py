@@ -21,12 +21,14 @@ SCRIPTS = [
     (["benchmarks/atari_throughput.py", "--n-envs", "2", "--n-workers", "1", "--n-steps", "2", "--updates", "1"], "of floor"),
     (["benchmarks/minatar_throughput.py", "--games", "Breakout,Seaquest", "--wide-envs", "4", "--narrow-envs", "2",
       "--n-steps", "2", "--env-steps", "20", "--updates", "1", "--rounds", "1"], "env share"),
-    (["-m", "saac.demo", "--frames", "640", "--runs", "1", "--n-envs", "4", "--val-every", "4", "--test-seeds", "2",
-      "--test-episodes", "1", "--schemes", "map,vote5", "--variance-steps", "10", "--results", "{tmp}"], "Best"),
+    # the demo's runs are Ray tasks: under pytest-xdist it waits its turn with the other tests that start Ray
+    pytest.param(["-m", "saac.demo", "--frames", "640", "--runs", "1", "--n-envs", "4", "--val-every", "4", "--test-seeds", "2",
+                  "--test-episodes", "1", "--schemes", "map,vote5", "--variance-steps", "10", "--results", "{tmp}"], "Best",
+                 marks=pytest.mark.xdist_group("ray")),
 ]  # fmt: skip
 
 
-@pytest.mark.parametrize("argv,expect", SCRIPTS, ids=[a[0] if a[0] != "-m" else a[1] for a, _ in SCRIPTS])
+@pytest.mark.parametrize("argv,expect", SCRIPTS, ids=[a[0] for a, _ in SCRIPTS[:-1]] + ["saac.demo"])
 def test_script_runs_and_prints_its_table(argv, expect, tmp_path):
     argv = [a.replace("{tmp}", str(tmp_path / "results")) for a in argv]
     out = subprocess.run([sys.executable, *argv], cwd=ROOT, capture_output=True, text=True, timeout=600)

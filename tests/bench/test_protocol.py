@@ -105,6 +105,7 @@ def test_status_names_the_runs_done_training_and_not_started_and_the_time_left(t
     assert main(["status", str(tmp_path / "nothing")]) == 2 and "no config.json" in capsys.readouterr().err
 
 
+@pytest.mark.xdist_group("ray")  # starts a Ray instance: one at a time under pytest-xdist
 def test_a_real_protocol_on_local_ray_then_report(tmp_path):
     cfg = from_preset("demo", **TINY, models=["A3C-LSTM", "SA3C", "SA-A2C"])
     summaries = run(cfg, tmp_path, RunOptions(num_cpus=2, progress=False))
@@ -187,6 +188,7 @@ def _wait_for(pred, timeout: float) -> None:
         time.sleep(0.2)
 
 
+@pytest.mark.xdist_group("ray")  # starts a Ray instance: one at a time under pytest-xdist
 def test_resume_after_the_run_process_is_killed(tmp_path):
     args = ["--results", str(tmp_path), "--models", "SA3C", "--runs", "1", "--frames", str(16 * 20 * 400), "--val-every", "5",
             "--lstm-hidden-size", "16", "--head-dim", "16", "--net-arch", "16", "--val-episodes", "4", "--test-seeds", "2",

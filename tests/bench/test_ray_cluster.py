@@ -26,6 +26,9 @@ import pytest
 from saac.bench.protocol import _head_endpoint
 from saac.bench.runner import read_json, run_dir
 
+# Each test starts a Ray instance: under pytest-xdist they share one worker (make test, --dist loadgroup).
+pytestmark = pytest.mark.xdist_group("ray")
+
 MARKER = "SAAC_TEST_RAY_HEAD"
 """Environment variable set to the head's temp dir in every process of the test's head."""
 TINY = ["--preset", "demo", "--models", "SA3C", "--runs", "1", "--frames", str(16 * 20 * 4), "--n-envs", "16",
