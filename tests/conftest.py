@@ -1,8 +1,19 @@
+import os
 import warnings
 
 import pytest
 
 warnings.filterwarnings("ignore", message=".*Box bound precision lowered.*")
+
+
+def pytest_configure(config):
+    """Under pytest-xdist (``make test``: a worker per core) each worker's torch gets its share of the
+    cores, so that two workers' intra-op thread pools do not contend for the same ones."""
+    workers = os.environ.get("PYTEST_XDIST_WORKER_COUNT")
+    if workers:
+        import torch
+
+        torch.set_num_threads(max(1, (os.cpu_count() or 1) // int(workers)))
 
 
 @pytest.fixture(autouse=True)
