@@ -63,6 +63,7 @@ nav:
       - DDPG family where exploration decides: results/ddpg_explore/README.md
       - DDPG on BipedalWalker: results/ddpg_bipedal/README.md
       - A3C family on MinAtar at the paper's noise (s = 4): results/minatar_s4_2m/README.md
+      - The noise sweep (SA3C at s = 2, 3, 4, 6): results/sweep/README.md
       - A3C family on MinAtar (s = 6, 600k frames): results/minatar_s6_600k/README.md
       - MinAtar, 16 or 64 envs: results/minatar_batch/README.md
       - ACER family on CarRacing: results/acer_carracing/README.md
