@@ -13,7 +13,7 @@ def pytest_configure(config):
     if workers:
         import torch
 
-        torch.set_num_threads(max(1, (os.cpu_count() or 1) // int(workers)))
+        torch.set_num_threads(max(1, len(os.sched_getaffinity(0)) // int(workers)))  # the cores this process may use
 
 
 @pytest.fixture(autouse=True)
