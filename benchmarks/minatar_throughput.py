@@ -16,12 +16,15 @@ LSTMCell and heads of width 128, t_max ``n_steps``):
   env alone: the native env stepped at the wide batch; its share of a training step is env time /
       training time over the same frames.
   SA3C on the native env, narrow (the studies' batch), as saac builds it and with SB3's checked
-      Categorical swapped in (torch's ``validate_args`` on): what the unchecked distribution saves.
+      Categorical swapped in (torch's ``validate_args`` on): what the unchecked distribution saves;
+      and with torch's single-tensor Adam (``foreach=False``, torch's CPU default) instead of
+      saac's default multi-tensor one: what the foreach update saves (the same weights bit for bit).
 Rows are timed in interleaved rounds over the same frames; each keeps its best round and prints
 its spread over rounds, (slowest - fastest) / fastest.
 Goals: native >= 1M steps/s for every game and >= 10x the package through DummyVecEnv; A3C-LSTM
 on the native env, wide, >= 3x today's path; the env's share <= 5%; SA3C / A3C-LSTM >= 0.95;
-RecurrentA2C / RecurrentPPO-as-A2C >= 1.0; SA3C unchecked / checked >= 1.05.
+RecurrentA2C / RecurrentPPO-as-A2C >= 1.0; SA3C unchecked / checked >= 1.05; SA3C foreach / single-tensor
+Adam >= 1.0 (not slower; the same weights).
 
     python benchmarks/minatar_throughput.py --game Breakout --rounds 5
 """
@@ -193,7 +196,10 @@ def training_table(args: Args) -> dict[str, float]:
         f"RecurrentPPO as A2C, native, {wide} envs": recurrent_ppo_as_a2c(native_env(g, wide, args.seed), args),
         f"SA3C, native, {narrow} envs": model("SA3C", native_env(g, narrow, args.seed), args),
         f"SA3C, native, {narrow} envs, checked": model("SA3C", native_env(g, narrow, args.seed), args),
+        f"SA3C, native, {narrow} envs, single-tensor Adam": model("SA3C", native_env(g, narrow, args.seed), args),
     }
+    for group in models[f"SA3C, native, {narrow} envs, single-tensor Adam"].policy.optimizer.param_groups:
+        group["foreach"] = False  # torch's CPU default: one Python step per parameter
     # the row before with torch's argument checks on (SB3's Categorical): what saac's unchecked one saves
     checked = models[f"SA3C, native, {narrow} envs, checked"].policy
     checked.action_dist = CategoricalDistribution(checked.action_dist.action_dim)
@@ -241,6 +247,11 @@ def main() -> None:
             f"SA3C unchecked / checked Categorical, native {narrow} envs",
             r[f"SA3C, native, {narrow} envs"] / r[f"SA3C, native, {narrow} envs, checked"],
             1.05,
+        ),
+        (
+            f"SA3C foreach / single-tensor Adam, native {narrow} envs",
+            r[f"SA3C, native, {narrow} envs"] / r[f"SA3C, native, {narrow} envs, single-tensor Adam"],
+            1.0,
         ),
     ]
     for name, value, goal in goals:

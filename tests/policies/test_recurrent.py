@@ -282,3 +282,27 @@ def test_a_continued_learn_keeps_the_recurrent_state_and_a_fresh_one_restarts_it
     torch.testing.assert_close(seen[0], end, rtol=0, atol=0)
     model.learn(12, callback=StateAtRollout(), reset_num_timesteps=True)
     assert seen[1].abs().sum() == 0
+
+
+@pytest.mark.parametrize("variant", ["SA3C", "HPA3C", "NN-A3C"])
+def test_the_default_foreach_adam_trains_bit_for_bit_as_the_single_tensor_one(variant):
+    """The recurrent family's default Adam is torch's multi-tensor (foreach) one; the weights it
+    trains to are the single-tensor update's, bit for bit."""
+    from saac.policies.recurrent import ADAM_DEFAULTS
+
+    def trained(foreach: bool | None) -> tuple[torch.optim.Optimizer, dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+        env = make_vec_env("saac/CueRecall-v0", n_envs=4, seed=0)
+        kwargs = dict(lstm_hidden_size=16, head_dim=16, net_arch=[16])
+        if foreach is not None:
+            kwargs["optimizer_kwargs"] = {**ADAM_DEFAULTS, "foreach": foreach}
+        model = saac.RecurrentA2C(variant, env, n_steps=5, seed=7, policy_kwargs=kwargs)
+        start = {k: v.clone() for k, v in model.policy.state_dict().items()}
+        model.learn(400)
+        return model.policy.optimizer, start, {k: v.clone() for k, v in model.policy.state_dict().items()}
+
+    (opt, start, a), (single, _, b) = trained(None), trained(False)
+    assert type(opt) is torch.optim.Adam and opt.defaults["foreach"] is True and opt.defaults["eps"] == 1e-3
+    assert single.defaults["foreach"] is False
+    assert any(not torch.equal(a[k], start[k]) for k in a)  # training moved the weights
+    for k in a:
+        assert torch.equal(a[k], b[k]), k

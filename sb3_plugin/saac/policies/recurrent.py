@@ -31,6 +31,14 @@ from saac.policies.feedforward import NoisePerUpdate, default_extractor
 VARIANTS = ("A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C", "Dropout-A3C")
 
 
+ADAM_DEFAULTS: dict[str, Any] = {"eps": PAPER_A3C.adam_eps, "foreach": True}
+"""The recurrent family's optimizer settings when ``optimizer_kwargs`` is not given: the paper's
+Adam eps, and torch's multi-tensor (foreach) Adam, which on CPU gives the single-tensor update's
+values bit for bit (tested). torch's default on CPU is the single-tensor loop, one Python step per
+parameter; the foreach update trained SA3C on MinAtar 1.02-1.11x faster in three A/B runs (spreads
+36-62%; the row in ``benchmarks/minatar_throughput.py`` measures it)."""
+
+
 class RecurrentState(NamedTuple):
     """Per-env recurrent state: the LSTM's (h, c) and HPA3C's previous sample ``z_{t-1}``
     (zero-width for the other variants)."""
@@ -214,7 +222,7 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
             features_extractor_kwargs = features_extractor_kwargs or defaults
         super().__init__(
             observation_space, action_space, features_extractor_class, features_extractor_kwargs,
-            optimizer_class=optimizer_class, optimizer_kwargs=optimizer_kwargs or {"eps": PAPER_A3C.adam_eps},
+            optimizer_class=optimizer_class, optimizer_kwargs=optimizer_kwargs or dict(ADAM_DEFAULTS),
             normalize_images=normalize_images,
         )  # fmt: skip
         self.variant, self.lstm_hidden_size, self.head_dim = variant, lstm_hidden_size, head_dim
