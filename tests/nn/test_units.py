@@ -175,6 +175,16 @@ def test_noisy_linear_matches_reference_gradchecks_and_uses_mean_at_test(factori
     assert torch.autograd.gradcheck(noisy, (x, layer.mu_w, layer.sigma_w, layer.mu_b, layer.sigma_b))
 
 
+def _signed_sqrt(e: torch.Tensor) -> torch.Tensor:
+    """f(e) = sgn(e) sqrt|e| as the unit computes it: IEEE's correctly rounded square root for
+    float32 / float64 (Python's math.sqrt in float64, then one rounding, exact for float32's sqrt),
+    torch's ops for the other dtypes. torch's own sqrt kernel is not correctly rounded on every CPU
+    (an ulp off on some AVX2 machines), so it cannot be the reference for the first two."""
+    if e.dtype not in (torch.float32, torch.float64):
+        return e.sign() * e.abs().sqrt()
+    return torch.tensor([math.copysign(math.sqrt(abs(x)), x) for x in e.double().tolist()], dtype=torch.float64).to(e.dtype)
+
+
 @pytest.mark.parametrize("factorised", [False, True])
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64, torch.bfloat16])
 def test_noisy_noise_in_place_is_the_documented_draw_and_moves_the_version(factorised, dtype):
@@ -184,7 +194,7 @@ def test_noisy_noise_in_place_is_the_documented_draw_and_moves_the_version(facto
     layer.reset_noise()
     torch.manual_seed(3)
     if factorised:  # e_in drawn first, then e_out; f(e) = sgn(e) sqrt|e|; eps_w = f(e_out) f(e_in)^T
-        e_in, e_out = (f.sign() * f.abs().sqrt() for f in (torch.randn(37, dtype=dtype), torch.randn(5, dtype=dtype)))
+        e_in, e_out = (_signed_sqrt(torch.randn(n, dtype=dtype)) for n in (37, 5))
         want_w, want_b = torch.outer(e_out, e_in), e_out
     else:
         want_w, want_b = torch.randn(5, 37, dtype=dtype), torch.randn(5, dtype=dtype)

@@ -254,7 +254,9 @@ pub fn noisy_linear(x: &Tensor, mu_w: &Tensor, sigma_w: &Tensor, mu_b: &Tensor, 
 }
 
 /// `f(e) = sgn(e) sqrt(|e|)` of a fresh draw, in place: one pass over the values on the CPU
-/// (float32 / float64, contiguous, as `randn` gives), torch's ops elsewhere.
+/// (float32 / float64, contiguous, as `randn` gives), torch's ops elsewhere. The pass takes IEEE's
+/// correctly rounded square root, the same bits on every CPU; torch's sqrt kernel is an ulp off
+/// on some (AVX2) machines, so its `e.sign() * e.abs().sqrt()` is not the reference there.
 fn signed_sqrt(mut e: Tensor) -> Result<Tensor> {
     fn pass<T: Copy>(e: &Tensor, f: impl Fn(T) -> T) {
         let n = e.numel();
