@@ -73,6 +73,23 @@ def test_the_acer_minatar_preset_runs_the_acer_family_on_the_study_games_with_mi
     assert "| saac/MinAtar-Breakout-v0 |" in report(tmp_path, plots=False, reps=20).table2
 
 
+def test_the_acer_minatar_t5_preset_is_acer_minatar_with_the_a3c_studys_segments_validated_at_the_same_frames(tmp_path):
+    from saac.bench.config import MINATAR_STUDY_T_MAX
+
+    t5, t20 = from_preset("acer-minatar-t5"), from_preset("acer-minatar")
+    assert t5.n_steps == MINATAR_STUDY_T_MAX == from_preset("minatar-study").n_steps == 5 and t20.n_steps == 20
+    differ = {k for k, v in t5.identity().items() if t20.identity()[k] != v}
+    assert differ == {"n_steps", "val_every"}  # everything else is acer-minatar's
+    assert t5.val_every * t5.n_envs * t5.n_steps == t20.val_every * t20.n_envs * t20.n_steps == 99_840
+    assert "t_max 5" in dict((n, s) for n, _, s in preset_table("acer-minatar-t5"))["n_steps"]
+    tiny = from_preset("acer-minatar-t5", models=["SACER"], envs=["saac/MinAtar-Asterix-v0"], runs=1, updates=4,
+                       learning_starts=80, buffer_size=1_000, val_every=2, val_episodes=1, test_seeds=2, test_episodes=1,
+                       max_eval_steps=40)  # fmt: skip
+    (out,) = run(tiny, tmp_path, INLINE)
+    state = read_json(run_dir(tmp_path, "saac/MinAtar-Asterix-v0", "SACER", 0) / "state.json")
+    assert out["status"] == "done" and state["frames"] == 4 * 16 * 5 and sorted(state["tests"]) == ["map", "sample", "vote5"]
+
+
 def test_a_constant_learning_rate_in_the_protocol_is_no_decay_and_a_bad_schedule_raises(tmp_path):
     env = DummyVecEnv([lambda: gym.make("CartPole-v1")] * 2)
     cfg = from_preset("acer", **TINY, lr_schedule="constant", replay_noise="fresh")

@@ -32,8 +32,9 @@ class ProtocolConfig:
     ``"minatar-study"`` the A3C family on MinAtar at the paper's s = 4; ``"ddpg-explore"`` the DDPG
     family (with TD3 and SA-TD3) on MountainCarContinuous and LunarLanderContinuous, each env with
     its own budget and solve threshold; ``"acer"`` Table 4's right half on CarRacing;
-    ``"acer-minatar"`` the ACER family on MinAtar; ``"dqn"`` the DQN family on MinAtar. Each
-    setting's source: ``python -m saac.bench presets <name>``.
+    ``"acer-minatar"`` the ACER family on MinAtar (``"acer-minatar-t5"``: with the A3C study's
+    t_max 5); ``"dqn"`` the DQN family on MinAtar. Each setting's source:
+    ``python -m saac.bench presets <name>``.
 
     One *iteration* ("update" in the files) is ``n_envs x n_steps`` env steps: for the on-policy
     models one rollout and its update; for the off-policy models the env steps collected between
@@ -201,6 +202,9 @@ check (docs/results/minatar_s4_2m) learned clearly within 2M frames (test 21.1 a
 a random policy's 0.29 and 0.41), and the first the A3C study runs."""
 ACER_MINATAR_VAL_EVERY = 100_000 // (16 * 20)
 """Validation every ~100k frames (312 iterations of 16 envs x 20 steps), as the A3C study's."""
+ACER_MINATAR_T5_VAL_EVERY = ACER_MINATAR_VAL_EVERY * 20 // MINATAR_STUDY_T_MAX
+"""``acer-minatar-t5``'s validation: 1248 iterations of 16 envs x 5 steps, the same 99,840 frames
+as ``acer-minatar``'s, so that the two studies' curves are read at the same frames."""
 EXPLORE_FRAMES = {"MountainCarContinuous-v0": 50_000, "LunarLanderContinuous-v3": 150_000}
 """The ``ddpg-explore`` budget per env (env steps per run)."""
 EXPLORE_SOLVE_AT = {"MountainCarContinuous-v0": 90.0, "LunarLanderContinuous-v3": 200.0}
@@ -255,6 +259,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         buffer_size=50_000, learning_starts=10_000, replay_ratio=4.0, replay_noise="stored", net_arch=None, head_dim=128,
         trunk="minatar", neg_log_var=4.0, val_every=ACER_MINATAR_VAL_EVERY, val_episodes=8, test_episodes=5,
         schemes=["map", "sample", "vote5"], table_scheme="vote5", variance_checkpoints=0, vote_states=0,
+    ),
+    "acer-minatar-t5": dict(
+        models=["ACER", "SACER", "NN-ACER"], envs=list(STUDY_GAMES), env_kwargs={}, runs=5, frames=MINATAR_STUDY_FRAMES,
+        n_envs=16, n_steps=MINATAR_STUDY_T_MAX, learning_rate=7e-4, lr_schedule="linear", gamma=0.99, ent_coef=0.01,
+        max_grad_norm=10.0, buffer_size=50_000, learning_starts=10_000, replay_ratio=4.0, replay_noise="stored",
+        net_arch=None, head_dim=128, trunk="minatar", neg_log_var=4.0, val_every=ACER_MINATAR_T5_VAL_EVERY, val_episodes=8,
+        test_episodes=5, schemes=["map", "sample", "vote5"], table_scheme="vote5", variance_checkpoints=0, vote_states=0,
     ),
     "dqn": dict(
         models=["DQN", "SA-DQN", "NN-DQN"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-SpaceInvaders-v0"], env_kwargs={},
@@ -320,6 +331,12 @@ Atari networks; ACER's common defaults as the ``acer`` preset (16 envs x 20 step
 decayed linearly to 0, replay ratio 4 from 10k stored transitions, a 50k-transition buffer,
 entropy 0.01, clip 10); validation every ~100k frames over 8 greedy episodes; schemes and
 tests as ``minatar-study``.
+
+The ``acer-minatar-t5`` preset: ``acer-minatar`` with segments of 5 steps (the A3C study's t_max)
+instead of ACER's 20, four times the updates per frame (each on-policy update followed by its
+Poisson(4) replayed ones), validation at the same frames. At 20 the family barely learned Asterix
+in 2M frames (docs/results/acer_minatar_t20: test scores 0.8-3.3 against a random policy's 0.64);
+one ACER run at 5 scored 19.8 there, A3C-LSTM's level.
 
 The ``acer`` preset: Table 4's right half, ACER, SACER and NN-ACER on ``saac/CarRacing-v0`` (the
 discrete action table) with its indicator bar kept (``cut_bar=False``: the paper's observations
@@ -503,6 +520,24 @@ SOURCES: dict[str, dict[str, str]] = {
         "head_dim": "ours (the A3C study's head width 128)",
         "neg_log_var": "paper code (s = 4 in its published runs)",
         "replay_noise": "ours (the stored activation noise: exact importance weights, issue 19)",
+    },
+    "acer-minatar-t5": {
+        "models": "issue 20, part 4 (the paper's ACER family: ACER, SACER, NoisyNet-ACER)",
+        "envs": "issue 20, part 4 (two MinAtar games: STUDY_GAMES, where A3C-LSTM learned within 2M frames)",
+        "runs": "issue 20 (5 runs, for power)",
+        "frames": "issue 20, part 4 (the A3C study's frames)",
+        "n_steps": "the A3C study's t_max 5 (minatar-study): at ACER's 20 (acer-minatar) the family barely learned Asterix "
+        "in 2M frames (docs/results/acer_minatar_t20), one ACER run at 5 reached A3C-LSTM's score there",
+        **dict.fromkeys(
+            ["learning_rate", "gamma", "ent_coef", "max_grad_norm", "replay_ratio", "n_envs"],
+            "ACER's common defaults (Wang et al. 2017; the acer preset's)",
+        ),
+        "lr_schedule": "reference code (OpenAI baselines' ACER: lrschedule='linear', to 0 over the budget)",
+        "trunk": "MinAtar's network (Young & Tian 2019: 16 3x3 filters, a 128 layer), as the A3C study",
+        "head_dim": "ours (the A3C study's head width 128)",
+        "neg_log_var": "paper code (s = 4 in its published runs)",
+        "replay_noise": "ours (the stored activation noise: exact importance weights, issue 19)",
+        "val_every": "ours (every 99,840 frames, where acer-minatar validates)",
     },
     "dqn": {
         "models": "ours (SB3's DQN with epsilon-greedy, SA-DQN, NoisyNet-DQN as Fortunato et al. 2018)",
