@@ -67,4 +67,6 @@ nav:
       - A3C family on MinAtar (s = 6, 600k frames): results/minatar_s6_600k/README.md
       - MinAtar, 16 or 64 envs: results/minatar_batch/README.md
       - ACER family on CarRacing: results/acer_carracing/README.md
+      - ACER family on MinAtar (t_max 5): results/acer_minatar_t5/README.md
+      - ACER family on MinAtar (t_max 20, stopped): results/acer_minatar_t20/README.md
   - API reference: api.md
