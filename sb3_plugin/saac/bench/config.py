@@ -205,6 +205,36 @@ ACER_MINATAR_VAL_EVERY = 100_000 // (16 * 20)
 ACER_MINATAR_T5_VAL_EVERY = ACER_MINATAR_VAL_EVERY * 20 // MINATAR_STUDY_T_MAX
 """``acer-minatar-t5``'s validation: 1248 iterations of 16 envs x 5 steps, the same 99,840 frames
 as ``acer-minatar``'s, so that the two studies' curves are read at the same frames."""
+_ACER_MINATAR: dict[str, Any] = dict(
+    models=["ACER", "SACER", "NN-ACER"],
+    envs=list(STUDY_GAMES),
+    env_kwargs={},
+    runs=5,
+    frames=MINATAR_STUDY_FRAMES,
+    n_envs=16,
+    n_steps=20,
+    learning_rate=7e-4,
+    lr_schedule="linear",
+    gamma=0.99,
+    ent_coef=0.01,
+    max_grad_norm=10.0,
+    buffer_size=50_000,
+    learning_starts=10_000,
+    replay_ratio=4.0,
+    replay_noise="stored",
+    net_arch=None,
+    head_dim=128,
+    trunk="minatar",
+    neg_log_var=4.0,
+    val_every=ACER_MINATAR_VAL_EVERY,
+    val_episodes=8,
+    test_episodes=5,
+    schemes=["map", "sample", "vote5"],
+    table_scheme="vote5",
+    variance_checkpoints=0,
+    vote_states=0,
+)
+"""The ``acer-minatar`` preset, which ``acer-minatar-t5`` changes in two settings."""
 EXPLORE_FRAMES = {"MountainCarContinuous-v0": 50_000, "LunarLanderContinuous-v3": 150_000}
 """The ``ddpg-explore`` budget per env (env steps per run)."""
 EXPLORE_SOLVE_AT = {"MountainCarContinuous-v0": 90.0, "LunarLanderContinuous-v3": 200.0}
@@ -253,19 +283,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         val_every=100, val_episodes=10, test_episodes=1, solve_at=900.0, solve_episodes=10, stop_when_solved=True,
         schemes=["map", "sample", "vote5"], table_scheme="vote5", variance_checkpoints=0, vote_states=0,
     ),
-    "acer-minatar": dict(
-        models=["ACER", "SACER", "NN-ACER"], envs=list(STUDY_GAMES), env_kwargs={}, runs=5, frames=MINATAR_STUDY_FRAMES,
-        n_envs=16, n_steps=20, learning_rate=7e-4, lr_schedule="linear", gamma=0.99, ent_coef=0.01, max_grad_norm=10.0,
-        buffer_size=50_000, learning_starts=10_000, replay_ratio=4.0, replay_noise="stored", net_arch=None, head_dim=128,
-        trunk="minatar", neg_log_var=4.0, val_every=ACER_MINATAR_VAL_EVERY, val_episodes=8, test_episodes=5,
-        schemes=["map", "sample", "vote5"], table_scheme="vote5", variance_checkpoints=0, vote_states=0,
-    ),
-    "acer-minatar-t5": dict(
-        models=["ACER", "SACER", "NN-ACER"], envs=list(STUDY_GAMES), env_kwargs={}, runs=5, frames=MINATAR_STUDY_FRAMES,
-        n_envs=16, n_steps=MINATAR_STUDY_T_MAX, learning_rate=7e-4, lr_schedule="linear", gamma=0.99, ent_coef=0.01,
-        max_grad_norm=10.0, buffer_size=50_000, learning_starts=10_000, replay_ratio=4.0, replay_noise="stored",
-        net_arch=None, head_dim=128, trunk="minatar", neg_log_var=4.0, val_every=ACER_MINATAR_T5_VAL_EVERY, val_episodes=8,
-        test_episodes=5, schemes=["map", "sample", "vote5"], table_scheme="vote5", variance_checkpoints=0, vote_states=0,
+    "acer-minatar": _ACER_MINATAR,
+    "acer-minatar-t5": dict(  # acer-minatar with the A3C study's segments, validated at the same frames
+        **{k: v for k, v in _ACER_MINATAR.items() if k not in ("n_steps", "val_every")},
+        n_steps=MINATAR_STUDY_T_MAX, val_every=ACER_MINATAR_T5_VAL_EVERY,
     ),
     "dqn": dict(
         models=["DQN", "SA-DQN", "NN-DQN"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-SpaceInvaders-v0"], env_kwargs={},
@@ -380,6 +401,22 @@ NN-DQN), whose values SA-DQN's update learns (``update_activations="map"``)."""
 
 _PAPER_CODE = "paper code (its public A3C-LSTM code)"
 _OURS = "ours (the paper is silent)"
+
+_ACER_MINATAR_SOURCES: dict[str, str] = {
+    "models": "issue 20, part 4 (the paper's ACER family: ACER, SACER, NoisyNet-ACER)",
+    "envs": "issue 20, part 4 (two MinAtar games: STUDY_GAMES, where A3C-LSTM learned within 2M frames)",
+    "runs": "issue 20 (5 runs, for power)",
+    "frames": "issue 20, part 4 (the A3C study's frames)",
+    **dict.fromkeys(
+        ["learning_rate", "n_steps", "gamma", "ent_coef", "max_grad_norm", "replay_ratio", "n_envs"],
+        "ACER's common defaults (Wang et al. 2017; the acer preset's)",
+    ),
+    "lr_schedule": "reference code (OpenAI baselines' ACER: lrschedule='linear', to 0 over the budget)",
+    "trunk": "MinAtar's network (Young & Tian 2019: 16 3x3 filters, a 128 layer), as the A3C study",
+    "head_dim": "ours (the A3C study's head width 128)",
+    "neg_log_var": "paper code (s = 4 in its published runs)",
+    "replay_noise": "ours (the stored activation noise: exact importance weights, issue 19)",
+}
 
 SOURCES: dict[str, dict[str, str]] = {
     "paper": {
@@ -506,37 +543,11 @@ SOURCES: dict[str, dict[str, str]] = {
         "gamma": "MinAtar (0.99)",
         "val_every": "ours (every ~100k frames)",
     },
-    "acer-minatar": {
-        "models": "issue 20, part 4 (the paper's ACER family: ACER, SACER, NoisyNet-ACER)",
-        "envs": "issue 20, part 4 (two MinAtar games: STUDY_GAMES, where A3C-LSTM learned within 2M frames)",
-        "runs": "issue 20 (5 runs, for power)",
-        "frames": "issue 20, part 4 (the A3C study's frames)",
-        **dict.fromkeys(
-            ["learning_rate", "n_steps", "gamma", "ent_coef", "max_grad_norm", "replay_ratio", "n_envs"],
-            "ACER's common defaults (Wang et al. 2017; the acer preset's)",
-        ),
-        "lr_schedule": "reference code (OpenAI baselines' ACER: lrschedule='linear', to 0 over the budget)",
-        "trunk": "MinAtar's network (Young & Tian 2019: 16 3x3 filters, a 128 layer), as the A3C study",
-        "head_dim": "ours (the A3C study's head width 128)",
-        "neg_log_var": "paper code (s = 4 in its published runs)",
-        "replay_noise": "ours (the stored activation noise: exact importance weights, issue 19)",
-    },
+    "acer-minatar": _ACER_MINATAR_SOURCES,
     "acer-minatar-t5": {
-        "models": "issue 20, part 4 (the paper's ACER family: ACER, SACER, NoisyNet-ACER)",
-        "envs": "issue 20, part 4 (two MinAtar games: STUDY_GAMES, where A3C-LSTM learned within 2M frames)",
-        "runs": "issue 20 (5 runs, for power)",
-        "frames": "issue 20, part 4 (the A3C study's frames)",
+        **_ACER_MINATAR_SOURCES,
         "n_steps": "the A3C study's t_max 5 (minatar-study): at ACER's 20 (acer-minatar) the family barely learned Asterix "
         "in 2M frames (docs/results/acer_minatar_t20), one ACER run at 5 reached A3C-LSTM's score there",
-        **dict.fromkeys(
-            ["learning_rate", "gamma", "ent_coef", "max_grad_norm", "replay_ratio", "n_envs"],
-            "ACER's common defaults (Wang et al. 2017; the acer preset's)",
-        ),
-        "lr_schedule": "reference code (OpenAI baselines' ACER: lrschedule='linear', to 0 over the budget)",
-        "trunk": "MinAtar's network (Young & Tian 2019: 16 3x3 filters, a 128 layer), as the A3C study",
-        "head_dim": "ours (the A3C study's head width 128)",
-        "neg_log_var": "paper code (s = 4 in its published runs)",
-        "replay_noise": "ours (the stored activation noise: exact importance weights, issue 19)",
         "val_every": "ours (every 99,840 frames, where acer-minatar validates)",
     },
     "dqn": {
