@@ -27,7 +27,7 @@ TINY = dict(runs=1, frames=600, learning_starts=100, buffer_size=1_000, val_ever
 def test_the_dqn_preset_is_minatars_dqn_with_each_settings_source(tmp_path):
     cfg = from_preset("dqn")
     rows = {name: (value, source) for name, value, source in preset_table("dqn")}
-    assert cfg.models == ["DQN", "SA-DQN", "NN-DQN"] and cfg.envs == GAMES and cfg.runs == 5
+    assert cfg.models == ["DQN", "SA-DQN", "NN-DQN", "Greedy-DQN", "Eps10k-DQN"] and cfg.envs == GAMES and cfg.runs == 5
     assert (cfg.n_envs, cfg.n_steps, cfg.gradient_steps, cfg.total_frames) == (1, 1, 1, 5_000_000)  # an update per frame
     assert (cfg.learning_rate, cfg.buffer_size, cfg.batch_size, cfg.learning_starts, cfg.gamma) == (
         2.5e-4,
@@ -53,15 +53,19 @@ def test_the_dqn_preset_is_minatars_dqn_with_each_settings_source(tmp_path):
     assert built["SA-DQN"].q_net.sa.sigma == pytest.approx(math.exp(-2.0)) and built["SA-DQN"].q_net.sa.out_features == 128
     assert (built["DQN"].exploration_initial_eps, built["DQN"].exploration_final_eps, built["DQN"].exploration_steps) == (
         MINATAR_DQN.exploration_initial_eps, MINATAR_DQN.exploration_final_eps, MINATAR_DQN.exploration_steps)  # fmt: skip
-    for name in ("SA-DQN", "NN-DQN"):
+    for name in ("SA-DQN", "NN-DQN", "Greedy-DQN"):
         assert built[name].exploration_initial_eps == built[name].exploration_final_eps == 0.0
+    assert not built["Greedy-DQN"].epsilon_greedy and not built["Greedy-DQN"].policy.explores  # no epsilon, no noise
+    short = built["Eps10k-DQN"]
+    assert (short.exploration_initial_eps, short.exploration_final_eps, short.exploration_steps) == (1.0, 0.01, 10_000)
+    assert "Greedy-DQN" in rows["models"][1] and "Eps10k-DQN" in rows["models"][1]
     env.close()
 
 
 def test_the_dqn_family_runs_the_protocol_on_minatar_and_aggregates(tmp_path):
     cfg = from_preset("dqn", **TINY)
     out = run(cfg, tmp_path, INLINE)
-    assert len(out) == 6 and all(o["status"] == "done" for o in out)
+    assert len(out) == 10 and all(o["status"] == "done" for o in out)
     for env in GAMES:
         for model in cfg.models:
             d = run_dir(tmp_path, env, model, 0)
@@ -69,6 +73,13 @@ def test_the_dqn_family_runs_the_protocol_on_minatar_and_aggregates(tmp_path):
             assert state["frames"] == 600 and [h["update"] for h in state["history"]] == [0, 300, 600]
             assert sorted(state["tests"]) == (["map", "sample", "vote5"] if model == "SA-DQN" else ["map"])
             assert (d / "probes" / "votes.npz").exists() == (model == "SA-DQN")
+            # how often the behaviour action leaves the greedy one: at every validation and on the tested checkpoint
+            rates = [h["greedy_disagreement"] for h in state["history"]] + [state["greedy_disagreement"]]
+            assert all(0.0 <= r <= 1.0 for r in rates)
+            if model == "Greedy-DQN":
+                assert rates == [0.0] * 4
+            if model == "DQN":  # epsilon near 1 at frame 300 (its schedule: 100k frames after learning_starts)
+                assert rates[1] > 0.3
             trained = saac.DQN.load(d / state["best"]["checkpoint"])
             assert trained.policy.q_net.head.out_features == {"Breakout": 3, "SpaceInvaders": 4}[env.split("-")[1]]
         probes = sorted((run_dir(tmp_path, env, "SA-DQN", 0) / "probes").glob("variance_*.npz"))

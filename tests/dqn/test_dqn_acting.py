@@ -251,3 +251,29 @@ def test_value_variance_is_the_variance_of_max_q_over_draws(variant):
     assert np.allclose(var, q.max(-1).values.var(0).numpy())
     assert (var > 0).all()
     assert model.policy.q_variance(obs[0], n=6).shape == ()
+
+
+def test_greedy_disagreement_is_epsilons_share_or_the_noises_and_leaves_randomness_alone():
+    from saac.eval.exploration import greedy_disagreement
+
+    env = gym.make("CartPole-v1")
+    dqn = saac.DQN("DQN", "CartPole-v1", policy_kwargs=SMALL, seed=0, **FAST)
+    sa = saac.DQN("SA-DQN", "CartPole-v1", policy_kwargs={**SMALL, "neg_log_var": -4.0}, seed=0, **FAST)  # sigma e^2
+    greedy = saac.DQN("DQN", "CartPole-v1", policy_kwargs=SMALL, epsilon_greedy=False, seed=0, **FAST)
+    dqn.exploration_rate = 1.0  # a uniformly random behaviour action: it leaves the greedy one half the time
+    before = (np.random.get_state()[1].copy(), torch.get_rng_state().clone(), dqn.action_space.np_random.bit_generator.state)
+    rate = greedy_disagreement(dqn, env, seed=3, max_steps=400)
+    after = (np.random.get_state()[1], torch.get_rng_state(), dqn.action_space.np_random.bit_generator.state)
+    assert 0.3 < rate < 0.7
+    assert np.array_equal(before[0], after[0]) and torch.equal(before[1], after[1]) and before[2] == after[2]
+    assert greedy_disagreement(dqn, env, seed=3, max_steps=400) == rate  # the same draws again: nothing moved
+    dqn.exploration_rate = 0.0
+    assert greedy_disagreement(dqn, env, seed=3) == 0.0
+    assert greedy_disagreement(greedy, env, seed=3) == 0.0  # no epsilon, no noise
+    assert greedy_disagreement(sa, env, seed=3) > 0.0  # the sampled activations move the argmax
+    nn_dqn = saac.DQN("NN-DQN", "CartPole-v1", policy_kwargs=SMALL, seed=0, **FAST)
+    noise = {k: v.clone() for k, v in nn_dqn.policy.state_dict().items()}
+    assert greedy_disagreement(nn_dqn, env, seed=3) > 0.0  # a new noise draw at every behaviour action
+    assert all(torch.equal(v, nn_dqn.policy.state_dict()[k]) for k, v in noise.items())  # and the old noise back
+    with pytest.raises(ValueError, match="max_steps"):
+        greedy_disagreement(dqn, env, seed=3, max_steps=0)

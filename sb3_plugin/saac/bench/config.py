@@ -289,7 +289,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         n_steps=MINATAR_STUDY_T_MAX, val_every=ACER_MINATAR_T5_VAL_EVERY,
     ),
     "dqn": dict(
-        models=["DQN", "SA-DQN", "NN-DQN"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-SpaceInvaders-v0"], env_kwargs={},
+        models=["DQN", "SA-DQN", "NN-DQN", "Greedy-DQN", "Eps10k-DQN"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-SpaceInvaders-v0"],
+        env_kwargs={},
         runs=5, frames=MINATAR_DQN.frames, n_envs=1, n_steps=MINATAR_DQN.train_freq, gradient_steps=MINATAR_DQN.gradient_steps,
         dqn_defaults="minatar", learning_rate=MINATAR_DQN.learning_rate, gamma=MINATAR_DQN.gamma,
         buffer_size=MINATAR_DQN.buffer_size, batch_size=MINATAR_DQN.batch_size, learning_starts=MINATAR_DQN.learning_starts,
@@ -396,7 +397,11 @@ the next 100k frames, SA-DQN and NN-DQN with none; no gradient clipping), gamma 
 frames. The envs are saac's ids: each game's minimal action set (MinAtar's ``-v1``: Breakout 3,
 SpaceInvaders 4), while MinAtar's published DQN curves used the full set of 6. An iteration is
 one frame: validation every 100k frames; Table 2 tests the greedy MAP policy (mean weights for
-NN-DQN), whose values SA-DQN's update learns (``update_activations="map"``)."""
+NN-DQN), whose values SA-DQN's update learns (``update_activations="map"``). Two exploration
+controls share DQN's network and settings: Greedy-DQN acts greedily after the random frames (no
+epsilon, no noise; MinAtar's sticky actions still on), Eps10k-DQN anneals epsilon 1 -> 0.01 over
+the 10k frames after them. Every validation and the test record how often the behaviour action
+differs from the greedy one (``greedy_disagreement``)."""
 
 
 _PAPER_CODE = "paper code (its public A3C-LSTM code)"
@@ -551,7 +556,10 @@ SOURCES: dict[str, dict[str, str]] = {
         "val_every": "ours (every 99,840 frames, where acer-minatar validates)",
     },
     "dqn": {
-        "models": "ours (SB3's DQN with epsilon-greedy, SA-DQN, NoisyNet-DQN as Fortunato et al. 2018)",
+        "models": "ours (SB3's DQN with epsilon-greedy, SA-DQN, NoisyNet-DQN as Fortunato et al. 2018); the exploration "
+        "controls: Greedy-DQN (DQN's network acting greedily after the random frames: no epsilon, no noise) and Eps10k-DQN "
+        "(epsilon 1 -> 0.01 over the 10k frames after the random ones), ours, so that the noise variants are compared "
+        "with a DQN that does not spend most of the budget at random",
         "envs": "ours: two MinAtar games with published DQN curves (Young & Tian 2019) whose rewards come from the first "
         "episodes, the games of the A3C family's MinAtar study",
         "env_kwargs": "saac's ids: MinAtar's sticky actions 0.1 and difficulty ramping, each game's minimal action set "

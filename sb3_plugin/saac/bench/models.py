@@ -28,6 +28,8 @@ class ModelSpec:
     :param policy_kwargs: fixed keyword arguments that make the variant.
     :param stochastic_activation: it samples activations (the sampled schemes of Table 3 are
         meaningful; on-policy models also get the value variance and votes of Fig. 3-5).
+    :param algo_kwargs: fixed keyword arguments of the algorithm that make the model (the DQN
+        family's exploration controls: ``epsilon_greedy``, the epsilon schedule).
     """
 
     name: str
@@ -35,6 +37,7 @@ class ModelSpec:
     policy: str
     policy_kwargs: dict[str, Any] = field(default_factory=dict)
     stochastic_activation: bool = False
+    algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
     @property
     def recurrent(self) -> bool:
@@ -89,6 +92,10 @@ MODELS: dict[str, ModelSpec] = {
         ModelSpec("DQN", "DQN", "DQN"),
         ModelSpec("SA-DQN", "DQN", "SA-DQN", stochastic_activation=True),
         ModelSpec("NN-DQN", "DQN", "NN-DQN"),
+        # the DQN family's exploration controls: DQN's network acting greedily after the random warm-up frames
+        # (no epsilon, no noise), and epsilon-greedy DQN with a short schedule (1 -> 0.01 over 10k frames)
+        ModelSpec("Greedy-DQN", "DQN", "DQN", algo_kwargs={"epsilon_greedy": False}),
+        ModelSpec("Eps10k-DQN", "DQN", "DQN", algo_kwargs={"exploration_final_eps": 0.01, "exploration_steps": 10_000}),
         ModelSpec("QRDQN", "QRDQN", "QRDQN"),
         ModelSpec("SA-QRDQN", "QRDQN", "SA-QRDQN", stochastic_activation=True),
         ModelSpec("NN-QRDQN", "QRDQN", "NN-QRDQN"),

@@ -291,6 +291,44 @@ def exploration_table(records: list[RunRecord]) -> tuple[str, list[dict[str, Any
     return "\n".join(lines) + "\n\n" + legend + "\n", rows
 
 
+def disagreement_table(records: list[RunRecord]) -> tuple[str, list[dict[str, Any]]]:
+    """Per env and model, the median over runs of ``greedy_disagreement`` (``saac.eval.exploration``:
+    the share of a greedy episode's steps at which the behaviour action differs from the greedy
+    one) at the first validation after the start, over all validations (their mean), at the last
+    one and on the tested checkpoint; empty when no run recorded it (the DQN family's runs do)."""
+    envs, models = _ordered([r.env for r in records]), _ordered([r.model for r in records])
+    lines = ["| env | model | first validation | mean over validations | last validation | tested checkpoint | runs |",
+             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    rows = []
+    for env_id in envs:
+        for m in models:
+            runs = [r for r in records if r.env == env_id and r.model == m and "greedy_disagreement" in r.state]
+            if not runs:
+                continue
+            series = [[h["greedy_disagreement"] for h in r.history if "greedy_disagreement" in h] for r in runs]
+            row = {
+                "env": env_id,
+                "model": m,
+                "first": float(np.median([s[1] if len(s) > 1 else s[0] for s in series])),
+                "mean": float(np.median([np.mean(s) for s in series])),
+                "last": float(np.median([s[-1] for s in series])),
+                "tested": float(np.median([r.state["greedy_disagreement"] for r in runs])),
+                "runs": len(runs),
+            }
+            cells = " | ".join(f"{row[k]:.3f}" for k in ("first", "mean", "last", "tested"))
+            lines.append(f"| {env_id} | {m} | {cells} | {len(runs)} |")
+            rows.append(row)
+    if not rows:
+        return "", []
+    legend = (
+        "The share of the steps of one greedy episode (the validation seed; the first test seed for the tested "
+        "checkpoint) at which the behaviour action, drawn as training draws it (epsilon-greedy where it is on, then the "
+        "network's noise), differs from the greedy action; median over runs. The first validation is the one after "
+        "update 0. Epsilon-greedy alone gives about epsilon (1 - 1 / actions), a greedy Q-network 0."
+    )
+    return "\n".join(lines) + "\n\n" + legend + "\n", rows
+
+
 def _csv(rows: list[dict[str, Any]]) -> str:
     if not rows:
         return ""
@@ -483,6 +521,9 @@ def report(
     tx, rowsx = exploration_table(records)
     if tx:
         outputs += [("exploration.md", "# Behaviour-action std\n\n" + tx), ("exploration.csv", _csv(rowsx))]
+    td, rowsd = disagreement_table(records)
+    if td:
+        outputs += [("disagreement.md", "# Behaviour against greedy actions\n\n" + td), ("disagreement.csv", _csv(rowsd))]
     cache = results / RANDOM_SCORES
     schemes = {(r.env, r.model): table_scheme(cfg, r.model, r.env) for r in records}
     agg = aggregate_report(cfg, records, schemes, make_env, baseline=baseline, score_bounds=score_bounds, reps=reps, seed=seed,

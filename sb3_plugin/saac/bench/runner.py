@@ -36,7 +36,7 @@ from saac.bench.config import ProtocolConfig, policy_kwargs_of
 from saac.bench.models import model_spec
 from saac.envs.minatar_vec import MinAtarVecEnv, is_minatar_id
 from saac.eval.episodes import play, probe
-from saac.eval.exploration import random_action_states
+from saac.eval.exploration import greedy_disagreement, random_action_states
 from saac.eval.seeds import SeedPlan
 from saac.resume import ResumableEnv, ResumableMixin
 
@@ -279,7 +279,7 @@ class ProtocolRun:
                 self.spec.policy, env, defaults=c.dqn_defaults, learning_rate=c.learning_rate, buffer_size=c.buffer_size,
                 learning_starts=c.learning_starts, batch_size=c.batch_size, gamma=c.gamma, train_freq=(c.n_steps, "step"),
                 gradient_steps=c.gradient_steps, policy_kwargs=self.policy_kwargs(), tensorboard_log=str(self.dir / "tb"),
-                seed=self.seeds.train_seed(self.run), device=self.device,
+                seed=self.seeds.train_seed(self.run), device=self.device, **self.spec.algo_kwargs,
             )  # fmt: skip
         common = dict(
             learning_rate=c.learning_rate, n_steps=c.n_steps, gamma=c.gamma, gae_lambda=c.gae_lambda, ent_coef=c.ent_coef,
@@ -337,6 +337,8 @@ class ProtocolRun:
         scores = play(model, self.eval_env, self.seeds.validation, c.val_episodes, "map", c.max_eval_steps)
         row: dict[str, Any] = {"update": updates, "frames": int(model.num_timesteps), "val_mean": float(np.mean(scores)),
                "val_std": float(np.std(scores)), "wall_s": round(self._wall0 + time.monotonic() - self._t0, 2)}  # fmt: skip
+        if self.spec.value_based:  # how often the behaviour action leaves the greedy one (the randomness untouched)
+            row["greedy_disagreement"] = greedy_disagreement(model, self.eval_env, self.seeds.validation, c.max_eval_steps)
         if c.solve_at is not None:
             row["solve_mean"] = self.solve_mean(model, scores)
             if self.state.get("solved") is None and row_solves(row, c.solve_at):
@@ -467,6 +469,9 @@ class ProtocolRun:
                 for seed in self.seeds.test
             ]
             self.state["tests"][name] = scores
+            self.save_state()
+        if self.spec.value_based and "greedy_disagreement" not in self.state:  # on the tested checkpoint
+            self.state["greedy_disagreement"] = greedy_disagreement(model, self.eval_env, self.seeds.test[0], c.max_eval_steps)
             self.save_state()
         wanted = c.vote_steps is not None or c.vote_states > 0
         if self.spec.probes and wanted and not (self.dir / "probes" / "votes.npz").exists():

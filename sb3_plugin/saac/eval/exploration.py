@@ -1,4 +1,10 @@
-"""How much a DDPG-family model explores: the spread of its behaviour actions at fixed states.
+"""How much a model explores.
+
+The DQN family's measure, :func:`greedy_disagreement`: how often the behaviour action
+(epsilon-greedy where it is on, then the Q-network's own noise) differs from the greedy action
+along a greedy episode.
+
+The DDPG family's: the spread of its behaviour actions at fixed states.
 
 A behaviour action is the policy's own noisy action (sampled activations for SDDPG, a perturbed
 actor for PN-DDPG, the MAP action for DDPG) plus the algorithm's action noise, clipped to
@@ -99,10 +105,54 @@ def random_action_states(env: gym.Env, n: int, seed: int) -> np.ndarray:
     return np.stack(states)
 
 
+def greedy_disagreement(model: Any, env: gym.Env, seed: int, max_steps: int | None = None) -> float:
+    """The fraction of the steps of one greedy episode at which ``model``'s behaviour action
+    differs from the greedy action: the episode (``env`` reset with ``seed``) takes the MAP
+    action ``predict(obs, deterministic=True)`` (mean weights for NoisyNet); at every step the
+    behaviour action ``predict(obs, deterministic=False)`` is drawn beside it, as training draws
+    it (epsilon-greedy at the model's current ``exploration_rate`` where it is on, then the
+    policy's noise). Epsilon-greedy alone gives about ``epsilon (1 - 1 / n_actions)``, a greedy
+    Q-network 0. For a non-recurrent model on a Discrete action space; ``max_steps`` cuts the
+    episode. Torch's generator, NumPy's global one, the model's action space's and the policy's
+    tensors (NoisyNet's noise among them) are as before afterwards, so a measurement during
+    training leaves the run's randomness alone."""
+    from saac.callbacks import untouched_randomness  # saac.callbacks imports this module
+    from saac.eval.episodes import inference_scheme
+
+    if not isinstance(env.action_space, gym.spaces.Discrete):
+        raise ValueError(f"greedy_disagreement needs a Discrete action space, got {env.action_space}")
+    validation.optional_integer("max_steps", max_steps, low=1)
+    policy = model.policy
+    tensors = {k: v.detach().clone() for k, v in policy.state_dict().items()}  # NoisyNet's noise buffers among them
+    np_state = np.random.get_state()
+    space = getattr(model, "action_space", None)
+    space_rng = copy.deepcopy(space.np_random.bit_generator.state) if space is not None else None
+    differs = steps = 0
+    try:
+        with untouched_randomness(policy):
+            obs, _ = env.reset(seed=seed)
+            while True:
+                with inference_scheme(model, "map"):
+                    greedy, _ = model.predict(obs, deterministic=True)
+                behaviour, _ = model.predict(obs, deterministic=False)
+                differs += int(int(behaviour) != int(greedy))
+                steps += 1
+                obs, _, terminated, truncated, _ = env.step(int(greedy))
+                if terminated or truncated or (max_steps is not None and steps >= max_steps):
+                    break
+    finally:
+        policy.load_state_dict(tensors)
+        np.random.set_state(np_state)
+        if space is not None:
+            space.np_random.bit_generator.state = space_rng
+    return differs / steps
+
+
 __all__ = [
     "BEHAVIOUR_SAMPLES",
     "behaviour_action_std",
     "behaviour_actions",
+    "greedy_disagreement",
     "ou_stationary_std",
     "random_action_states",
     "stationary_noise",
