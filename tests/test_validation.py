@@ -53,18 +53,18 @@ def test_wrapper_flags_refuse_strings():
 def test_recurrent_a2c_names_its_variants_for_a_missing_or_unknown_policy():
     env = make_vec_env("saac/CueRecall-v0", n_envs=1)
     for bad in (None, "SA4C", saac.StochasticActPolicy):
-        with pytest.raises(
-            ValueError, match=r"policy must be one of \('A3C-LSTM', 'SA3C', 'FSA3C', 'HPA3C', 'NN-A3C', 'Dropout-A3C'\)"
-        ):
+        with pytest.raises(ValueError, match=r"policy must be a variant name of RecurrentA2C or a policy class: one of \[") as e:
             saac.RecurrentA2C(bad, env)
+        assert all(f"'{name}'" in str(e.value) for name in saac.RecurrentA2C.VARIANTS)
 
 
 @pytest.mark.parametrize("algo", [saac.A2C, saac.PPO])
 def test_feed_forward_algorithms_name_their_policies(algo):
     env = make_vec_env("CartPole-v1", n_envs=1)
-    with pytest.raises(ValueError, match=r"policy must be one of .*'StochasticActPolicy'.*'NoisyNetPolicy'"):
-        algo("StochasticPolicy", env)
-    with pytest.raises(ValueError, match="policy must be one of"):
+    with pytest.raises(ValueError, match=r"policy must be a variant name of .* one of \['StochasticActPolicy'") as e:
+        algo("StochasticPolicy", env)  # the closest name first
+    assert "'NoisyNetPolicy'" in str(e.value) and f"'SA-{algo.__name__}'" in str(e.value)
+    with pytest.raises(ValueError, match="policy must be a variant name"):
         algo(None, env)
 
 

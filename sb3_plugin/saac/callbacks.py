@@ -51,6 +51,7 @@ from saac import validation
 from saac.eval.exploration import behaviour_action_std
 from saac.eval.inference import QSamplingPolicy, SamplingPolicy, sampled_values
 from saac.nn import HierarchicalPriorActivation, NoisyLinear
+from saac.randomness import untouched_randomness
 
 PROBE_SAMPLES = 5
 """Activation samples per probe state (the paper's N = 5, section 5.4)."""
@@ -58,9 +59,6 @@ PROBE_SIZE = 64
 """States in the probe batch."""
 PROBE_EVERY = 100
 """Default iterations between probes (SB3 A2C's ``log_interval``); each algorithm may set its own."""
-
-_REMEMBERED = ("last_eps", "last_kl", "last_mask", "last_forward_noise", "last_aux_loss", "_shared")
-"""Attributes in which units and policies keep their last sample; the probe leaves them as it found them."""
 
 
 class ProbeBatch(NamedTuple):
@@ -70,23 +68,6 @@ class ProbeBatch(NamedTuple):
     obs: np.ndarray
     state: tuple[torch.Tensor, ...] | None
     episode_start: np.ndarray | None
-
-
-@contextmanager
-def untouched_randomness(policy: nn.Module) -> Iterator[None]:
-    """Inside the block samples come from torch's generator as usual; afterwards the CPU and
-    CUDA generators and the samples that ``policy``'s modules remember are as before."""
-    cpu = torch.get_rng_state()
-    cuda = torch.cuda.get_rng_state_all() if torch.cuda.is_initialized() else None
-    saved = [(m, name, m.__dict__[name]) for m in policy.modules() for name in _REMEMBERED if name in m.__dict__]
-    try:
-        yield
-    finally:
-        torch.set_rng_state(cpu)
-        if cuda is not None:
-            torch.cuda.set_rng_state_all(cuda)
-        for m, name, value in saved:
-            m.__dict__[name] = value
 
 
 @contextmanager

@@ -112,7 +112,7 @@ BAD = [
     (dict(trust_region="yes"), "trust_region must be True or False"),
     (dict(replay_noise="old"), r"replay_noise must be one of \('stored', 'fresh'\), got 'old'"),
     (dict(lr_decay_steps=0), "lr_decay_steps must be None or an int >= 1, got 0"),
-    (dict(policy_kwargs=dict(variant="FOO")), r"variant must be one of \('ACER', 'SACER', 'NN-ACER'\)"),
+    (dict(policy_kwargs=dict(variant="FOO")), r"policy_kwargs\['variant'\] = 'FOO' contradicts the variant 'SACER'"),
     (dict(policy_kwargs=dict(inference="best")), r"inference must be one of \('map', 'sample', 'vote'\)"),
     (dict(policy_kwargs=dict(lstm="yes")), "lstm must be True or False"),
     (dict(policy_kwargs=dict(sigma=0.0)), "sigma must be a finite number > 0"),
@@ -127,8 +127,10 @@ def test_bad_settings_raise_naming_the_setting_before_training(kwargs, message):
 
 
 def test_bad_policies_and_spaces_raise():
-    with pytest.raises(ValueError, match=r"policy must be one of \('ACER', 'SACER', 'NN-ACER'\) or a ACERPolicy subclass"):
+    with pytest.raises(ValueError, match=r"policy must be a variant name of ACER or a policy class: one of \[.*'SACER'"):
         saac.ACER("MlpPolicy", cartpole())
+    with pytest.raises(ValueError, match=r"variant must be one of \('ACER', 'SACER', 'NN-ACER'\)"):
+        saac.ACER(saac.ACERPolicy, cartpole(), policy_kwargs=dict(variant="FOO"))  # the policy class checks its own
     with pytest.raises(ValueError, match=r"action_space must be gymnasium\.spaces\.Discrete for ACER.*Box"):
         saac.ACER("ACER", make_vec_env("Pendulum-v1", n_envs=1))
     with pytest.raises(TypeError, match=r"observation_space must be a gymnasium\.spaces\.Box"):
@@ -209,7 +211,7 @@ def test_two_env_dummy_vec_env_callbacks_progress_bar_and_tensorboard(tmp_path):
     model.learn(200, callback=Count(), progress_bar=True, log_interval=1)
     assert model.num_timesteps == 200 and calls == {"step": 100, "rollout_end": 5}
     assert model.replay_buffer.actions.shape[1:] == (20, 2)
-    assert list(tmp_path.glob("ACER_1/events.out.tfevents.*"))
+    assert list(tmp_path.glob("NN-ACER_1/events.out.tfevents.*"))  # the run is named after the variant
 
     class Stop(BaseCallback):
         def _on_step(self) -> bool:

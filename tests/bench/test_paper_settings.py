@@ -11,11 +11,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import saac
 from saac.bench import from_preset, report
 from saac.bench.__main__ import _protocol, main, parser
 from saac.bench.config import PRESETS, SOURCES, TRUNKS, policy_kwargs_of, preset_table, validate
-from saac.bench.models import model_spec
+from saac.bench.models import model_spec, variant_of
 from saac.bench.protocol import claim_results
 from saac.bench.runner import run_dir, write_json
 from saac.nn import DropoutActivation, HierarchicalPriorActivation, StochasticActivation
@@ -28,9 +27,9 @@ def build_policy(cfg, model, env_id):
     """The policy a protocol run would train, built from the run's own settings."""
     env = gym.make(env_id)
     spec = model_spec(model)
-    algo = getattr(saac, spec.algo)
-    cls = algo.policy_aliases[spec.policy] if spec.policy in algo.policy_aliases else getattr(saac, spec.policy)
-    policy = cls(env.observation_space, env.action_space, lambda _: 1e-3, **policy_kwargs_of(cfg, spec, env_id))
+    variant = variant_of(spec)  # the registry's: the model's policy class and the settings that make it
+    kwargs = {**variant.policy_kwargs, **policy_kwargs_of(cfg, spec, env_id)}
+    policy = variant.policy(env.observation_space, env.action_space, lambda _: 1e-3, **kwargs)
     env.close()
     return policy
 

@@ -31,10 +31,10 @@ ALL = [(saac.DQN, v) for v in saac.DQN.VARIANTS] + [(saac.QRDQN, v) for v in saa
 # --- bad input ----------------------------------------------------------------------------------
 def test_an_unknown_variant_lists_the_variants():
     with pytest.raises(
-        ValueError, match=r"policy must be one of \('DQN', 'SA-DQN', 'NN-DQN'\) or a DQNPolicy subclass, got 'SADQN'"
+        ValueError, match=r"policy must be a variant name of DQN .* one of \['SA-DQN', .*got 'SADQN'; did you mean 'SA-DQN'\?"
     ):
         saac.DQN("SADQN", "CartPole-v1")
-    with pytest.raises(ValueError, match=r"\('QRDQN', 'SA-QRDQN', 'NN-QRDQN'\) or a QRDQNPolicy subclass"):
+    with pytest.raises(ValueError, match=r"variant name of QRDQN or a policy class: one of \['SA-QRDQN'"):
         saac.QRDQN("SA-DQN", "CartPole-v1")
 
 

@@ -339,8 +339,8 @@ def test_vector_observations_flatten_and_default_to_sb3_widths():
 
 # --- bad settings ----------------------------------------------------------------------------
 BAD = [
-    (saac.DDPG, "XDDPG", {}, {}, "policy must be one of ('DDPG', 'SDDPG', 'PN-DDPG')"),
-    (saac.TD3, "SDDPG", {}, {}, "policy must be one of ('TD3', 'SA-TD3', 'PN-TD3')"),
+    (saac.DDPG, "XDDPG", {}, {}, "policy must be a variant name of DDPG or a policy class: one of ['DDPG', "),
+    (saac.TD3, "SDDPG", {}, {}, "policy must be a variant name of TD3 or a policy class: one of ['SA-TD3', "),
     (saac.DDPG, "DDPG", {"stochastic": "half"}, {}, "stochastic must not be set"),
     (saac.DDPG, "PN-DDPG", {"stochastic": "half"}, {}, "stochastic must not be set"),
     (saac.DDPG, "DDPG", {"sigma": 0.1}, {}, "sigma must not be set"),

@@ -14,6 +14,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 
 from saac import validation
+from saac.algos.variant import VariantMixin
 from saac.callbacks import LiveProbeMixin
 
 
@@ -31,7 +32,7 @@ class LoopSettings(TypedDict, total=False):
     probe_every: int | None
 
 
-class OwnPolicyAlgorithm(LiveProbeMixin, OnPolicyAlgorithm):
+class OwnPolicyAlgorithm(VariantMixin, LiveProbeMixin, OnPolicyAlgorithm):
     """SB3's on-policy loop (VecEnvs, callbacks, logger, progress bar, save/load) for an
     algorithm whose policy is a ``policy_base`` (a variant name of ``policy_aliases`` or a
     subclass) and which builds its own buffer in ``_setup_model`` (no SDE, no rollout buffer of
@@ -56,11 +57,13 @@ class OwnPolicyAlgorithm(LiveProbeMixin, OnPolicyAlgorithm):
         supported_action_spaces: tuple[type[spaces.Space], ...],
         **settings: Unpack[LoopSettings],
     ) -> None:
-        validation.policy_class(policy, self.policy_aliases, self.policy_base)
-        validation.integer("n_steps", n_steps, low=1)
         policy_kwargs = settings.get("policy_kwargs")
         if policy_kwargs is not None and not isinstance(policy_kwargs, dict):
             raise TypeError(f"policy_kwargs must be a dict or None, got {type(policy_kwargs).__name__}")
+        chosen = dict(settings)
+        policy, self.variant_name = self.choose_variant(policy, chosen, self.policy_base)
+        settings = cast(LoopSettings, chosen)
+        validation.integer("n_steps", n_steps, low=1)
         super().__init__(
             policy, env, learning_rate=learning_rate, n_steps=n_steps, gamma=gamma, gae_lambda=gae_lambda, ent_coef=ent_coef,
             vf_coef=vf_coef, max_grad_norm=max_grad_norm, use_sde=False, sde_sample_freq=-1, _init_setup_model=False,

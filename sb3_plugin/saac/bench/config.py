@@ -14,7 +14,7 @@ from gymnasium import spaces
 
 from saac import validation
 from saac.algos.dqn.settings import DQN_DEFAULTS, MINATAR_DQN
-from saac.bench.models import MODELS, ModelSpec, model_spec
+from saac.bench.models import MODELS, ModelSpec, model_spec, variant_of
 from saac.eval.episodes import parse_scheme
 from saac.paper import DDPG_DEFAULTS, LILLICRAP_DDPG, PAPER_A3C
 from saac.policies.minatar import MinAtarConvTrunk, MinAtarTrunk
@@ -767,12 +767,10 @@ def policy_kwargs_of(cfg: ProtocolConfig, spec: ModelSpec, env_id: str) -> dict[
 def _check_policy(cfg: ProtocolConfig, spec: ModelSpec, env_id: str, env: gym.Env) -> None:
     """Builds the policy of a model with its own settings once, so that a setting it does not
     take fails here, naming model_policy_kwargs."""
-    import saac  # the algorithms import the bench's modules' dependencies; late, as runner does
-
-    algo = getattr(saac, spec.algo)
-    policy = algo.policy_aliases.get(spec.policy) or getattr(saac, spec.policy)
+    variant = variant_of(spec)
     try:
-        policy(env.observation_space, env.action_space, lambda _: 1e-3, **policy_kwargs_of(cfg, spec, env_id))
+        kwargs = {**variant.policy_kwargs, **policy_kwargs_of(cfg, spec, env_id)}
+        variant.policy(env.observation_space, env.action_space, lambda _: 1e-3, **kwargs)
     except (TypeError, ValueError) as e:
         raise ValueError(
             f"model_policy_kwargs[{spec.name!r}] = {cfg.model_policy_kwargs[spec.name]!r} do not fit {spec.policy!r} on {env_id!r}: {e}"

@@ -24,12 +24,10 @@ class ModelSpec:
     """One model of the comparison.
 
     :param algo: the ``saac`` algorithm that trains it (one of ``ALGOS``).
-    :param policy: the policy name or variant the algorithm takes.
-    :param policy_kwargs: fixed keyword arguments that make the variant.
+    :param policy: the variant name the algorithm takes as its ``policy`` (``saac.registry``).
+    :param policy_kwargs: keyword arguments of the policy beyond the variant's own.
     :param stochastic_activation: it samples activations (the sampled schemes of Table 3 are
         meaningful; on-policy models also get the value variance and votes of Fig. 3-5).
-    :param algo_kwargs: fixed keyword arguments of the algorithm that make the model (the DQN
-        family's exploration controls: ``epsilon_greedy``, the epsilon schedule).
     """
 
     name: str
@@ -37,7 +35,6 @@ class ModelSpec:
     policy: str
     policy_kwargs: dict[str, Any] = field(default_factory=dict)
     stochastic_activation: bool = False
-    algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
     @property
     def recurrent(self) -> bool:
@@ -65,44 +62,32 @@ class ModelSpec:
         return self.stochastic_activation and not self.off_policy
 
 
+def _registry() -> dict[str, Any]:
+    """Each algorithm's variant table (``saac.registry``), in ``ALGOS`` order."""
+    from saac.policies.acer import ACER_FAMILY
+    from saac.policies.ddpg import DDPG_FAMILY, TD3_FAMILY
+    from saac.policies.dqn import DQN_FAMILY, QRDQN_FAMILY
+    from saac.policies.feedforward import A2C_FAMILY
+    from saac.policies.recurrent import RECURRENT_FAMILY
+
+    return {"RecurrentA2C": RECURRENT_FAMILY, "A2C": A2C_FAMILY, "DDPG": DDPG_FAMILY, "TD3": TD3_FAMILY, "ACER": ACER_FAMILY,
+            "DQN": DQN_FAMILY, "QRDQN": QRDQN_FAMILY}  # fmt: skip
+
+
+FAMILIES = _registry()
+"""The variant tables the models come from, by algorithm."""
 MODELS: dict[str, ModelSpec] = {
-    s.name: s
-    for s in (
-        ModelSpec("A3C-LSTM", "RecurrentA2C", "A3C-LSTM"),
-        ModelSpec("SA3C", "RecurrentA2C", "SA3C", stochastic_activation=True),
-        ModelSpec("FSA3C", "RecurrentA2C", "FSA3C", stochastic_activation=True),
-        ModelSpec("HPA3C", "RecurrentA2C", "HPA3C", stochastic_activation=True),
-        ModelSpec("NN-A3C", "RecurrentA2C", "NN-A3C"),
-        ModelSpec("Dropout-A3C", "RecurrentA2C", "Dropout-A3C", stochastic_activation=True),
-        ModelSpec("A2C", "A2C", "StochasticActPolicy", {"stochastic": "none"}),
-        ModelSpec("SA-A2C", "A2C", "StochasticActPolicy", {"stochastic": "half"}, True),
-        ModelSpec("FSA-A2C", "A2C", "StochasticActPolicy", {"stochastic": "full"}, True),
-        ModelSpec("HP-A2C", "A2C", "StochasticActPolicy", {"stochastic": "hp"}, True),
-        ModelSpec("NN-A2C", "A2C", "NoisyNetPolicy"),
-        ModelSpec("Dropout-A2C", "A2C", "StochasticActPolicy", {"stochastic": "dropout"}, True),
-        ModelSpec("DDPG", "DDPG", "DDPG"),
-        ModelSpec("SDDPG", "DDPG", "SDDPG", stochastic_activation=True),
-        ModelSpec("PN-DDPG", "DDPG", "PN-DDPG"),
-        ModelSpec("TD3", "TD3", "TD3"),
-        ModelSpec("SA-TD3", "TD3", "SA-TD3", stochastic_activation=True),
-        ModelSpec("PN-TD3", "TD3", "PN-TD3"),
-        ModelSpec("ACER", "ACER", "ACER"),
-        ModelSpec("SACER", "ACER", "SACER", stochastic_activation=True),
-        ModelSpec("NN-ACER", "ACER", "NN-ACER"),
-        ModelSpec("DQN", "DQN", "DQN"),
-        ModelSpec("SA-DQN", "DQN", "SA-DQN", stochastic_activation=True),
-        ModelSpec("NN-DQN", "DQN", "NN-DQN"),
-        # the DQN family's exploration controls: DQN's network acting greedily after the random warm-up frames
-        # (no epsilon, no noise), and epsilon-greedy DQN with a short schedule (1 -> 0.01 over 10k frames)
-        ModelSpec("Greedy-DQN", "DQN", "DQN", algo_kwargs={"epsilon_greedy": False}),
-        ModelSpec("Eps10k-DQN", "DQN", "DQN", algo_kwargs={"exploration_final_eps": 0.01, "exploration_steps": 10_000}),
-        ModelSpec("QRDQN", "QRDQN", "QRDQN"),
-        ModelSpec("SA-QRDQN", "QRDQN", "SA-QRDQN", stochastic_activation=True),
-        ModelSpec("NN-QRDQN", "QRDQN", "NN-QRDQN"),
-    )
+    v.name: ModelSpec(v.name, algo, v.name, stochastic_activation=v.stochastic_activation)
+    for algo, variants in FAMILIES.items()
+    for v in variants
 }
 """Every model name ``saac.bench`` accepts."""
 
 
 def model_spec(name: str) -> ModelSpec:
     return MODELS[validation.choice("model", name, sorted(MODELS))]
+
+
+def variant_of(spec: ModelSpec) -> Any:
+    """The registry's variant behind a model (``saac.registry.Variant``)."""
+    return FAMILIES[spec.algo].get(spec.policy)

@@ -279,7 +279,7 @@ class ProtocolRun:
                 self.spec.policy, env, defaults=c.dqn_defaults, learning_rate=c.learning_rate, buffer_size=c.buffer_size,
                 learning_starts=c.learning_starts, batch_size=c.batch_size, gamma=c.gamma, train_freq=(c.n_steps, "step"),
                 gradient_steps=c.gradient_steps, policy_kwargs=self.policy_kwargs(), tensorboard_log=str(self.dir / "tb"),
-                seed=self.seeds.train_seed(self.run), device=self.device, **self.spec.algo_kwargs,
+                seed=self.seeds.train_seed(self.run), device=self.device,
             )  # fmt: skip
         common = dict(
             learning_rate=c.learning_rate, n_steps=c.n_steps, gamma=c.gamma, gae_lambda=c.gae_lambda, ent_coef=c.ent_coef,

@@ -31,6 +31,8 @@ from stable_baselines3.common.noise import (
 )
 
 from saac import validation
+from saac.eval.episodes import inference_scheme
+from saac.randomness import untouched_randomness
 
 BEHAVIOUR_SAMPLES = 32
 """Independent exploration draws per state in the protocol's and the algorithms' measurement."""
@@ -65,7 +67,7 @@ def stationary_noise(noise: ActionNoise, n: int, rng: np.random.Generator) -> np
 def behaviour_actions(policy: Any, obs: Any, action_noise: ActionNoise | None, n: int, rng: np.random.Generator) -> np.ndarray:
     """``n`` independent behaviour actions per state, ``(n, B, action_dim)`` in [-1, 1] (see the
     module docstring); ``obs`` a batch as the policy takes it. Draws the policy's noise from
-    torch's generator: call it under ``saac.callbacks.untouched_randomness`` to leave training's
+    torch's generator: call it under ``saac.randomness.untouched_randomness`` to leave training's
     randomness alone."""
     with torch.no_grad():
         actions = policy.behaviour_samples(obs, n).cpu().numpy().astype(np.float64)
@@ -116,9 +118,6 @@ def greedy_disagreement(model: Any, env: gym.Env, seed: int, max_steps: int | No
     episode. Torch's generator, NumPy's global one, the model's action space's and the policy's
     tensors (NoisyNet's noise among them) are as before afterwards, so a measurement during
     training leaves the run's randomness alone."""
-    from saac.callbacks import untouched_randomness  # saac.callbacks imports this module
-    from saac.eval.episodes import inference_scheme
-
     if not isinstance(env.action_space, gym.spaces.Discrete):
         raise ValueError(f"greedy_disagreement needs a Discrete action space, got {env.action_space}")
     validation.optional_integer("max_steps", max_steps, low=1)

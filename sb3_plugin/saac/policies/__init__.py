@@ -1,11 +1,12 @@
 """SB3 policies: feed-forward actor-critic with stochastic activations, NoisyNet heads, the
-A3C-LSTM family, the DDPG actors, ACER and the DQN family's Q-networks; each family's name aliases sit beside it (``POLICY_ALIASES``)."""
+A3C-LSTM family, the DDPG actors, ACER and the DQN family's Q-networks; each family's variant
+table (``saac.registry.Variants``) sits beside its policies (``A2C_FAMILY`` ... ``QRDQN_FAMILY``)."""
 
-from saac.policies.acer import ACER_POLICY_ALIASES, ACER_VARIANTS, ACERPolicy, NNACERPolicy, SACERPolicy
+from saac.policies.acer import ACER_FAMILY, ACER_VARIANTS, ACERPolicy, NNACERPolicy, SACERPolicy
 from saac.policies.ddpg import (
-    DDPG_POLICY_ALIASES,
+    DDPG_FAMILY,
     DDPG_VARIANTS,
-    TD3_POLICY_ALIASES,
+    TD3_FAMILY,
     TD3_VARIANTS,
     DeterministicActorPolicy,
     ParamNoisePolicy,
@@ -13,9 +14,9 @@ from saac.policies.ddpg import (
     StochasticActorPolicy,
 )
 from saac.policies.dqn import (
-    DQN_POLICY_ALIASES,
+    DQN_FAMILY,
     DQN_VARIANTS,
-    QRDQN_POLICY_ALIASES,
+    QRDQN_FAMILY,
     QRDQN_VARIANTS,
     DeterministicQPolicy,
     DeterministicQuantilePolicy,
@@ -26,7 +27,9 @@ from saac.policies.dqn import (
     StochasticQuantilePolicy,
 )
 from saac.policies.feedforward import (
+    A2C_FAMILY,
     POLICY_ALIASES,
+    PPO_FAMILY,
     FullyStochasticActPolicy,
     NoisyNetPolicy,
     StochasticActPolicy,
@@ -34,9 +37,7 @@ from saac.policies.feedforward import (
 )
 from saac.policies.minatar import MinAtarConvTrunk, MinAtarTrunk
 from saac.policies.recurrent import (
-    POLICY_ALIASES as RECURRENT_POLICY_ALIASES,
-)
-from saac.policies.recurrent import (
+    RECURRENT_FAMILY,
     VARIANTS,
     A3CLSTMPolicy,
     DropoutA3CPolicy,
@@ -50,19 +51,24 @@ from saac.policies.recurrent import (
 from saac.policies.trunks import PaperConvTrunk
 
 __all__ = [
-    "ACER_POLICY_ALIASES",
+    "A2C_FAMILY",
+    "ACER_FAMILY",
+    "DDPG_FAMILY",
+    "DQN_FAMILY",
+    "PPO_FAMILY",
+    "QRDQN_FAMILY",
+    "RECURRENT_FAMILY",
+    "TD3_FAMILY",
     "ACER_VARIANTS",
     "ACERPolicy",
     "NNACERPolicy",
     "SACERPolicy",
     "A3CLSTMPolicy",
     "DropoutA3CPolicy",
-    "DDPG_POLICY_ALIASES",
     "DDPG_VARIANTS",
     "DeterministicActorPolicy",
     "DeterministicQPolicy",
     "DeterministicQuantilePolicy",
-    "DQN_POLICY_ALIASES",
     "DQN_VARIANTS",
     "FSA3CPolicy",
     "FullyStochasticActPolicy",
@@ -76,9 +82,7 @@ __all__ = [
     "PaperConvTrunk",
     "ParamNoisePolicy",
     "POLICY_ALIASES",
-    "QRDQN_POLICY_ALIASES",
     "QRDQN_VARIANTS",
-    "RECURRENT_POLICY_ALIASES",
     "RecurrentState",
     "RecurrentStochasticPolicy",
     "SA3CPolicy",
@@ -89,7 +93,6 @@ __all__ = [
     "StochasticQPolicy",
     "StochasticQuantilePolicy",
     "StochasticLatent",
-    "TD3_POLICY_ALIASES",
     "TD3_VARIANTS",
     "VARIANTS",
 ]

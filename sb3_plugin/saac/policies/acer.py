@@ -42,9 +42,7 @@ from saac.paper import PAPER_A3C
 from saac.policies.distributions import UncheckedCategoricalDistribution
 from saac.policies.feedforward import NoisePerUpdate, default_extractor
 from saac.policies.recurrent import RecurrentActing
-
-ACER_VARIANTS = ("ACER", "SACER", "NN-ACER")
-"""The variant names ``saac.ACER`` takes as its ``policy``."""
+from saac.registry import Variant, Variants
 
 _STOCHASTIC = {"ACER": "none", "SACER": "half", "NN-ACER": "none"}
 
@@ -421,11 +419,20 @@ class NNACERPolicy(ACERPolicy):
         super().__init__(*args, **kwargs)
 
 
-ACER_POLICY_ALIASES: dict[str, type[ACERPolicy]] = {"ACER": ACERPolicy, "SACER": SACERPolicy, "NN-ACER": NNACERPolicy}
-"""The variant names ``saac.ACER`` accepts as its ``policy``."""
+ACER_FAMILY = Variants(
+    "ACER",
+    [
+        Variant("ACER", ACERPolicy, {"variant": "ACER"}, summary="ACER (Wang et al.) with the SA layer's shapes, z = mu"),
+        Variant("SACER", SACERPolicy, {"variant": "SACER"}, stochastic_activation=True,
+                summary="ACER with the SA layer: half deterministic, half stochastic units"),
+        Variant("NN-ACER", NNACERPolicy, {"variant": "NN-ACER"}, summary="ACER with NoisyNet policy and Q heads"),
+    ],
+)  # fmt: skip
+"""``saac.ACER``'s variants."""
+ACER_VARIANTS = ACER_FAMILY.names
+"""The variant names ``saac.ACER`` takes as its ``policy``."""
 
 __all__ = [
-    "ACER_POLICY_ALIASES",
     "ACER_VARIANTS",
     "ACERNetwork",
     "ACERPolicy",

@@ -50,11 +50,7 @@ from saac.eval.inference import INFERENCE_MODES, vote
 from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, CReLU, StochasticActivation, sigma_from
 from saac.policies.ddpg_critic import DDPGCritic, hidden_layer, uniform_final_init
 from saac.policies.feedforward import default_extractor
-
-DDPG_VARIANTS = ("DDPG", "SDDPG", "PN-DDPG")
-"""The variant names ``saac.DDPG`` takes as its ``policy``."""
-TD3_VARIANTS = ("TD3", "SA-TD3", "PN-TD3")
-"""The variant names ``saac.TD3`` takes as its ``policy``."""
+from saac.registry import Variant, Variants
 
 _ACTIVATION_MODULES: dict[str, type[nn.Module]] = {
     "leaky_relu": nn.LeakyReLU,
@@ -554,24 +550,31 @@ def _default_extractor(observation_space: gym.Space) -> tuple[type[BaseFeaturesE
     return default_extractor(observation_space)
 
 
-DDPG_POLICY_ALIASES: dict[str, type[StochasticActorPolicy]] = {
-    "DDPG": DeterministicActorPolicy,
-    "SDDPG": StochasticActorPolicy,
-    "PN-DDPG": ParamNoisePolicy,
-}
-"""``saac.DDPG``'s variant names and their policies."""
-TD3_POLICY_ALIASES: dict[str, type[StochasticActorPolicy]] = {
-    "TD3": DeterministicActorPolicy,
-    "SA-TD3": StochasticActorPolicy,
-    "PN-TD3": ParamNoisePolicy,
-}
-"""``saac.TD3``'s variant names and their policies."""
+def actor_variants(algo: str, sa_name: str, pn_name: str) -> Variants:
+    """The DDPG family's actors for ``saac.DDPG`` / ``saac.TD3`` (``algo``)."""
+    return Variants(
+        algo,
+        [
+            Variant(algo, DeterministicActorPolicy, summary="the SA actor's shapes with z = mu; action noise explores"),
+            Variant(sa_name, StochasticActorPolicy, stochastic_activation=True,
+                    summary="the SA actor: z sampled for every behaviour action, no action noise"),
+            Variant(pn_name, ParamNoisePolicy, summary="a perturbed copy of the LayerNorm actor explores (Plappert et al.)"),
+        ],
+    )  # fmt: skip
+
+
+DDPG_FAMILY = actor_variants("DDPG", "SDDPG", "PN-DDPG")
+"""``saac.DDPG``'s variants."""
+TD3_FAMILY = actor_variants("TD3", "SA-TD3", "PN-TD3")
+"""``saac.TD3``'s variants."""
+DDPG_VARIANTS = DDPG_FAMILY.names
+"""The variant names ``saac.DDPG`` takes as its ``policy``."""
+TD3_VARIANTS = TD3_FAMILY.names
+"""The variant names ``saac.TD3`` takes as its ``policy``."""
 
 __all__ = [
     "ActorLayer",
-    "DDPG_POLICY_ALIASES",
     "DDPG_VARIANTS",
-    "TD3_POLICY_ALIASES",
     "TD3_VARIANTS",
     "DeterministicActorPolicy",
     "ParamNoisePolicy",

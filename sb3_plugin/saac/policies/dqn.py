@@ -49,11 +49,8 @@ from saac.nn import ACTIVATIONS, NoisyLinear, StochasticActivation, sigma_from
 from saac.policies.feedforward import default_extractor
 from saac.policies.minatar import MinAtarConvTrunk, MinAtarTrunk, is_minatar_frame
 from saac.policies.trunks import PaperConvTrunk
+from saac.registry import Variant, Variants
 
-DQN_VARIANTS = ("DQN", "SA-DQN", "NN-DQN")
-"""The variant names ``saac.DQN`` takes as its ``policy``."""
-QRDQN_VARIANTS = ("QRDQN", "SA-QRDQN", "NN-QRDQN")
-"""The variant names ``saac.QRDQN`` takes as its ``policy``."""
 NOISE_KINDS = ("activations", "weights", "none")
 """Where a Q-network's exploration noise lives: the SA layer, NoisyNet's weights, nowhere."""
 UPDATE_ACTIVATIONS = ("map", "online", "both")
@@ -504,24 +501,37 @@ class DeterministicQuantilePolicy(StochasticQuantilePolicy):
     explores: ClassVar[bool] = False
 
 
-DQN_POLICY_ALIASES: dict[str, type[DQNPolicy]] = {
-    "DQN": DeterministicQPolicy,
-    "SA-DQN": StochasticQPolicy,
-    "NN-DQN": NoisyQPolicy,
-}
-"""``saac.DQN``'s variant names and their policies."""
-QRDQN_POLICY_ALIASES: dict[str, type[QRDQNPolicy]] = {
-    "QRDQN": DeterministicQuantilePolicy,
-    "SA-QRDQN": StochasticQuantilePolicy,
-    "NN-QRDQN": NoisyQuantilePolicy,
-}
-"""``saac.QRDQN``'s variant names and their policies."""
+DQN_FAMILY = Variants(
+    "DQN",
+    [
+        Variant("DQN", DeterministicQPolicy, summary="epsilon-greedy DQN: the SA layer's shapes with z = mu"),
+        Variant("SA-DQN", StochasticQPolicy, stochastic_activation=True,
+                summary="the SA layer as the last hidden layer, z sampled for each action; no epsilon"),
+        Variant("NN-DQN", NoisyQPolicy, summary="NoisyNet-DQN (Fortunato et al. 2018); no epsilon"),
+        Variant("Greedy-DQN", DeterministicQPolicy, algo_kwargs={"epsilon_greedy": False},
+                summary="DQN acting greedily after the random warm-up (no epsilon, no noise): the exploration control"),
+        Variant("Eps10k-DQN", DeterministicQPolicy, algo_kwargs={"exploration_final_eps": 0.01, "exploration_steps": 10_000},
+                summary="epsilon-greedy DQN with a short schedule: 1 -> 0.01 over the 10k steps after learning_starts"),
+    ],
+)  # fmt: skip
+"""``saac.DQN``'s variants."""
+QRDQN_FAMILY = Variants(
+    "QRDQN",
+    [
+        Variant("QRDQN", DeterministicQuantilePolicy, summary="epsilon-greedy QR-DQN: the SA layer's shapes with z = mu"),
+        Variant("SA-QRDQN", StochasticQuantilePolicy, stochastic_activation=True, summary="QR-DQN with the SA layer; no epsilon"),
+        Variant("NN-QRDQN", NoisyQuantilePolicy, summary="QR-DQN with NoisyNet layers; no epsilon"),
+    ],
+)  # fmt: skip
+"""``saac.QRDQN``'s variants."""
+DQN_VARIANTS = DQN_FAMILY.names
+"""The variant names ``saac.DQN`` takes as its ``policy``."""
+QRDQN_VARIANTS = QRDQN_FAMILY.names
+"""The variant names ``saac.QRDQN`` takes as its ``policy``."""
 
 __all__ = [
-    "DQN_POLICY_ALIASES",
     "DQN_VARIANTS",
     "NOISE_KINDS",
-    "QRDQN_POLICY_ALIASES",
     "QRDQN_VARIANTS",
     "UPDATE_ACTIVATIONS",
     "DeterministicQPolicy",

@@ -34,6 +34,7 @@ from saac.nn import (
 from saac.noise_replay import with_auxiliary_loss
 from saac.policies.distributions import unchecked
 from saac.policies.trunks import PAPER_FRAME_SHAPE, PaperConvTrunk
+from saac.registry import Variant, Variants
 
 POLICY_STOCHASTIC = (*STOCHASTIC_MODES, "hp", "dropout")
 SharedLayer = StochasticActivation | HierarchicalPriorActivation | DropoutActivation
@@ -375,3 +376,29 @@ POLICY_ALIASES: dict[str, type[StochasticActPolicy]] = {
     "NoisyNetPolicy": NoisyNetPolicy,
 }
 """The names ``saac.A2C`` / ``saac.PPO`` accept besides SB3's (as SB3's ``policies.py`` aliases)."""
+
+
+def feedforward_variants(algo: str) -> Variants:
+    """The feed-forward actor-critic family of ``saac.A2C`` / ``saac.PPO`` (``algo``): one
+    :class:`StochasticActPolicy` per kind of shared layer, and the NoisyNet rival."""
+    return Variants(
+        algo,
+        [
+            Variant(algo, StochasticActPolicy, {"stochastic": "none"}, summary="the deterministic twin: the SA layer's shapes, z = mu"),
+            Variant(f"SA-{algo}", StochasticActPolicy, {"stochastic": "half"}, stochastic_activation=True,
+                    summary="SA3C's layer: half deterministic, half stochastic units, z = mu + sigma * eps"),
+            Variant(f"FSA-{algo}", StochasticActPolicy, {"stochastic": "full"}, stochastic_activation=True,
+                    summary="FSA3C's layer: both channels noisy"),
+            Variant(f"HP-{algo}", StochasticActPolicy, {"stochastic": "hp"}, stochastic_activation=True,
+                    summary="HPA3C's layer: learned variance, KL to the prior N(f_p(0), sigma^2)"),
+            Variant(f"NN-{algo}", NoisyNetPolicy, summary="NoisyNet (Fortunato et al.): noisy policy and value heads"),
+            Variant(f"Dropout-{algo}", StochasticActPolicy, {"stochastic": "dropout"}, stochastic_activation=True,
+                    summary="the appendix's dropout units on the shared activation"),
+        ],
+    )  # fmt: skip
+
+
+A2C_FAMILY = feedforward_variants("A2C")
+"""``saac.A2C``'s variants."""
+PPO_FAMILY = feedforward_variants("PPO")
+"""``saac.PPO``'s variants."""

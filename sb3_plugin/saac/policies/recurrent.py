@@ -27,9 +27,7 @@ from saac.nn import DropoutActivation, HierarchicalPriorActivation, NoisyLinear,
 from saac.paper import PAPER_A3C
 from saac.policies.distributions import unchecked
 from saac.policies.feedforward import NoisePerUpdate, default_extractor
-
-VARIANTS = ("A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C", "Dropout-A3C")
-
+from saac.registry import Variant, Variants
 
 ADAM_DEFAULTS: dict[str, Any] = {"eps": PAPER_A3C.adam_eps, "foreach": True}
 """The recurrent family's optimizer settings when ``optimizer_kwargs`` is not given: the paper's
@@ -409,12 +407,20 @@ DropoutA3CPolicy = _variant(
     "Dropout-A3C", "Dropout-A3C (the appendix's dropout units): act(W h + b) * m / (1 - p), m ~ Bernoulli(1 - p); MAP: no mask."
 )
 
-POLICY_ALIASES: dict[str, type[RecurrentStochasticPolicy]] = {
-    "A3C-LSTM": A3CLSTMPolicy,
-    "SA3C": SA3CPolicy,
-    "FSA3C": FSA3CPolicy,
-    "HPA3C": HPA3CPolicy,
-    "NN-A3C": NNA3CPolicy,
-    "Dropout-A3C": DropoutA3CPolicy,
-}
-"""The variant names ``saac.RecurrentA2C`` accepts as its ``policy``."""
+RECURRENT_FAMILY = Variants(
+    "RecurrentA2C",
+    [
+        Variant("A3C-LSTM", A3CLSTMPolicy, {"variant": "A3C-LSTM"}, summary="the paper's baseline: the head layer with z = mu"),
+        Variant("SA3C", SA3CPolicy, {"variant": "SA3C"}, stochastic_activation=True,
+                summary="half deterministic, half stochastic units, z = mu + sigma * eps (Algorithm 1)"),
+        Variant("FSA3C", FSA3CPolicy, {"variant": "FSA3C"}, stochastic_activation=True, summary="both channels noisy"),
+        Variant("HPA3C", HPA3CPolicy, {"variant": "HPA3C"}, stochastic_activation=True,
+                summary="learned variance, KL to the prior N(f_p(z_{t-1}), sigma^2)"),
+        Variant("NN-A3C", NNA3CPolicy, {"variant": "NN-A3C"}, summary="NoisyNet-A3C: noisy policy and value heads"),
+        Variant("Dropout-A3C", DropoutA3CPolicy, {"variant": "Dropout-A3C"}, stochastic_activation=True,
+                summary="the appendix's dropout units after the LSTM"),
+    ],
+)  # fmt: skip
+"""``saac.RecurrentA2C``'s variants (the A3C-LSTM family)."""
+VARIANTS = RECURRENT_FAMILY.names
+"""The variant names ``saac.RecurrentA2C`` takes as its ``policy``."""

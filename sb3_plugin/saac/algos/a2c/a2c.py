@@ -7,13 +7,15 @@ from typing import Any, ClassVar
 from stable_baselines3 import A2C as SB3A2C
 from stable_baselines3.common.policies import BasePolicy
 
-from saac import validation
+from saac.algos.variant import VariantMixin
 from saac.callbacks import LiveProbeMixin
 from saac.noise_replay import NoiseReplayMixin
 from saac.policies import POLICY_ALIASES
+from saac.policies.feedforward import A2C_FAMILY
+from saac.registry import Variants
 
 
-class A2C(LiveProbeMixin, NoiseReplayMixin, SB3A2C):
+class A2C(VariantMixin, LiveProbeMixin, NoiseReplayMixin, SB3A2C):
     """Advantage actor-critic (SB3's A2C, synchronous A3C) for stochastic activation policies.
 
     Same arguments as ``stable_baselines3.A2C`` and every SB3 policy works. What differs: the
@@ -32,9 +34,10 @@ class A2C(LiveProbeMixin, NoiseReplayMixin, SB3A2C):
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {**SB3A2C.policy_aliases, **POLICY_ALIASES}
+    variants: ClassVar[Variants] = A2C_FAMILY
 
     def __init__(self, policy: Any, env: Any, *args: Any, rollout_buffer_class: type | None = None, **kwargs: Any) -> None:
-        validation.policy_class(policy, self.policy_aliases, BasePolicy)
+        policy, self.variant_name = self.choose_variant(policy, kwargs, BasePolicy)
         # rollout_buffer_class is keyword-only here, so *args never reaches its position
         super().__init__(policy, env, *args, rollout_buffer_class=self._buffer_class(rollout_buffer_class), **kwargs)
 

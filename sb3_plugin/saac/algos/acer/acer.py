@@ -23,7 +23,8 @@ from saac.algos.acer.buffer import SegmentSamples, TrajectoryReplayBuffer
 from saac.algos.acer.losses import ACERLoss, acer_loss
 from saac.algos.own_policy import LoopSettings, OwnPolicyAlgorithm
 from saac.paper import Hyperparams
-from saac.policies.acer import ACER_POLICY_ALIASES, ACER_VARIANTS, ACERPolicy, ACERState, SegmentOutput
+from saac.policies.acer import ACER_FAMILY, ACERPolicy, ACERState, SegmentOutput
+from saac.registry import Variants
 from saac.resume import ResumableMixin
 
 
@@ -137,8 +138,8 @@ class ACER(ResumableMixin, OwnPolicyAlgorithm):
         updates, between probes; default 100).
     """
 
-    VARIANTS: ClassVar[tuple[str, ...]] = ACER_VARIANTS
-    policy_aliases: ClassVar[dict[str, type]] = dict(ACER_POLICY_ALIASES)
+    policy_aliases: ClassVar[dict[str, type]] = {c.__name__: c for c in (ACERPolicy, *(v.policy for v in ACER_FAMILY))}
+    variants: ClassVar[Variants] = ACER_FAMILY
     policy_base: ClassVar[type[BasePolicy]] = ACERPolicy
     policy: ACERPolicy  # type: ignore[assignment]  # its own (SB3 types an ActorCriticPolicy)
     rollout_buffer: TrajectoryReplayBuffer  # type: ignore[assignment]  # the replay buffer, which a rollout fills

@@ -17,17 +17,19 @@ from stable_baselines3.td3.policies import TD3Policy
 
 from saac import validation
 from saac.algos.ddpg.param_noise import ParamNoiseMixin
+from saac.algos.variant import VariantMixin
 from saac.callbacks import LiveProbeMixin, untouched_randomness
 from saac.eval.exploration import BEHAVIOUR_SAMPLES, behaviour_action_std
 from saac.paper import DDPG_DEFAULTS, LILLICRAP_DDPG
-from saac.policies.ddpg import DDPG_POLICY_ALIASES, DDPG_VARIANTS, ParamNoisePolicy, StochasticActorPolicy
+from saac.policies.ddpg import DDPG_FAMILY, DDPG_VARIANTS, ParamNoisePolicy, StochasticActorPolicy
+from saac.registry import Variants
 from saac.resume import ResumableMixin
 
 VARIANT_DEFAULT = "variant"
 """``action_noise``'s default: the variant's own choice (see each algorithm's docstring)."""
 
 
-class BehaviourActorMixin(ParamNoiseMixin, ResumableMixin):
+class BehaviourActorMixin(VariantMixin, ParamNoiseMixin, ResumableMixin):
     """What saac's TD3-family algorithms share (before the SB3 class in the bases): the policy is
     a variant name or a ``TD3Policy`` subclass; the env must have a Box action space; the
     variant picks the default action noise (:meth:`default_action_noise` unless the policy
@@ -64,7 +66,8 @@ class BehaviourActorMixin(ParamNoiseMixin, ResumableMixin):
         critic_learning_rate: float | Schedule | None = None,
         **kwargs: Any,
     ) -> None:
-        validation.policy_class(policy, self.policy_aliases, TD3Policy)
+        if isinstance(policy, str):  # DDPG resolved it already (its defaults need the class)
+            policy, self.variant_name = self.choose_variant(policy, kwargs, TD3Policy)
         if critic_learning_rate is not None and not callable(critic_learning_rate):
             critic_learning_rate = validation.number(
                 "critic_learning_rate (None: learning_rate, or a schedule)", critic_learning_rate, low=0.0, low_open=True
@@ -184,9 +187,9 @@ class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
     Other arguments as ``stable_baselines3.DDPG`` (``n_critics`` is 1 unless given).
     """
 
-    VARIANTS: ClassVar[tuple[str, ...]] = DDPG_VARIANTS
     probe_every_default: ClassVar[int] = 1000
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = dict(DDPG_POLICY_ALIASES)
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {v.policy.__name__: v.policy for v in DDPG_FAMILY}
+    variants: ClassVar[Variants] = DDPG_FAMILY
 
     def __init__(
         self,
@@ -198,6 +201,7 @@ class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
         critic_learning_rate: float | Schedule | None = None,
         **kwargs: Any,
     ) -> None:
+        policy, self.variant_name = self.choose_variant(policy, kwargs, TD3Policy)
         self.defaults = validation.choice("defaults", defaults, DDPG_DEFAULTS)
         kwargs["action_noise"] = action_noise
         if critic_learning_rate is not None:

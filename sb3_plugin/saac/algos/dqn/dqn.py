@@ -13,15 +13,17 @@ from stable_baselines3.dqn.policies import DQNPolicy
 from saac import optim as saac_optim
 from saac import validation
 from saac.algos.dqn.settings import DQN_DEFAULTS, MINATAR_DQN
+from saac.algos.variant import VariantMixin
 from saac.callbacks import LiveProbeMixin
-from saac.policies.dqn import DQN_POLICY_ALIASES, DQN_VARIANTS
+from saac.policies.dqn import DQN_FAMILY
+from saac.registry import Variants
 from saac.resume import ResumableMixin
 
 EPSILON_SETTINGS = ("exploration_fraction", "exploration_initial_eps", "exploration_final_eps", "exploration_steps")
 """The epsilon-greedy settings: SB3's three and ``exploration_steps``."""
 
 
-class QExplorationMixin(ResumableMixin):
+class QExplorationMixin(VariantMixin, ResumableMixin):
     """What ``saac.DQN`` and ``saac.QRDQN`` share (before the SB3 class in the bases): the policy is
     a variant name or a subclass of the SB3 policy; the env must have a Discrete action space;
     epsilon-greedy is on for the variants that do not explore by themselves and off (epsilon 0)
@@ -51,6 +53,10 @@ class QExplorationMixin(ResumableMixin):
         exploration_steps: int | None = None,
         **kwargs: Any,
     ) -> None:
+        explicit = {k: v for k, v in (("epsilon_greedy", epsilon_greedy), ("exploration_steps", exploration_steps)) if v is not None}
+        kwargs.update(explicit)
+        policy, self.variant_name = self.choose_variant(policy, kwargs, self.policy_base)
+        epsilon_greedy, exploration_steps = kwargs.pop("epsilon_greedy", None), kwargs.pop("exploration_steps", None)
         cls = validation.policy_class(policy, self.policy_aliases, self.policy_base)
         name = f"saac.{type(self).__name__}"
         self.defaults = validation.choice("defaults", defaults, DQN_DEFAULTS)
@@ -65,7 +71,7 @@ class QExplorationMixin(ResumableMixin):
         self.epsilon_greedy = validation.boolean("epsilon_greedy", not explores if epsilon_greedy is None else epsilon_greedy)
         given = [k for k in EPSILON_SETTINGS if k in kwargs or (k == "exploration_steps" and exploration_steps is not None)]
         if not self.epsilon_greedy and given:
-            variant = policy if isinstance(policy, str) else cls.__name__
+            variant = self.variant_name or (policy if isinstance(policy, str) else cls.__name__)
             raise ValueError(
                 f"{', '.join(given)} would be ignored: {variant!r} acts without epsilon-greedy (epsilon 0"
                 f"{', its noise explores' if explores else ''}); pass epsilon_greedy=True to add epsilon-greedy "
@@ -169,9 +175,12 @@ class DQN(QExplorationMixin, LiveProbeMixin, SB3DQN):
     Other arguments as ``stable_baselines3.DQN``, by keyword.
     """
 
-    VARIANTS: ClassVar[tuple[str, ...]] = DQN_VARIANTS
     probe_every_default: ClassVar[int] = 1000
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = dict(DQN_POLICY_ALIASES)
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        **SB3DQN.policy_aliases,
+        **{v.policy.__name__: v.policy for v in DQN_FAMILY},
+    }
+    variants: ClassVar[Variants] = DQN_FAMILY
     policy_base: ClassVar[type[BasePolicy]] = DQNPolicy
 
 

@@ -7,13 +7,15 @@ from typing import Any, ClassVar
 from stable_baselines3 import PPO as SB3PPO
 from stable_baselines3.common.policies import BasePolicy
 
-from saac import validation
+from saac.algos.variant import VariantMixin
 from saac.callbacks import LiveProbeMixin
 from saac.noise_replay import NoiseReplayMixin
 from saac.policies import POLICY_ALIASES
+from saac.policies.feedforward import PPO_FAMILY
+from saac.registry import Variants
 
 
-class PPO(LiveProbeMixin, NoiseReplayMixin, SB3PPO):
+class PPO(VariantMixin, LiveProbeMixin, NoiseReplayMixin, SB3PPO):
     """Proximal policy optimisation (SB3's PPO) for stochastic activation policies.
 
     Same arguments as ``stable_baselines3.PPO``. The noise behind each stored action is
@@ -29,9 +31,10 @@ class PPO(LiveProbeMixin, NoiseReplayMixin, SB3PPO):
     probe_every_default: ClassVar[int] = 10
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {**SB3PPO.policy_aliases, **POLICY_ALIASES}
+    variants: ClassVar[Variants] = PPO_FAMILY
 
     def __init__(self, policy: Any, env: Any, *args: Any, rollout_buffer_class: type | None = None, **kwargs: Any) -> None:
-        validation.policy_class(policy, self.policy_aliases, BasePolicy)
+        policy, self.variant_name = self.choose_variant(policy, kwargs, BasePolicy)
         # rollout_buffer_class is keyword-only here, so *args never reaches its position
         super().__init__(policy, env, *args, rollout_buffer_class=self._buffer_class(rollout_buffer_class), **kwargs)
 

@@ -10,7 +10,8 @@ from stable_baselines3.common.policies import BasePolicy
 
 from saac.algos.dqn.dqn import QExplorationMixin
 from saac.callbacks import LiveProbeMixin
-from saac.policies.dqn import QRDQN_POLICY_ALIASES, QRDQN_VARIANTS
+from saac.policies.dqn import QRDQN_FAMILY
+from saac.registry import Variants
 
 
 class QRDQN(QExplorationMixin, LiveProbeMixin, ContribQRDQN):
@@ -40,9 +41,12 @@ class QRDQN(QExplorationMixin, LiveProbeMixin, ContribQRDQN):
     Other arguments as ``sb3_contrib.QRDQN``, by keyword.
     """
 
-    VARIANTS: ClassVar[tuple[str, ...]] = QRDQN_VARIANTS
     probe_every_default: ClassVar[int] = 1000
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = dict(QRDQN_POLICY_ALIASES)
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        **ContribQRDQN.policy_aliases,
+        **{v.policy.__name__: v.policy for v in QRDQN_FAMILY},
+    }
+    variants: ClassVar[Variants] = QRDQN_FAMILY
     policy_base: ClassVar[type[BasePolicy]] = QRDQNPolicy
 
 

@@ -23,7 +23,8 @@ from saac.envs.vec import GroupSteppingVecEnv
 from saac.nn import DropoutActivation, HierarchicalPriorActivation
 from saac.noise_replay import NoiseStore
 from saac.paper import PAPER_A3C
-from saac.policies.recurrent import POLICY_ALIASES, RecurrentState, RecurrentStochasticPolicy
+from saac.policies.recurrent import RECURRENT_FAMILY, RecurrentState, RecurrentStochasticPolicy
+from saac.registry import Variants
 
 
 class SequenceBuffer:
@@ -178,7 +179,10 @@ class RecurrentA2C(OwnPolicyAlgorithm):
         (iterations, rollout + update, between probes; default 100).
     """
 
-    policy_aliases: ClassVar[dict[str, type]] = dict(POLICY_ALIASES)
+    policy_aliases: ClassVar[dict[str, type]] = {
+        c.__name__: c for c in (RecurrentStochasticPolicy, *(v.policy for v in RECURRENT_FAMILY))
+    }
+    variants: ClassVar[Variants] = RECURRENT_FAMILY
     policy_base: ClassVar[type[BasePolicy]] = RecurrentStochasticPolicy
     policy: RecurrentStochasticPolicy  # type: ignore[assignment]  # the family's own (SB3 types an ActorCriticPolicy)
     rollout_buffer: SequenceBuffer  # type: ignore[assignment]

@@ -11,7 +11,8 @@ from stable_baselines3.common.policies import BasePolicy
 
 from saac.algos.ddpg.ddpg import BehaviourActorMixin
 from saac.callbacks import LiveProbeMixin
-from saac.policies.ddpg import TD3_POLICY_ALIASES, TD3_VARIANTS
+from saac.policies.ddpg import TD3_FAMILY
+from saac.registry import Variants
 
 
 class TD3(BehaviourActorMixin, LiveProbeMixin, SB3TD3):
@@ -37,9 +38,9 @@ class TD3(BehaviourActorMixin, LiveProbeMixin, SB3TD3):
     as for ``saac.DDPG`` (its ``defaults="lillicrap"`` is DDPG's alone).
     """
 
-    VARIANTS: ClassVar[tuple[str, ...]] = TD3_VARIANTS
     probe_every_default: ClassVar[int] = 1000
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = dict(TD3_POLICY_ALIASES)
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {v.policy.__name__: v.policy for v in TD3_FAMILY}
+    variants: ClassVar[Variants] = TD3_FAMILY
 
     @staticmethod
     def default_action_noise(n_actions: int) -> ActionNoise:
