@@ -1,12 +1,8 @@
 //! Asterix (MinAtar 1.0.15): enemies and treasure cross the rows; touching treasure scores.
 
+use super::game::{Game, SpeedRamp};
 use super::rng::GameRng;
 use super::{Grid, ACT_DOWN, ACT_LEFT, ACT_RIGHT, ACT_UP};
-
-/// Channels: player, enemy, trail, gold.
-pub const CHANNELS: usize = 4;
-/// Minimal action set: n, l, u, r, d.
-pub const MINIMAL_ACTIONS: &[usize] = &[0, 1, 2, 3, 4];
 
 const RAMP_INTERVAL: i32 = 100;
 const INIT_SPAWN_SPEED: i32 = 10;
@@ -36,9 +32,14 @@ pub struct Asterix {
     terminal: bool,
 }
 
-impl Asterix {
-    pub fn new<R: GameRng>(ramping: bool, rng: &mut R) -> Self {
-        let mut g = Asterix {
+impl Game for Asterix {
+    /// Channels: player, enemy, trail, gold.
+    const CHANNELS: usize = 4;
+    /// Minimal action set: n, l, u, r, d.
+    const MINIMAL_ACTIONS: &'static [usize] = &[0, 1, 2, 3, 4];
+
+    fn unreset(ramping: bool) -> Self {
+        Asterix {
             ramping,
             player_x: 0,
             player_y: 0,
@@ -50,12 +51,10 @@ impl Asterix {
             ramp_timer: 0,
             ramp_index: 0,
             terminal: false,
-        };
-        g.reset(rng);
-        g
+        }
     }
 
-    pub fn reset<R: GameRng>(&mut self, _rng: &mut R) {
+    fn reset<R: GameRng>(&mut self, _rng: &mut R) {
         self.player_x = 5;
         self.player_y = 5;
         self.entities = [None; 8];
@@ -68,25 +67,7 @@ impl Asterix {
         self.terminal = false;
     }
 
-    pub fn difficulty_ramp(&self) -> i32 {
-        self.ramp_index
-    }
-
-    /// Touching the player: gold is picked up (+1), an enemy ends the game.
-    fn touch(&mut self, i: usize, r: &mut i32) {
-        if let Some(e) = self.entities[i] {
-            if e.x == self.player_x && e.y == self.player_y {
-                if e.gold {
-                    self.entities[i] = None;
-                    *r += 1;
-                } else {
-                    self.terminal = true;
-                }
-            }
-        }
-    }
-
-    pub fn act<R: GameRng>(&mut self, a: usize, rng: &mut R) -> (i32, bool) {
+    fn act<R: GameRng>(&mut self, a: usize, rng: &mut R) -> (i32, bool) {
         let mut r = 0;
         if self.terminal {
             return (r, true);
@@ -119,21 +100,53 @@ impl Asterix {
         }
         self.spawn_timer -= 1;
         self.move_timer -= 1;
-        if self.ramping && (self.spawn_speed > 1 || self.move_speed > 1) {
+        self.ramp();
+        (r, self.terminal)
+    }
+
+    fn state(&self, g: &mut Grid) {
+        g.set(0, self.player_y, self.player_x);
+        for e in self.entities.iter().flatten() {
+            g.set(if e.gold { 3 } else { 1 }, e.y, e.x);
+            let back_x = if e.right { e.x - 1 } else { e.x + 1 };
+            if (0..=9).contains(&back_x) {
+                g.set(2, e.y, back_x);
+            }
+        }
+    }
+
+    fn difficulty_ramp(&self) -> Option<i32> {
+        Some(self.ramp_index)
+    }
+}
+
+impl Asterix {
+    /// Touching the player: gold is picked up (+1), an enemy ends the game.
+    fn touch(&mut self, i: usize, r: &mut i32) {
+        if let Some(e) = self.entities[i] {
+            if e.x == self.player_x && e.y == self.player_y {
+                if e.gold {
+                    self.entities[i] = None;
+                    *r += 1;
+                } else {
+                    self.terminal = true;
+                }
+            }
+        }
+    }
+
+    /// The difficulty ramp: while an interval is left to shorten, the ramp timer counts down,
+    /// and once it is below 0 the game climbs a level and the timer starts again.
+    fn ramp(&mut self) {
+        let mut ramp = SpeedRamp { spawn_speed: &mut self.spawn_speed, move_speed: &mut self.move_speed, move_floor: 1, level: &mut self.ramp_index };
+        if self.ramping && ramp.can_rise() {
             if self.ramp_timer >= 0 {
                 self.ramp_timer -= 1;
             } else {
-                if self.move_speed > 1 && self.ramp_index % 2 == 1 {
-                    self.move_speed -= 1;
-                }
-                if self.spawn_speed > 1 {
-                    self.spawn_speed -= 1;
-                }
-                self.ramp_index += 1;
+                ramp.rise();
                 self.ramp_timer = RAMP_INTERVAL;
             }
         }
-        (r, self.terminal)
     }
 
     fn spawn_entity<R: GameRng>(&mut self, rng: &mut R) {
@@ -153,16 +166,5 @@ impl Asterix {
         }
         let slot = free[rng.randint(0, n as i64) as usize];
         self.entities[slot] = Some(Entity { x, y: slot as i32 + 1, right, gold });
-    }
-
-    pub fn state(&self, g: &mut Grid) {
-        g.set(0, self.player_y, self.player_x);
-        for e in self.entities.iter().flatten() {
-            g.set(if e.gold { 3 } else { 1 }, e.y, e.x);
-            let back_x = if e.right { e.x - 1 } else { e.x + 1 };
-            if (0..=9).contains(&back_x) {
-                g.set(2, e.y, back_x);
-            }
-        }
     }
 }

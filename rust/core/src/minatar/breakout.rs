@@ -1,12 +1,8 @@
 //! Breakout (MinAtar 1.0.15): a paddle, a ball on diagonals, three rows of bricks that refill.
 
+use super::game::Game;
 use super::rng::GameRng;
 use super::{Grid, Plane, ACT_LEFT, ACT_RIGHT};
-
-/// Channels: paddle, ball, trail, brick.
-pub const CHANNELS: usize = 4;
-/// Minimal action set: n, l, r.
-pub const MINIMAL_ACTIONS: &[usize] = &[0, 1, 3];
 
 #[derive(Clone, Debug)]
 pub struct Breakout {
@@ -21,14 +17,18 @@ pub struct Breakout {
     terminal: bool,
 }
 
-impl Breakout {
-    pub fn new<R: GameRng>(rng: &mut R) -> Self {
-        let mut g = Breakout { ball_x: 0, ball_y: 0, ball_dir: 0, pos: 0, brick_map: [[false; 10]; 10], strike: false, last_x: 0, last_y: 0, terminal: false };
-        g.reset(rng);
-        g
+impl Game for Breakout {
+    /// Channels: paddle, ball, trail, brick.
+    const CHANNELS: usize = 4;
+    /// Minimal action set: n, l, r.
+    const MINIMAL_ACTIONS: &'static [usize] = &[0, 1, 3];
+
+    /// Breakout has no difficulty ramp: `ramping` is ignored.
+    fn unreset(_ramping: bool) -> Self {
+        Breakout { ball_x: 0, ball_y: 0, ball_dir: 0, pos: 0, brick_map: [[false; 10]; 10], strike: false, last_x: 0, last_y: 0, terminal: false }
     }
 
-    pub fn reset<R: GameRng>(&mut self, rng: &mut R) {
+    fn reset<R: GameRng>(&mut self, rng: &mut R) {
         self.ball_y = 3;
         let start = rng.randint(0, 2);
         (self.ball_x, self.ball_dir) = if start == 0 { (0, 2) } else { (9, 3) };
@@ -41,7 +41,7 @@ impl Breakout {
         self.terminal = false;
     }
 
-    pub fn act<R: GameRng>(&mut self, a: usize, _rng: &mut R) -> (i32, bool) {
+    fn act<R: GameRng>(&mut self, a: usize, _rng: &mut R) -> (i32, bool) {
         let mut r = 0;
         if self.terminal {
             return (r, true);
@@ -98,7 +98,7 @@ impl Breakout {
         (r, self.terminal)
     }
 
-    pub fn state(&self, g: &mut Grid) {
+    fn state(&self, g: &mut Grid) {
         g.set(1, self.ball_y, self.ball_x);
         g.set(0, 9, self.pos);
         g.set(2, self.last_y, self.last_x);

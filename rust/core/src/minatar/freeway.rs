@@ -1,12 +1,8 @@
 //! Freeway (MinAtar 1.0.15): a chicken crosses eight lanes of cars; the episode lasts 2500 steps.
 
+use super::game::Game;
 use super::rng::GameRng;
 use super::{Grid, ACT_DOWN, ACT_UP};
-
-/// Channels: chicken, car, then the trail of a car of speed 1..5.
-pub const CHANNELS: usize = 7;
-/// Minimal action set: n, u, d.
-pub const MINIMAL_ACTIONS: &[usize] = &[0, 2, 4];
 
 const PLAYER_SPEED: i32 = 3;
 const TIME_LIMIT: i32 = 2500;
@@ -30,20 +26,6 @@ pub struct Freeway {
 }
 
 impl Freeway {
-    pub fn new<R: GameRng>(rng: &mut R) -> Self {
-        let mut g = Freeway { cars: [Car { x: 0, y: 0, timer: 0, speed: 0 }; 8], pos: 0, move_timer: 0, terminate_timer: 0, terminal: false };
-        g.reset(rng);
-        g
-    }
-
-    pub fn reset<R: GameRng>(&mut self, rng: &mut R) {
-        self.randomize_cars(true, rng);
-        self.pos = 9;
-        self.move_timer = PLAYER_SPEED;
-        self.terminate_timer = TIME_LIMIT;
-        self.terminal = false;
-    }
-
     /// New speeds and directions: `randint(1, 6, 8)`, then the signs of `rand(8) - 0.5`.
     fn randomize_cars<R: GameRng>(&mut self, initialize: bool, rng: &mut R) {
         let mut speeds = [0i32; 8];
@@ -63,8 +45,28 @@ impl Freeway {
             }
         }
     }
+}
 
-    pub fn act<R: GameRng>(&mut self, a: usize, rng: &mut R) -> (i32, bool) {
+impl Game for Freeway {
+    /// Channels: chicken, car, then the trail of a car of speed 1..5.
+    const CHANNELS: usize = 7;
+    /// Minimal action set: n, u, d.
+    const MINIMAL_ACTIONS: &'static [usize] = &[0, 2, 4];
+
+    /// Freeway has no difficulty ramp: `ramping` is ignored.
+    fn unreset(_ramping: bool) -> Self {
+        Freeway { cars: [Car { x: 0, y: 0, timer: 0, speed: 0 }; 8], pos: 0, move_timer: 0, terminate_timer: 0, terminal: false }
+    }
+
+    fn reset<R: GameRng>(&mut self, rng: &mut R) {
+        self.randomize_cars(true, rng);
+        self.pos = 9;
+        self.move_timer = PLAYER_SPEED;
+        self.terminate_timer = TIME_LIMIT;
+        self.terminal = false;
+    }
+
+    fn act<R: GameRng>(&mut self, a: usize, rng: &mut R) -> (i32, bool) {
         let mut r = 0;
         if self.terminal {
             return (r, true);
@@ -111,7 +113,7 @@ impl Freeway {
         (r, self.terminal)
     }
 
-    pub fn state(&self, g: &mut Grid) {
+    fn state(&self, g: &mut Grid) {
         g.set(0, self.pos, 4);
         let mut trail = 2;
         for car in &self.cars {

@@ -1,6 +1,6 @@
 //! The five MinAtar games (Young & Tian 2019; the rules of the `minatar` package, 1.0.15) in
-//! pure Rust, their `Environment` wrapper (sticky actions) and a vector of them stepped in one
-//! call ([`VecEnvironment`]).
+//! pure Rust, each a [`Game`], their `Environment` wrapper (sticky actions) and a vector of them
+//! stepped in one call ([`VecEnvironment`]).
 //!
 //! Each game draws its randomness through [`rng::GameRng`]; with [`rng::RandomState`] seeded as
 //! the package's `Environment.seed(s)`, a game follows the package's trajectory step for step.
@@ -10,11 +10,13 @@
 pub mod asterix;
 pub mod breakout;
 pub mod freeway;
+mod game;
 pub mod rng;
 pub mod seaquest;
 pub mod space_invaders;
 mod vec;
 
+pub use game::Game;
 pub use vec::{StepBuffers, VecEnvironment};
 
 use crate::error::{CoreError, Result};
@@ -70,30 +72,95 @@ impl Grid<'_> {
     }
 }
 
-/// Which of the five games.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum GameKind {
-    Asterix,
-    Breakout,
-    Freeway,
-    Seaquest,
-    SpaceInvaders,
+/// The five games, each named once: its [`GameKind`], its name, its type (a [`Game`]) and its
+/// variant of [`AnyGame`], through which an environment dispatches statically.
+macro_rules! games {
+    ($($kind:ident => $game:ty),+ $(,)?) => {
+        /// Which of the five games.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum GameKind {
+            $($kind),+
+        }
+
+        impl GameKind {
+            /// The five, in saac's order.
+            pub const ALL: [GameKind; [$(stringify!($kind)),+].len()] = [$(GameKind::$kind),+];
+
+            /// The game's name as saac's ids spell it (`"SpaceInvaders"`).
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(GameKind::$kind => stringify!($kind)),+
+                }
+            }
+
+            /// Observation channels C.
+            pub fn channels(self) -> usize {
+                match self {
+                    $(GameKind::$kind => <$game as Game>::CHANNELS),+
+                }
+            }
+
+            /// The minimal action set (MinAtar's `-v1` ids), as indices into the full set.
+            pub fn minimal_actions(self) -> &'static [usize] {
+                match self {
+                    $(GameKind::$kind => <$game as Game>::MINIMAL_ACTIONS),+
+                }
+            }
+        }
+
+        /// One game's state: the game of each kind behind one enum, every call a `match` onto
+        /// that game's [`Game`] method.
+        #[derive(Clone, Debug)]
+        enum AnyGame {
+            $($kind($game)),+
+        }
+
+        impl AnyGame {
+            fn new<R: GameRng>(kind: GameKind, ramping: bool, rng: &mut R) -> Self {
+                match kind {
+                    $(GameKind::$kind => AnyGame::$kind(<$game as Game>::new(ramping, rng))),+
+                }
+            }
+
+            #[inline]
+            fn reset<R: GameRng>(&mut self, rng: &mut R) {
+                match self {
+                    $(AnyGame::$kind(g) => g.reset(rng)),+
+                }
+            }
+
+            #[inline]
+            fn act<R: GameRng>(&mut self, action: usize, rng: &mut R) -> (i32, bool) {
+                match self {
+                    $(AnyGame::$kind(g) => g.act(action, rng)),+
+                }
+            }
+
+            #[inline]
+            fn state(&self, grid: &mut Grid) {
+                match self {
+                    $(AnyGame::$kind(g) => g.state(grid)),+
+                }
+            }
+
+            fn difficulty_ramp(&self) -> Option<i32> {
+                match self {
+                    $(AnyGame::$kind(g) => g.difficulty_ramp()),+
+                }
+            }
+        }
+    };
+}
+
+games! {
+    Asterix => asterix::Asterix,
+    Breakout => breakout::Breakout,
+    Freeway => freeway::Freeway,
+    Seaquest => seaquest::Seaquest,
+    SpaceInvaders => space_invaders::SpaceInvaders,
 }
 
 impl GameKind {
-    pub const ALL: [GameKind; 5] = [GameKind::Asterix, GameKind::Breakout, GameKind::Freeway, GameKind::Seaquest, GameKind::SpaceInvaders];
-
-    /// The game's name as saac's ids spell it (`"SpaceInvaders"`).
-    pub fn name(self) -> &'static str {
-        match self {
-            GameKind::Asterix => "Asterix",
-            GameKind::Breakout => "Breakout",
-            GameKind::Freeway => "Freeway",
-            GameKind::Seaquest => "Seaquest",
-            GameKind::SpaceInvaders => "SpaceInvaders",
-        }
-    }
-
     /// The game named `name`; an error listing the five otherwise.
     pub fn from_name(name: &str) -> Result<Self> {
         GameKind::ALL.into_iter().find(|g| g.name() == name).ok_or_else(|| {
@@ -102,65 +169,9 @@ impl GameKind {
         })
     }
 
-    /// Observation channels C.
-    pub fn channels(self) -> usize {
-        match self {
-            GameKind::Asterix => asterix::CHANNELS,
-            GameKind::Breakout => breakout::CHANNELS,
-            GameKind::Freeway => freeway::CHANNELS,
-            GameKind::Seaquest => seaquest::CHANNELS,
-            GameKind::SpaceInvaders => space_invaders::CHANNELS,
-        }
-    }
-
-    /// The minimal action set (MinAtar's `-v1` ids), as indices into the full set.
-    pub fn minimal_actions(self) -> &'static [usize] {
-        match self {
-            GameKind::Asterix => asterix::MINIMAL_ACTIONS,
-            GameKind::Breakout => breakout::MINIMAL_ACTIONS,
-            GameKind::Freeway => freeway::MINIMAL_ACTIONS,
-            GameKind::Seaquest => seaquest::MINIMAL_ACTIONS,
-            GameKind::SpaceInvaders => space_invaders::MINIMAL_ACTIONS,
-        }
-    }
-
     /// Floats in one observation, C x 10 x 10.
     pub fn obs_len(self) -> usize {
         self.channels() * CELLS
-    }
-}
-
-/// One game's state (static dispatch over the five).
-#[derive(Clone, Debug)]
-enum Game {
-    Asterix(asterix::Asterix),
-    Breakout(breakout::Breakout),
-    Freeway(freeway::Freeway),
-    Seaquest(seaquest::Seaquest),
-    SpaceInvaders(space_invaders::SpaceInvaders),
-}
-
-macro_rules! each_game {
-    ($game:expr, $g:ident => $body:expr) => {
-        match $game {
-            Game::Asterix($g) => $body,
-            Game::Breakout($g) => $body,
-            Game::Freeway($g) => $body,
-            Game::Seaquest($g) => $body,
-            Game::SpaceInvaders($g) => $body,
-        }
-    };
-}
-
-impl Game {
-    fn new<R: GameRng>(kind: GameKind, ramping: bool, rng: &mut R) -> Self {
-        match kind {
-            GameKind::Asterix => Game::Asterix(asterix::Asterix::new(ramping, rng)),
-            GameKind::Breakout => Game::Breakout(breakout::Breakout::new(rng)),
-            GameKind::Freeway => Game::Freeway(freeway::Freeway::new(rng)),
-            GameKind::Seaquest => Game::Seaquest(seaquest::Seaquest::new(ramping, rng)),
-            GameKind::SpaceInvaders => Game::SpaceInvaders(space_invaders::SpaceInvaders::new(ramping, rng)),
-        }
     }
 }
 
@@ -170,7 +181,7 @@ impl Game {
 #[derive(Clone)]
 pub struct Environment<R: GameRng = RandomState> {
     kind: GameKind,
-    game: Game,
+    game: AnyGame,
     rng: R,
     sticky_action_prob: f64,
     last_action: usize,
@@ -191,7 +202,7 @@ impl<R: GameRng> Environment<R> {
         if !(0.0..=1.0).contains(&sticky_action_prob) {
             return Err(CoreError::invalid("sticky_action_prob", sticky_action_prob, "a probability in [0, 1]"));
         }
-        let game = Game::new(kind, difficulty_ramping, &mut RandomState::new(0));
+        let game = AnyGame::new(kind, difficulty_ramping, &mut RandomState::new(0));
         Ok(Environment { kind, game, rng, sticky_action_prob, last_action: 0 })
     }
 
@@ -201,8 +212,7 @@ impl<R: GameRng> Environment<R> {
 
     /// A new episode (the sticky action carries over, as in the package).
     pub fn reset(&mut self) {
-        let rng = &mut self.rng;
-        each_game!(&mut self.game, g => g.reset(rng))
+        self.game.reset(&mut self.rng)
     }
 
     /// One step with `action` from the full set (0..6): (reward, terminal).
@@ -219,8 +229,7 @@ impl<R: GameRng> Environment<R> {
             action = self.last_action;
         }
         self.last_action = action;
-        let rng = &mut self.rng;
-        each_game!(&mut self.game, g => g.act(action, rng))
+        self.game.act(action, &mut self.rng)
     }
 
     /// Writes the state into `out` (`C x 10 x 10` floats, channel-first), zeroing it first.
@@ -236,18 +245,12 @@ impl<R: GameRng> Environment<R> {
     #[inline]
     pub(crate) fn write_state(&self, out: &mut [f32]) {
         out.fill(0.0);
-        let mut grid = Grid { out };
-        each_game!(&self.game, g => g.state(&mut grid))
+        self.game.state(&mut Grid { out })
     }
 
     /// The level of the difficulty ramp (None for Breakout and Freeway, which have none).
     pub fn difficulty_ramp(&self) -> Option<i32> {
-        match &self.game {
-            Game::Asterix(g) => Some(g.difficulty_ramp()),
-            Game::Seaquest(g) => Some(g.difficulty_ramp()),
-            Game::SpaceInvaders(g) => Some(g.difficulty_ramp()),
-            Game::Breakout(_) | Game::Freeway(_) => None,
-        }
+        self.game.difficulty_ramp()
     }
 }
 

@@ -5,14 +5,9 @@
 //! and removes by value (`list.remove`: the first *equal* element). The loops below walk by index
 //! with the same rules (see [`RevWalk`]), so that even coinciding objects behave as there.
 
+use super::game::{Game, SpeedRamp};
 use super::rng::GameRng;
 use super::{Grid, ACT_DOWN, ACT_FIRE, ACT_LEFT, ACT_RIGHT, ACT_UP};
-
-/// Channels: sub_front, sub_back, friendly_bullet, trail, enemy_bullet, enemy_fish, enemy_sub,
-/// oxygen_guage, diver_guage, diver.
-pub const CHANNELS: usize = 10;
-/// Minimal action set: all six.
-pub const MINIMAL_ACTIONS: &[usize] = &[0, 1, 2, 3, 4, 5];
 
 const RAMP_INTERVAL_UNUSED: i32 = 100; // declared by the package, never read by Seaquest
 const MAX_OXYGEN: i32 = 200;
@@ -105,10 +100,16 @@ pub struct Seaquest {
     terminal: bool,
 }
 
-impl Seaquest {
-    pub fn new<R: GameRng>(ramping: bool, rng: &mut R) -> Self {
+impl Game for Seaquest {
+    /// Channels: sub_front, sub_back, friendly_bullet, trail, enemy_bullet, enemy_fish, enemy_sub,
+    /// oxygen_guage, diver_guage, diver.
+    const CHANNELS: usize = 10;
+    /// Minimal action set: all six.
+    const MINIMAL_ACTIONS: &'static [usize] = &[0, 1, 2, 3, 4, 5];
+
+    fn unreset(ramping: bool) -> Self {
         let _ = RAMP_INTERVAL_UNUSED;
-        let mut g = Seaquest {
+        Seaquest {
             ramping,
             oxygen: 0,
             diver_count: 0,
@@ -128,12 +129,10 @@ impl Seaquest {
             shot_timer: 0,
             surface: true,
             terminal: false,
-        };
-        g.reset(rng);
-        g
+        }
     }
 
-    pub fn reset<R: GameRng>(&mut self, _rng: &mut R) {
+    fn reset<R: GameRng>(&mut self, _rng: &mut R) {
         self.oxygen = MAX_OXYGEN;
         self.diver_count = 0;
         self.sub_x = 5;
@@ -154,237 +153,25 @@ impl Seaquest {
         self.terminal = false;
     }
 
-    pub fn difficulty_ramp(&self) -> i32 {
-        self.ramp_index
-    }
-
-    fn at_sub(&self, x: i32, y: i32) -> bool {
-        x == self.sub_x && y == self.sub_y
-    }
-
-    pub fn act<R: GameRng>(&mut self, a: usize, rng: &mut R) -> (i32, bool) {
-        let mut r = 0;
+    /// One step, in the package's order: the spawns, the player's sub, its bullets, the divers,
+    /// the enemy subs, their bullets, the fish, the timers, then oxygen and surfacing.
+    fn act<R: GameRng>(&mut self, a: usize, rng: &mut R) -> (i32, bool) {
         if self.terminal {
-            return (r, true);
+            return (0, true);
         }
-        if self.e_spawn_timer == 0 {
-            self.spawn_enemy(rng);
-            self.e_spawn_timer = self.e_spawn_speed;
-        }
-        if self.d_spawn_timer == 0 {
-            self.spawn_diver(rng);
-            self.d_spawn_timer = DIVER_SPAWN_SPEED;
-        }
-        if a == ACT_FIRE && self.shot_timer == 0 {
-            self.f_bullets.push([self.sub_x, self.sub_y, self.sub_or as i32]);
-            self.shot_timer = SHOT_COOL_DOWN;
-        } else if a == ACT_LEFT {
-            self.sub_x = (self.sub_x - 1).max(0);
-            self.sub_or = false;
-        } else if a == ACT_RIGHT {
-            self.sub_x = (self.sub_x + 1).min(9);
-            self.sub_or = true;
-        } else if a == ACT_UP {
-            self.sub_y = (self.sub_y - 1).max(0);
-        } else if a == ACT_DOWN {
-            self.sub_y = (self.sub_y + 1).min(8);
-        }
-
-        // friendly bullets
-        let mut walk = RevWalk::new(self.f_bullets.len());
-        while let Some(i) = walk.next(self.f_bullets.len()) {
-            let mut b = self.f_bullets[i];
-            b[0] = step_x(b[0], b[2]);
-            self.f_bullets[i] = b;
-            if b[0] < 0 || b[0] > 9 {
-                remove_value(&mut self.f_bullets, b);
-            } else if let Some(j) = self.e_fish.iter().position(|f| f[0] == b[0] && f[1] == b[1]) {
-                self.e_fish.remove(j);
-                remove_value(&mut self.f_bullets, b);
-                r += 1;
-            } else if let Some(j) = self.e_subs.iter().position(|s| s[0] == b[0] && s[1] == b[1]) {
-                self.e_subs.remove(j);
-                remove_value(&mut self.f_bullets, b);
-                r += 1;
-            }
-        }
-
-        // divers
-        let mut walk = RevWalk::new(self.divers.len());
-        while let Some(i) = walk.next(self.divers.len()) {
-            let mut d = self.divers[i];
-            let mut tracked = Some(i);
-            if self.at_sub(d[0], d[1]) && self.diver_count < 6 {
-                remove_eq(&mut self.divers, d, &mut tracked);
-                self.diver_count += 1;
-            } else if d[3] == 0 {
-                d[3] = DIVER_MOVE_INTERVAL;
-                d[0] = step_x(d[0], d[2]);
-                write_back(&mut self.divers, tracked, d);
-                if d[0] < 0 || d[0] > 9 {
-                    remove_eq(&mut self.divers, d, &mut tracked);
-                } else if self.at_sub(d[0], d[1]) && self.diver_count < 6 {
-                    remove_eq(&mut self.divers, d, &mut tracked);
-                    self.diver_count += 1;
-                }
-            } else {
-                d[3] -= 1;
-                write_back(&mut self.divers, tracked, d);
-            }
-        }
-
-        // enemy subs: a sub that left the screen still fires this step, as in the package
-        let mut walk = RevWalk::new(self.e_subs.len());
-        while let Some(i) = walk.next(self.e_subs.len()) {
-            let mut s = self.e_subs[i];
-            let mut tracked = Some(i);
-            if self.at_sub(s[0], s[1]) {
-                self.terminal = true;
-            }
-            if s[3] == 0 {
-                s[3] = self.move_speed;
-                s[0] = step_x(s[0], s[2]);
-                write_back(&mut self.e_subs, tracked, s);
-                if s[0] < 0 || s[0] > 9 {
-                    remove_eq(&mut self.e_subs, s, &mut tracked);
-                } else if self.at_sub(s[0], s[1]) {
-                    self.terminal = true;
-                } else if let Some(j) = self.f_bullets.iter().position(|b| b[0] == s[0] && b[1] == s[1]) {
-                    remove_eq(&mut self.e_subs, s, &mut tracked);
-                    self.f_bullets.remove(j);
-                    r += 1;
-                }
-            } else {
-                s[3] -= 1;
-                write_back(&mut self.e_subs, tracked, s);
-            }
-            if s[4] == 0 {
-                s[4] = ENEMY_SHOT_INTERVAL;
-                write_back(&mut self.e_subs, tracked, s);
-                self.e_bullets.push([s[0], s[1], s[2]]);
-            } else {
-                s[4] -= 1;
-                write_back(&mut self.e_subs, tracked, s);
-            }
-        }
-
-        // enemy bullets
-        let mut walk = RevWalk::new(self.e_bullets.len());
-        while let Some(i) = walk.next(self.e_bullets.len()) {
-            let mut b = self.e_bullets[i];
-            if self.at_sub(b[0], b[1]) {
-                self.terminal = true;
-            }
-            b[0] = step_x(b[0], b[2]);
-            self.e_bullets[i] = b;
-            if b[0] < 0 || b[0] > 9 {
-                remove_value(&mut self.e_bullets, b);
-            } else if self.at_sub(b[0], b[1]) {
-                self.terminal = true;
-            }
-        }
-
-        // enemy fish
-        let mut walk = RevWalk::new(self.e_fish.len());
-        while let Some(i) = walk.next(self.e_fish.len()) {
-            let mut f = self.e_fish[i];
-            let mut tracked = Some(i);
-            if self.at_sub(f[0], f[1]) {
-                self.terminal = true;
-            }
-            if f[3] == 0 {
-                f[3] = self.move_speed;
-                f[0] = step_x(f[0], f[2]);
-                write_back(&mut self.e_fish, tracked, f);
-                if f[0] < 0 || f[0] > 9 {
-                    remove_eq(&mut self.e_fish, f, &mut tracked);
-                } else if self.at_sub(f[0], f[1]) {
-                    self.terminal = true;
-                } else if let Some(j) = self.f_bullets.iter().position(|b| b[0] == f[0] && b[1] == f[1]) {
-                    remove_eq(&mut self.e_fish, f, &mut tracked);
-                    self.f_bullets.remove(j);
-                    r += 1;
-                }
-            } else {
-                f[3] -= 1;
-                write_back(&mut self.e_fish, tracked, f);
-            }
-        }
-
-        if self.e_spawn_timer > 0 {
-            self.e_spawn_timer -= 1;
-        }
-        if self.d_spawn_timer > 0 {
-            self.d_spawn_timer -= 1;
-        }
-        if self.shot_timer > 0 {
-            self.shot_timer -= 1;
-        }
-        if self.oxygen <= 0 {
-            self.terminal = true;
-        }
-        if self.sub_y > 0 {
-            self.oxygen -= 1;
-            self.surface = false;
-        } else if !self.surface {
-            if self.diver_count == 0 {
-                self.terminal = true;
-            } else {
-                r += self.surface_up();
-            }
-        }
+        self.spawn(rng);
+        self.move_sub(a);
+        let mut r = self.move_friendly_bullets();
+        self.move_divers();
+        r += self.move_enemy_subs();
+        self.move_enemy_bullets();
+        r += self.move_enemy_fish();
+        self.count_down_timers();
+        r += self.breathe();
         (r, self.terminal)
     }
 
-    /// Surfacing with divers: full oxygen and one diver fewer; with six, a reward for the oxygen
-    /// left (the package then also takes one diver from the emptied count, leaving -1).
-    fn surface_up(&mut self) -> i32 {
-        self.surface = true;
-        let r = if self.diver_count == 6 {
-            self.diver_count = 0;
-            (self.oxygen * 10).div_euclid(MAX_OXYGEN) // Python's floor division
-        } else {
-            0
-        };
-        self.oxygen = MAX_OXYGEN;
-        self.diver_count -= 1;
-        if self.ramping && (self.e_spawn_speed > 1 || self.move_speed > 2) {
-            if self.move_speed > 2 && self.ramp_index % 2 == 1 {
-                self.move_speed -= 1;
-            }
-            if self.e_spawn_speed > 1 {
-                self.e_spawn_speed -= 1;
-            }
-            self.ramp_index += 1;
-        }
-        r
-    }
-
-    fn spawn_enemy<R: GameRng>(&mut self, rng: &mut R) {
-        let right = rng.rand() < 0.5;
-        let is_sub = rng.rand() < 1.0 / 3.0;
-        let x = if right { 0 } else { 9 };
-        let y = rng.randint(1, 9) as i32;
-        let dir = right as i32;
-        // no spawn in a row where an existing enemy goes the other way
-        if self.e_subs.iter().any(|z| z[1] == y && z[2] != dir) || self.e_fish.iter().any(|z| z[1] == y && z[2] != dir) {
-            return;
-        }
-        if is_sub {
-            self.e_subs.push([x, y, dir, self.move_speed, ENEMY_SHOT_INTERVAL]);
-        } else {
-            self.e_fish.push([x, y, dir, self.move_speed]);
-        }
-    }
-
-    fn spawn_diver<R: GameRng>(&mut self, rng: &mut R) {
-        let right = rng.rand() < 0.5;
-        let x = if right { 0 } else { 9 };
-        let y = rng.randint(1, 9) as i32;
-        self.divers.push([x, y, right as i32, DIVER_MOVE_INTERVAL]);
-    }
-
-    pub fn state(&self, g: &mut Grid) {
+    fn state(&self, g: &mut Grid) {
         g.set(0, self.sub_y, self.sub_x);
         let back_x = if self.sub_or { self.sub_x - 1 } else { self.sub_x + 1 };
         g.set(1, self.sub_y, back_x.rem_euclid(10)); // numpy's index -1 is the last column
@@ -418,5 +205,266 @@ impl Seaquest {
                 g.set(3, s[1], back);
             }
         }
+    }
+
+    fn difficulty_ramp(&self) -> Option<i32> {
+        Some(self.ramp_index)
+    }
+}
+
+impl Seaquest {
+    fn at_sub(&self, x: i32, y: i32) -> bool {
+        x == self.sub_x && y == self.sub_y
+    }
+
+    /// An enemy, then a diver, for each whose spawn timer has run out.
+    fn spawn<R: GameRng>(&mut self, rng: &mut R) {
+        if self.e_spawn_timer == 0 {
+            self.spawn_enemy(rng);
+            self.e_spawn_timer = self.e_spawn_speed;
+        }
+        if self.d_spawn_timer == 0 {
+            self.spawn_diver(rng);
+            self.d_spawn_timer = DIVER_SPAWN_SPEED;
+        }
+    }
+
+    /// The player's action: a shot when the cooldown allows one (refused, fire does nothing), or
+    /// one cell of a move (left and right also turn the sub).
+    fn move_sub(&mut self, a: usize) {
+        if a == ACT_FIRE && self.shot_timer == 0 {
+            self.f_bullets.push([self.sub_x, self.sub_y, self.sub_or as i32]);
+            self.shot_timer = SHOT_COOL_DOWN;
+        } else if a == ACT_LEFT {
+            self.sub_x = (self.sub_x - 1).max(0);
+            self.sub_or = false;
+        } else if a == ACT_RIGHT {
+            self.sub_x = (self.sub_x + 1).min(9);
+            self.sub_or = true;
+        } else if a == ACT_UP {
+            self.sub_y = (self.sub_y - 1).max(0);
+        } else if a == ACT_DOWN {
+            self.sub_y = (self.sub_y + 1).min(8);
+        }
+    }
+
+    /// The player's bullets move; one that leaves the screen is gone, one that meets a fish or an
+    /// enemy sub takes it (+1). Returns the reward.
+    fn move_friendly_bullets(&mut self) -> i32 {
+        let mut r = 0;
+        let mut walk = RevWalk::new(self.f_bullets.len());
+        while let Some(i) = walk.next(self.f_bullets.len()) {
+            let mut b = self.f_bullets[i];
+            b[0] = step_x(b[0], b[2]);
+            self.f_bullets[i] = b;
+            if b[0] < 0 || b[0] > 9 {
+                remove_value(&mut self.f_bullets, b);
+            } else if let Some(j) = self.e_fish.iter().position(|f| f[0] == b[0] && f[1] == b[1]) {
+                self.e_fish.remove(j);
+                remove_value(&mut self.f_bullets, b);
+                r += 1;
+            } else if let Some(j) = self.e_subs.iter().position(|s| s[0] == b[0] && s[1] == b[1]) {
+                self.e_subs.remove(j);
+                remove_value(&mut self.f_bullets, b);
+                r += 1;
+            }
+        }
+        r
+    }
+
+    /// The divers move on their timers; the player picks up one it meets (before or after its
+    /// move) while it carries fewer than six.
+    fn move_divers(&mut self) {
+        let mut walk = RevWalk::new(self.divers.len());
+        while let Some(i) = walk.next(self.divers.len()) {
+            let mut d = self.divers[i];
+            let mut tracked = Some(i);
+            if self.at_sub(d[0], d[1]) && self.diver_count < 6 {
+                remove_eq(&mut self.divers, d, &mut tracked);
+                self.diver_count += 1;
+            } else if d[3] == 0 {
+                d[3] = DIVER_MOVE_INTERVAL;
+                d[0] = step_x(d[0], d[2]);
+                write_back(&mut self.divers, tracked, d);
+                if d[0] < 0 || d[0] > 9 {
+                    remove_eq(&mut self.divers, d, &mut tracked);
+                } else if self.at_sub(d[0], d[1]) && self.diver_count < 6 {
+                    remove_eq(&mut self.divers, d, &mut tracked);
+                    self.diver_count += 1;
+                }
+            } else {
+                d[3] -= 1;
+                write_back(&mut self.divers, tracked, d);
+            }
+        }
+    }
+
+    /// The enemy subs move on their timers and shoot on theirs; one that meets the player ends
+    /// the game, one that meets a player's bullet is taken (+1). A sub that left the screen still
+    /// fires this step, as in the package. Returns the reward.
+    fn move_enemy_subs(&mut self) -> i32 {
+        let mut r = 0;
+        let mut walk = RevWalk::new(self.e_subs.len());
+        while let Some(i) = walk.next(self.e_subs.len()) {
+            let mut s = self.e_subs[i];
+            let mut tracked = Some(i);
+            if self.at_sub(s[0], s[1]) {
+                self.terminal = true;
+            }
+            if s[3] == 0 {
+                s[3] = self.move_speed;
+                s[0] = step_x(s[0], s[2]);
+                write_back(&mut self.e_subs, tracked, s);
+                if s[0] < 0 || s[0] > 9 {
+                    remove_eq(&mut self.e_subs, s, &mut tracked);
+                } else if self.at_sub(s[0], s[1]) {
+                    self.terminal = true;
+                } else if let Some(j) = self.f_bullets.iter().position(|b| b[0] == s[0] && b[1] == s[1]) {
+                    remove_eq(&mut self.e_subs, s, &mut tracked);
+                    self.f_bullets.remove(j);
+                    r += 1;
+                }
+            } else {
+                s[3] -= 1;
+                write_back(&mut self.e_subs, tracked, s);
+            }
+            if s[4] == 0 {
+                s[4] = ENEMY_SHOT_INTERVAL;
+                write_back(&mut self.e_subs, tracked, s);
+                self.e_bullets.push([s[0], s[1], s[2]]);
+            } else {
+                s[4] -= 1;
+                write_back(&mut self.e_subs, tracked, s);
+            }
+        }
+        r
+    }
+
+    /// The enemy bullets move; one that meets the player (before or after its move) ends the game.
+    fn move_enemy_bullets(&mut self) {
+        let mut walk = RevWalk::new(self.e_bullets.len());
+        while let Some(i) = walk.next(self.e_bullets.len()) {
+            let mut b = self.e_bullets[i];
+            if self.at_sub(b[0], b[1]) {
+                self.terminal = true;
+            }
+            b[0] = step_x(b[0], b[2]);
+            self.e_bullets[i] = b;
+            if b[0] < 0 || b[0] > 9 {
+                remove_value(&mut self.e_bullets, b);
+            } else if self.at_sub(b[0], b[1]) {
+                self.terminal = true;
+            }
+        }
+    }
+
+    /// The fish move on their timers; one that meets the player ends the game, one that meets a
+    /// player's bullet is taken (+1). Returns the reward.
+    fn move_enemy_fish(&mut self) -> i32 {
+        let mut r = 0;
+        let mut walk = RevWalk::new(self.e_fish.len());
+        while let Some(i) = walk.next(self.e_fish.len()) {
+            let mut f = self.e_fish[i];
+            let mut tracked = Some(i);
+            if self.at_sub(f[0], f[1]) {
+                self.terminal = true;
+            }
+            if f[3] == 0 {
+                f[3] = self.move_speed;
+                f[0] = step_x(f[0], f[2]);
+                write_back(&mut self.e_fish, tracked, f);
+                if f[0] < 0 || f[0] > 9 {
+                    remove_eq(&mut self.e_fish, f, &mut tracked);
+                } else if self.at_sub(f[0], f[1]) {
+                    self.terminal = true;
+                } else if let Some(j) = self.f_bullets.iter().position(|b| b[0] == f[0] && b[1] == f[1]) {
+                    remove_eq(&mut self.e_fish, f, &mut tracked);
+                    self.f_bullets.remove(j);
+                    r += 1;
+                }
+            } else {
+                f[3] -= 1;
+                write_back(&mut self.e_fish, tracked, f);
+            }
+        }
+        r
+    }
+
+    /// The spawn timers and the shot cooldown count down to 0.
+    fn count_down_timers(&mut self) {
+        if self.e_spawn_timer > 0 {
+            self.e_spawn_timer -= 1;
+        }
+        if self.d_spawn_timer > 0 {
+            self.d_spawn_timer -= 1;
+        }
+        if self.shot_timer > 0 {
+            self.shot_timer -= 1;
+        }
+    }
+
+    /// Oxygen and the surface: the game ends once the oxygen has run out; under water the
+    /// oxygen runs down; coming up ends the game without divers and refills the oxygen with some
+    /// ([`Self::surface_up`]). Returns the reward of coming up with six divers.
+    fn breathe(&mut self) -> i32 {
+        if self.oxygen <= 0 {
+            self.terminal = true;
+        }
+        if self.sub_y > 0 {
+            self.oxygen -= 1;
+            self.surface = false;
+        } else if !self.surface {
+            if self.diver_count == 0 {
+                self.terminal = true;
+            } else {
+                return self.surface_up();
+            }
+        }
+        0
+    }
+
+    /// Surfacing with divers: full oxygen and one diver fewer; with six, a reward for the oxygen
+    /// left (the package then also takes one diver from the emptied count, leaving -1). Every
+    /// surfacing with divers climbs a level of the difficulty ramp while an interval is left to
+    /// shorten.
+    fn surface_up(&mut self) -> i32 {
+        self.surface = true;
+        let r = if self.diver_count == 6 {
+            self.diver_count = 0;
+            (self.oxygen * 10).div_euclid(MAX_OXYGEN) // Python's floor division
+        } else {
+            0
+        };
+        self.oxygen = MAX_OXYGEN;
+        self.diver_count -= 1;
+        let mut ramp = SpeedRamp { spawn_speed: &mut self.e_spawn_speed, move_speed: &mut self.move_speed, move_floor: 2, level: &mut self.ramp_index };
+        if self.ramping && ramp.can_rise() {
+            ramp.rise();
+        }
+        r
+    }
+
+    fn spawn_enemy<R: GameRng>(&mut self, rng: &mut R) {
+        let right = rng.rand() < 0.5;
+        let is_sub = rng.rand() < 1.0 / 3.0;
+        let x = if right { 0 } else { 9 };
+        let y = rng.randint(1, 9) as i32;
+        let dir = right as i32;
+        // no spawn in a row where an existing enemy goes the other way
+        if self.e_subs.iter().any(|z| z[1] == y && z[2] != dir) || self.e_fish.iter().any(|z| z[1] == y && z[2] != dir) {
+            return;
+        }
+        if is_sub {
+            self.e_subs.push([x, y, dir, self.move_speed, ENEMY_SHOT_INTERVAL]);
+        } else {
+            self.e_fish.push([x, y, dir, self.move_speed]);
+        }
+    }
+
+    fn spawn_diver<R: GameRng>(&mut self, rng: &mut R) {
+        let right = rng.rand() < 0.5;
+        let x = if right { 0 } else { 9 };
+        let y = rng.randint(1, 9) as i32;
+        self.divers.push([x, y, right as i32, DIVER_MOVE_INTERVAL]);
     }
 }

@@ -1,12 +1,8 @@
 //! SpaceInvaders (MinAtar 1.0.15): a cannon under a block of aliens that shuffles down and shoots.
 
+use super::game::Game;
 use super::rng::GameRng;
 use super::{Grid, ACT_FIRE, ACT_LEFT, ACT_RIGHT};
-
-/// Channels: cannon, alien, alien_left, alien_right, friendly_bullet, enemy_bullet.
-pub const CHANNELS: usize = 6;
-/// Minimal action set: n, l, r, f.
-pub const MINIMAL_ACTIONS: &[usize] = &[0, 1, 3, 5];
 
 const SHOT_COOL_DOWN: i32 = 5;
 const ENEMY_MOVE_INTERVAL: i32 = 12;
@@ -64,10 +60,15 @@ pub struct SpaceInvaders {
     terminal: bool,
 }
 
-impl SpaceInvaders {
-    pub fn new<R: GameRng>(ramping: bool, rng: &mut R) -> Self {
+impl Game for SpaceInvaders {
+    /// Channels: cannon, alien, alien_left, alien_right, friendly_bullet, enemy_bullet.
+    const CHANNELS: usize = 6;
+    /// Minimal action set: n, l, r, f.
+    const MINIMAL_ACTIONS: &'static [usize] = &[0, 1, 3, 5];
+
+    fn unreset(ramping: bool) -> Self {
         let z = [0u16; 10];
-        let mut g = SpaceInvaders {
+        SpaceInvaders {
             ramping,
             pos: 0,
             f_bullet_map: z,
@@ -80,12 +81,10 @@ impl SpaceInvaders {
             ramp_index: 0,
             shot_timer: 0,
             terminal: false,
-        };
-        g.reset(rng);
-        g
+        }
     }
 
-    pub fn reset<R: GameRng>(&mut self, _rng: &mut R) {
+    fn reset<R: GameRng>(&mut self, _rng: &mut R) {
         self.pos = 5;
         self.f_bullet_map = [0; 10];
         self.e_bullet_map = [0; 10];
@@ -100,11 +99,7 @@ impl SpaceInvaders {
         self.terminal = false;
     }
 
-    pub fn difficulty_ramp(&self) -> i32 {
-        self.ramp_index
-    }
-
-    pub fn act<R: GameRng>(&mut self, a: usize, _rng: &mut R) -> (i32, bool) {
+    fn act<R: GameRng>(&mut self, a: usize, _rng: &mut R) -> (i32, bool) {
         let mut r = 0;
         if self.terminal {
             return (r, true);
@@ -173,6 +168,20 @@ impl SpaceInvaders {
         (r, self.terminal)
     }
 
+    fn state(&self, g: &mut Grid) {
+        g.set(0, 9, self.pos);
+        g.bits(1, &self.alien_map);
+        g.bits(if self.alien_dir < 0 { 2 } else { 3 }, &self.alien_map);
+        g.bits(4, &self.f_bullet_map);
+        g.bits(5, &self.e_bullet_map);
+    }
+
+    fn difficulty_ramp(&self) -> Option<i32> {
+        Some(self.ramp_index)
+    }
+}
+
+impl SpaceInvaders {
     /// The lowest alien of the nearest occupied column (ties: the left column first, as the
     /// package's stable sort by |column - pos|).
     fn nearest_alien(&self, pos: usize) -> Option<(usize, usize)> {
@@ -184,13 +193,5 @@ impl SpaceInvaders {
             }
         }
         None
-    }
-
-    pub fn state(&self, g: &mut Grid) {
-        g.set(0, 9, self.pos);
-        g.bits(1, &self.alien_map);
-        g.bits(if self.alien_dir < 0 { 2 } else { 3 }, &self.alien_map);
-        g.bits(4, &self.f_bullet_map);
-        g.bits(5, &self.e_bullet_map);
     }
 }
