@@ -18,6 +18,7 @@ __all__ = [
     "ActionTable",
     "Palette",
     "AtariCore",
+    "minatar_games",
     "MinAtarCore",
     "MinAtarVecCore",
     "gaussian_activation",
@@ -161,6 +162,10 @@ class AtariCore:
         """The running normaliser's (mean, std, count) before bias correction, or None."""
     def reset_stats(self) -> None:
         """Forget the running normaliser's statistics."""
+
+def minatar_games() -> list[tuple[str, int, list[int]]]:
+    """The native MinAtar games, in saac's order: (name, observation channels C, minimal action
+    set as indices into the full set) each."""
 
 @final
 class MinAtarCore:

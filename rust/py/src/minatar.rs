@@ -1,6 +1,6 @@
-//! The MinAtar games of the core: one environment (`MinAtarCore`, behind `saac.MinAtarEnv`) and
-//! a vector of them stepped in one call with the GIL released (`MinAtarVecCore`, behind
-//! `saac.MinAtarVecEnv`).
+//! The MinAtar games of the core: their list (`minatar_games`, behind `saac.envs.minatar.GAMES`),
+//! one environment (`MinAtarCore`, behind `saac.MinAtarEnv`) and a vector of them stepped in one
+//! call with the GIL released (`MinAtarVecCore`, behind `saac.MinAtarVecEnv`).
 
 use numpy::ndarray::{Array1, Array4};
 use numpy::{PyArray1, PyArray3, PyArray4, PyArrayMethods, PyReadonlyArray1};
@@ -8,6 +8,13 @@ use pyo3::prelude::*;
 use saac_core::minatar::{Environment, GameKind, StepBuffers, VecEnvironment};
 
 use crate::errors::CoreResult;
+
+/// The native games, in saac's order: (name, observation channels, minimal action set as indices
+/// into the full set) each.
+#[pyfunction]
+fn minatar_games() -> Vec<(&'static str, usize, Vec<usize>)> {
+    GameKind::ALL.iter().map(|g| (g.name(), g.channels(), g.minimal_actions().to_vec())).collect()
+}
 
 /// One MinAtar game with the package's `Environment` semantics (sticky actions, one generator).
 #[pyclass(module = "saac._core")]
@@ -170,6 +177,7 @@ impl MinAtarVecCore {
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(minatar_games, m)?)?;
     m.add_class::<MinAtarCore>()?;
     m.add_class::<MinAtarVecCore>()
 }

@@ -12,6 +12,7 @@ difficulty ramping. The step limit is Gymnasium's ``TimeLimit`` from the registr
 
 from __future__ import annotations
 
+import re
 from typing import Any, NamedTuple
 
 import gymnasium as gym
@@ -30,14 +31,16 @@ class MinAtarGame(NamedTuple):
     n_actions: int
 
 
+def _module(game: str) -> str:
+    """The game's module under ``minatar.environments``: its name in snake case (``space_invaders``)."""
+    return re.sub(r"(?<!^)(?=[A-Z])", "_", game).lower()
+
+
 GAMES: dict[str, MinAtarGame] = {
-    "Asterix": MinAtarGame("asterix", 4, 5),
-    "Breakout": MinAtarGame("breakout", 4, 3),
-    "Freeway": MinAtarGame("freeway", 7, 3),
-    "Seaquest": MinAtarGame("seaquest", 10, 6),
-    "SpaceInvaders": MinAtarGame("space_invaders", 6, 4),
+    name: MinAtarGame(_module(name), channels, len(actions)) for name, channels, actions in _core.minatar_games()
 }
-"""The five games; channels and minimal action sets as MinAtar 1.0.15 reports them."""
+"""The five games, as the native core lists them (Asterix, Breakout, Freeway, Seaquest,
+SpaceInvaders); channels and minimal action sets as MinAtar 1.0.15 reports them."""
 
 MAX_EPISODE_STEPS = 10_000
 """Registered step limit: above Freeway's own end (2500 steps), and a cap on Breakout and
