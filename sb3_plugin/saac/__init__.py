@@ -16,9 +16,9 @@ import torch  # noqa: F401  (libtorch must be loaded before the extension links 
 from saac import _core, envs
 from saac.algos import A2C, ACER, DDPG, DQN, PPO, QRDQN, TD3, NoiseRolloutBuffer, RecurrentA2C
 from saac.callbacks import ActivationProbe
+from saac.defaults import PAPER_A3C
 from saac.envs import *  # noqa: F403  (the environments, wrappers and vector envs, as saac.envs lists them)
 from saac.eval import value_variance
-from saac.paper import PAPER_A3C
 from saac.policies import (
     A3CLSTMPolicy,
     ACERPolicy,

@@ -120,4 +120,22 @@ def policy_class(value: Any, aliases: Mapping[str, type], base: type) -> type:
     raise ValueError(f"policy must be one of {tuple(aliases)} or a {base.__name__} subclass, got {value!r}")
 
 
-__all__ = ["boolean", "choice", "int_list", "integer", "names", "number", "optional_integer", "policy_class", "probability"]
+def applies(name: str, value: Any, default: Any, when: bool, to: str) -> None:
+    """Refuses a setting given (other than its default) where it does not apply: ``when`` says
+    whether it applies, ``to`` names what it applies to."""
+    if not when and value != default:
+        raise ValueError(f"{name}={value!r} does not apply here: it is a setting of {to} only; leave it out")
+
+
+__all__ = [
+    "applies",
+    "boolean",
+    "choice",
+    "int_list",
+    "integer",
+    "names",
+    "number",
+    "optional_integer",
+    "policy_class",
+    "probability",
+]

@@ -13,10 +13,9 @@ import gymnasium as gym
 from gymnasium import spaces
 
 from saac import validation
-from saac.algos.dqn.settings import DQN_DEFAULTS, MINATAR_DQN
 from saac.bench.models import MODELS, ModelSpec, model_spec, variant_of
+from saac.defaults import DDPG_DEFAULTS, DQN_DEFAULTS, LILLICRAP_DDPG, MINATAR_DQN, PAPER_A3C
 from saac.eval.episodes import parse_scheme
-from saac.paper import DDPG_DEFAULTS, LILLICRAP_DDPG, PAPER_A3C
 from saac.policies.minatar import MinAtarConvTrunk, MinAtarTrunk
 from saac.policies.trunks import PaperConvTrunk
 

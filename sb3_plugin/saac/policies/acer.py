@@ -36,9 +36,9 @@ from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
 from saac import validation
+from saac.defaults import PAPER_A3C
 from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import ACTIVATIONS, NoisyLinear, StochasticActivation, sigma_from
-from saac.paper import PAPER_A3C
 from saac.policies.distributions import UncheckedCategoricalDistribution
 from saac.policies.feedforward import NoisePerUpdate, default_extractor
 from saac.policies.recurrent import RecurrentActing

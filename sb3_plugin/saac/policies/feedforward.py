@@ -162,6 +162,12 @@ class StochasticActPolicy(ActorCriticPolicy):
         **kwargs: Any,
     ) -> None:
         validation.choice("stochastic", stochastic, POLICY_STOCHASTIC)
+        validation.choice("inference", inference, INFERENCE_MODES)
+        validation.applies("kl_coef", kl_coef, 1e-5, stochastic == "hp", "stochastic='hp' (HP-A2C, HP-PPO)")
+        validation.applies(
+            "dropout_rate", dropout_rate, 0.1, stochastic == "dropout", "stochastic='dropout' (Dropout-A2C, Dropout-PPO)"
+        )
+        validation.applies("n_votes", n_votes, 5, inference == "vote", "inference='vote'")
         validation.number("kl_coef", kl_coef, low=0.0)
         dropout_rate = validation.probability("dropout_rate", dropout_rate)
         if not dropout_rate < 1:
@@ -343,6 +349,13 @@ class NoisyNetPolicy(NoisePerUpdate, StochasticActPolicy):
     """
 
     def __init__(self, *args: Any, factorised: bool = False, sigma0: float | None = None, **kwargs: Any) -> None:
+        validation.applies(
+            "stochastic",
+            kwargs.get("stochastic", "none"),
+            "none",
+            False,
+            "StochasticActPolicy (NoisyNet's shared layer is deterministic)",
+        )
         kwargs["stochastic"] = "none"
         self.factorised = validation.boolean("factorised", factorised)
         self.sigma0 = None if sigma0 is None else validation.number("sigma0", sigma0, low=0.0, low_open=True)

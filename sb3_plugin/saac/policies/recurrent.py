@@ -22,9 +22,9 @@ from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
 from saac import validation
+from saac.defaults import PAPER_A3C
 from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import DropoutActivation, HierarchicalPriorActivation, NoisyLinear, StochasticActivation
-from saac.paper import PAPER_A3C
 from saac.policies.distributions import unchecked
 from saac.policies.feedforward import NoisePerUpdate, default_extractor
 from saac.registry import Variant, Variants
@@ -202,6 +202,12 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
     ) -> None:
         validation.choice("variant", variant, VARIANTS)
         validation.choice("inference", inference, INFERENCE_MODES)
+        validation.applies("kl_coef", kl_coef, PAPER_A3C.kl_coef, variant == "HPA3C", "HPA3C")
+        validation.applies("crelu", crelu, False, variant == "HPA3C", "HPA3C")
+        validation.applies("dropout_rate", dropout_rate, 0.1, variant == "Dropout-A3C", "Dropout-A3C")
+        validation.applies("factorised", factorised, False, variant == "NN-A3C", "NN-A3C")
+        validation.applies("sigma0", sigma0, None, variant == "NN-A3C", "NN-A3C")
+        validation.applies("n_votes", n_votes, 5, inference == "vote", "inference='vote'")
         validation.integer("n_votes", n_votes, low=1)
         validation.integer("lstm_hidden_size", lstm_hidden_size, low=2)
         validation.integer("head_dim", head_dim, low=2)

@@ -5,7 +5,6 @@ its ``OnPolicyAlgorithm`` loop (VecEnvs, callbacks, logger, progress bar, save/l
 from __future__ import annotations
 
 import pickle
-from dataclasses import dataclass
 from typing import IO, Any, ClassVar, Unpack
 
 import numpy as np
@@ -22,37 +21,10 @@ from saac import validation
 from saac.algos.acer.buffer import SegmentSamples, TrajectoryReplayBuffer
 from saac.algos.acer.losses import ACERLoss, acer_loss
 from saac.algos.own_policy import LoopSettings, OwnPolicyAlgorithm
-from saac.paper import Hyperparams
+from saac.defaults.acer import ACER_DEFAULTS, ACERHyperparams
 from saac.policies.acer import ACER_FAMILY, ACERPolicy, ACERState, SegmentOutput
 from saac.registry import Variants
 from saac.resume import ResumableMixin
-
-
-@dataclass(frozen=True)
-class ACERHyperparams(Hyperparams):
-    """ACER's common defaults (Wang et al. 2017 and its public reimplementations), ``saac.ACER``'s
-    signature: segments of ``n_steps``; ``replay_ratio`` replayed updates per on-policy one
-    (Poisson); replay from ``replay_start`` stored transitions; truncation ``c``; trust region
-    ``delta`` against the average network, ``theta_a <- alpha theta_a + (1 - alpha) theta``;
-    loss ``policy + q_coef Q - ent_coef H``; RMSprop (the policy's) with ``learning_rate``,
-    gradient norm clipped to ``max_grad_norm``."""
-
-    learning_rate: float = 7e-4
-    n_steps: int = 20
-    gamma: float = 0.99
-    replay_ratio: float = 4.0
-    replay_start: int = 1_000
-    buffer_size: int = 50_000
-    c: float = 10.0
-    delta: float = 1.0
-    alpha: float = 0.99
-    q_coef: float = 0.5
-    ent_coef: float = 0.01
-    max_grad_norm: float = 10.0
-
-
-ACER_DEFAULTS = ACERHyperparams()
-"""The defaults of ``saac.ACER``."""
 
 REPLAY_NOISE = ("stored", "fresh")
 """What SACER's replayed updates feed the SA layer: the stored activation noise (the exact

@@ -19,9 +19,9 @@ from saac import validation
 from saac.algos.ddpg.param_noise import ParamNoiseMixin
 from saac.algos.variant import VariantMixin
 from saac.callbacks import LiveProbeMixin, untouched_randomness
+from saac.defaults import DDPG_DEFAULTS, LILLICRAP_DDPG, Hyperparams
 from saac.eval.exploration import BEHAVIOUR_SAMPLES, behaviour_action_std
-from saac.paper import DDPG_DEFAULTS, LILLICRAP_DDPG
-from saac.policies.ddpg import DDPG_FAMILY, DDPG_VARIANTS, ParamNoisePolicy, StochasticActorPolicy
+from saac.policies.ddpg import DDPG_FAMILY, ParamNoisePolicy, StochasticActorPolicy
 from saac.registry import Variants
 from saac.resume import ResumableMixin
 
@@ -57,17 +57,27 @@ class BehaviourActorMixin(VariantMixin, ParamNoiseMixin, ResumableMixin):
         """The action noise of ``action_noise="variant"`` for a policy that does not explore by itself."""
         return self.default_action_noise(n_actions)
 
+    DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]]
+    """``defaults``' names and their published settings (None: SB3's defaults)."""
+    DEFAULTS_POLICY: ClassVar[dict[str, type]] = {}
+    """The policy class a published set needs (its policy settings are that class's)."""
+
     def __init__(
         self,
         policy: str | type[TD3Policy],
         env: Any,
         *args: Any,
+        defaults: str = "sb3",
         action_noise: ActionNoise | str | None = VARIANT_DEFAULT,
         critic_learning_rate: float | Schedule | None = None,
         **kwargs: Any,
     ) -> None:
-        if isinstance(policy, str):  # DDPG resolved it already (its defaults need the class)
-            policy, self.variant_name = self.choose_variant(policy, kwargs, TD3Policy)
+        policy, self.variant_name = self.choose_variant(policy, kwargs, TD3Policy)
+        self.defaults = validation.choice("defaults", defaults, tuple(self.DEFAULT_SETS))
+        published = self.DEFAULT_SETS[self.defaults]
+        if published is not None:
+            kwargs = self._published_arguments(published, policy, args, kwargs, critic_learning_rate)
+            critic_learning_rate = kwargs.pop("critic_learning_rate", None)
         if critic_learning_rate is not None and not callable(critic_learning_rate):
             critic_learning_rate = validation.number(
                 "critic_learning_rate (None: learning_rate, or a schedule)", critic_learning_rate, low=0.0, low_open=True
@@ -88,6 +98,23 @@ class BehaviourActorMixin(VariantMixin, ParamNoiseMixin, ResumableMixin):
             kwargs["policy_kwargs"] = dict(kwargs["policy_kwargs"])
         self._variant_action_noise = variant_noise
         super().__init__(policy, env, *args, action_noise=None if self._variant_action_noise else action_noise, **kwargs)  # type: ignore[call-arg]
+
+    def _published_arguments(
+        self, published: Hyperparams, policy: Any, args: tuple[Any, ...], kwargs: dict[str, Any], critic_lr: Any
+    ) -> dict[str, Any]:
+        """``kwargs`` with the published set's settings where they are not given."""
+        name, cls = type(self).__name__, self.policy_aliases.get(policy, policy) if isinstance(policy, str) else policy
+        if args:
+            raise TypeError(f"with defaults={self.defaults!r} pass saac.{name}'s settings after env by keyword")
+        needs = self.DEFAULTS_POLICY.get(self.defaults)
+        if needs is not None and not (isinstance(cls, type) and issubclass(cls, needs)):
+            raise ValueError(
+                f"defaults={self.defaults!r} needs one of saac's {name} policies (a variant name {self.VARIANTS} or a "
+                f"{needs.__name__} subclass) for its critic and initialisation, got {policy!r}"
+            )
+        if critic_lr is not None:
+            kwargs["critic_learning_rate"] = critic_lr
+        return published.fill(kwargs)
 
     def _setup_model(self) -> None:
         super()._setup_model()  # type: ignore[misc]
@@ -190,25 +217,8 @@ class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
     probe_every_default: ClassVar[int] = 1000
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {v.policy.__name__: v.policy for v in DDPG_FAMILY}
     variants: ClassVar[Variants] = DDPG_FAMILY
-
-    def __init__(
-        self,
-        policy: str | type[TD3Policy],
-        env: Any,
-        *args: Any,
-        defaults: str = "sb3",
-        action_noise: ActionNoise | str | None = VARIANT_DEFAULT,
-        critic_learning_rate: float | Schedule | None = None,
-        **kwargs: Any,
-    ) -> None:
-        policy, self.variant_name = self.choose_variant(policy, kwargs, TD3Policy)
-        self.defaults = validation.choice("defaults", defaults, DDPG_DEFAULTS)
-        kwargs["action_noise"] = action_noise
-        if critic_learning_rate is not None:
-            kwargs["critic_learning_rate"] = critic_learning_rate
-        if self.defaults == "lillicrap":
-            kwargs = lillicrap_arguments(policy, self.policy_aliases, args, kwargs)
-        super().__init__(policy, env, *args, **kwargs)
+    DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]] = {"sb3": None, "lillicrap": LILLICRAP_DDPG}
+    DEFAULTS_POLICY: ClassVar[dict[str, type]] = {"lillicrap": StochasticActorPolicy}
 
     @staticmethod
     def default_action_noise(n_actions: int) -> ActionNoise:
@@ -227,31 +237,4 @@ class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
         return self.default_action_noise(n_actions)
 
 
-def lillicrap_arguments(
-    policy: str | type[TD3Policy], aliases: dict[str, type[BasePolicy]], args: tuple[Any, ...], kwargs: dict[str, Any]
-) -> dict[str, Any]:
-    """``kwargs`` with Lillicrap et al.'s settings where they are not given (``DDPG``'s table)."""
-    if args:
-        raise TypeError("with defaults='lillicrap' pass saac.DDPG's settings after env by keyword")
-    cls = aliases.get(policy) if isinstance(policy, str) else policy
-    if not (isinstance(cls, type) and issubclass(cls, StochasticActorPolicy)):
-        raise ValueError(
-            f"defaults='lillicrap' needs one of saac's DDPG policies (a variant name {DDPG_VARIANTS} or a "
-            f"StochasticActorPolicy subclass) for its critic and initialisation, got {policy!r}"
-        )
-    c = LILLICRAP_DDPG
-    out: dict[str, Any] = dict(
-        learning_rate=c.actor_learning_rate, critic_learning_rate=c.critic_learning_rate, tau=c.tau,
-        batch_size=c.batch_size, buffer_size=c.buffer_size, gamma=c.gamma,
-    )  # fmt: skip
-    out.update(kwargs)
-    policy_kwargs: dict[str, Any] = dict(
-        critic_action_layer=c.critic_action_layer, critic_weight_decay=c.critic_weight_decay,
-        final_layer_init=c.final_layer_init,
-    )  # fmt: skip
-    policy_kwargs.update(kwargs.get("policy_kwargs") or {})
-    out["policy_kwargs"] = policy_kwargs
-    return out
-
-
-__all__ = ["DDPG", "DDPG_DEFAULTS", "VARIANT_DEFAULT", "BehaviourActorMixin", "lillicrap_arguments"]
+__all__ = ["DDPG", "DDPG_DEFAULTS", "VARIANT_DEFAULT", "BehaviourActorMixin"]

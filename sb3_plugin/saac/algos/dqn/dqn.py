@@ -12,9 +12,9 @@ from stable_baselines3.dqn.policies import DQNPolicy
 
 from saac import optim as saac_optim
 from saac import validation
-from saac.algos.dqn.settings import DQN_DEFAULTS, MINATAR_DQN
 from saac.algos.variant import VariantMixin
 from saac.callbacks import LiveProbeMixin
+from saac.defaults import DQN_DEFAULTS, MINATAR_DQN
 from saac.policies.dqn import DQN_FAMILY
 from saac.registry import Variants
 from saac.resume import ResumableMixin
@@ -53,7 +53,9 @@ class QExplorationMixin(VariantMixin, ResumableMixin):
         exploration_steps: int | None = None,
         **kwargs: Any,
     ) -> None:
-        explicit = {k: v for k, v in (("epsilon_greedy", epsilon_greedy), ("exploration_steps", exploration_steps)) if v is not None}
+        explicit = {
+            k: v for k, v in (("epsilon_greedy", epsilon_greedy), ("exploration_steps", exploration_steps)) if v is not None
+        }
         kwargs.update(explicit)
         policy, self.variant_name = self.choose_variant(policy, kwargs, self.policy_base)
         epsilon_greedy, exploration_steps = kwargs.pop("epsilon_greedy", None), kwargs.pop("exploration_steps", None)
@@ -108,18 +110,14 @@ def minatar_arguments(
 ) -> tuple[dict[str, Any], int | None]:
     """``kwargs`` (and ``exploration_steps``) with MinAtar's DQN settings where they are not given."""
     c = MINATAR_DQN
-    out: dict[str, Any] = dict(
-        learning_rate=c.learning_rate, buffer_size=c.buffer_size, batch_size=c.batch_size, learning_starts=c.learning_starts,
-        train_freq=c.train_freq, gradient_steps=c.gradient_steps, target_update_interval=c.target_update_interval,
-        gamma=c.gamma, max_grad_norm=c.max_grad_norm,
-    )  # fmt: skip
+    out = {**c.algorithm_kwargs()}
     if epsilon_greedy:
         out.update(exploration_initial_eps=c.exploration_initial_eps, exploration_final_eps=c.exploration_final_eps)
         if exploration_steps is None and "exploration_fraction" not in kwargs:
             exploration_steps = c.exploration_steps
     out.update(kwargs)
     policy_kwargs = dict(kwargs.get("policy_kwargs") or {})
-    if "optimizer_class" not in policy_kwargs:
+    if "optimizer_class" not in policy_kwargs:  # centered RMSprop, unless another optimizer is given
         policy_kwargs.update(optimizer_class=saac_optim.RMSprop, optimizer_kwargs=c.optimizer_kwargs())
     out["policy_kwargs"] = policy_kwargs
     return out, exploration_steps

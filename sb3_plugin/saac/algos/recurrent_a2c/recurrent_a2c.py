@@ -19,10 +19,10 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs
 
 from saac import validation
 from saac.algos.own_policy import LoopSettings, OwnPolicyAlgorithm
+from saac.defaults import PAPER_A3C
 from saac.envs.vec import GroupSteppingVecEnv
 from saac.nn import DropoutActivation, HierarchicalPriorActivation
 from saac.noise_replay import NoiseStore
-from saac.paper import PAPER_A3C
 from saac.policies.recurrent import RECURRENT_FAMILY, RecurrentState, RecurrentStochasticPolicy
 from saac.registry import Variants
 

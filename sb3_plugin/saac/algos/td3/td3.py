@@ -11,6 +11,7 @@ from stable_baselines3.common.policies import BasePolicy
 
 from saac.algos.ddpg.ddpg import BehaviourActorMixin
 from saac.callbacks import LiveProbeMixin
+from saac.defaults import FUJIMOTO_TD3, Hyperparams
 from saac.policies.ddpg import TD3_FAMILY
 from saac.registry import Variants
 
@@ -34,18 +35,24 @@ class TD3(BehaviourActorMixin, LiveProbeMixin, SB3TD3):
     :param action_noise: an SB3 ``ActionNoise``, None, or ``"variant"`` (the table's default).
     :param bool probe: the live ``saac/`` scalars, as for ``saac.DDPG``.
     :param int probe_every: iterations between probes (default 1000).
+    :param defaults: what fills the arguments not given: ``"sb3"`` (SB3's TD3 defaults) or
+        ``"fujimoto"`` (Fujimoto et al. 2018: Adam lr 1e-3 for actor and critic, batch 100,
+        tau 5e-3, replay 1M, gamma 0.99, 10k random steps first, 400-300 networks, target
+        smoothing 0.2 clipped at 0.5, policy delay 2; ``saac.defaults.FUJIMOTO_TD3``). Given
+        arguments and ``policy_kwargs`` entries win.
     Other arguments as ``stable_baselines3.TD3``; ``policy_kwargs`` and ``critic_learning_rate``
-    as for ``saac.DDPG`` (its ``defaults="lillicrap"`` is DDPG's alone).
+    as for ``saac.DDPG``.
     """
 
     probe_every_default: ClassVar[int] = 1000
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {v.policy.__name__: v.policy for v in TD3_FAMILY}
     variants: ClassVar[Variants] = TD3_FAMILY
+    DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]] = {"sb3": None, "fujimoto": FUJIMOTO_TD3}
 
     @staticmethod
     def default_action_noise(n_actions: int) -> ActionNoise:
         """TD3's exploration noise: Gaussian, mean 0, std 0.1 per action."""
-        return NormalActionNoise(mean=np.zeros(n_actions), sigma=0.1 * np.ones(n_actions))
+        return NormalActionNoise(mean=np.zeros(n_actions), sigma=FUJIMOTO_TD3.exploration_noise * np.ones(n_actions))
 
 
 __all__ = ["TD3"]

@@ -1,0 +1,73 @@
+"""MinAtar's DQN settings: ``saac.DQN(..., defaults="minatar")``, ``saac.QRDQN(...,
+defaults="minatar")`` and ``saac.bench``'s ``dqn`` preset read them from here.
+
+Source: Young & Tian 2019, MinAtar 1.0.15's ``examples/dqn.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from saac.defaults.base import Hyperparams
+
+
+@dataclass(frozen=True)
+class MinAtarDQNHyperparams(Hyperparams):
+    """DQN as MinAtar's reference agent trains it (``examples/dqn.py`` of MinAtar 1.0.15).
+
+    Centered RMSprop with ``learning_rate`` (its ``STEP_SIZE``), ``rmsprop_alpha`` (squared-gradient
+    momentum), ``rmsprop_momentum`` (gradient momentum) and ``rmsprop_eps`` (minimum squared
+    gradient, added outside the square root as torch does); the Huber loss (SB3's DQN already);
+    no gradient clipping (``max_grad_norm`` infinite); replay of ``buffer_size`` transitions,
+    minibatches of ``batch_size``, ``gradient_steps`` updates every ``train_freq`` frames; the
+    target network copied every ``target_update_interval`` frames; ``learning_starts`` frames of
+    uniformly random actions first, then epsilon-greedy with epsilon annealed linearly from
+    ``exploration_initial_eps`` to ``exploration_final_eps`` over ``exploration_steps`` frames
+    (counted from the end of the random phase) and constant after; discount ``gamma``; its
+    network: ``conv_filters`` 3x3 filters and a ``hidden`` layer (``saac.MinAtarConvTrunk`` and
+    ``net_arch=[128]``); ``frames`` per run (its ``NUM_FRAMES``). MinAtar acts on the full set
+    of 6 actions (``Environment(game)``'s default); saac's ``saac/MinAtar-<Game>-v0`` ids have
+    each game's minimal set (MinAtar's ``-v1``).
+    """
+
+    learning_rate: float = 2.5e-4
+    rmsprop_alpha: float = 0.95
+    rmsprop_momentum: float = 0.95
+    rmsprop_eps: float = 0.01
+    buffer_size: int = 100_000
+    batch_size: int = 32
+    train_freq: int = 1
+    gradient_steps: int = 1
+    target_update_interval: int = 1_000
+    learning_starts: int = 5_000
+    exploration_initial_eps: float = 1.0
+    exploration_final_eps: float = 0.1
+    exploration_steps: int = 100_000
+    gamma: float = 0.99
+    max_grad_norm: float = math.inf
+    conv_filters: int = 16
+    hidden: int = 128
+    frames: int = 5_000_000
+
+    def optimizer_kwargs(self) -> dict[str, Any]:
+        """The keywords of ``torch.optim.RMSprop`` besides the learning rate."""
+        return dict(alpha=self.rmsprop_alpha, momentum=self.rmsprop_momentum, eps=self.rmsprop_eps, centered=True)
+
+    def algorithm_kwargs(self) -> dict[str, Any]:
+        """Everything but epsilon's schedule (which only epsilon-greedy variants take) and the
+        optimizer (``saac.DQN`` adds centered RMSprop unless another optimizer is given)."""
+        return dict(
+            learning_rate=self.learning_rate, buffer_size=self.buffer_size, batch_size=self.batch_size,
+            learning_starts=self.learning_starts, train_freq=self.train_freq, gradient_steps=self.gradient_steps,
+            target_update_interval=self.target_update_interval, gamma=self.gamma, max_grad_norm=self.max_grad_norm,
+        )  # fmt: skip
+
+
+MINATAR_DQN = MinAtarDQNHyperparams()
+"""MinAtar's DQN settings."""
+DQN_DEFAULTS = ("sb3", "minatar")
+"""``saac.DQN``'s and ``saac.QRDQN``'s ``defaults``: SB3's (sb3-contrib's) defaults, or :data:`MINATAR_DQN`."""
+
+__all__ = ["DQN_DEFAULTS", "MINATAR_DQN", "MinAtarDQNHyperparams"]
