@@ -53,6 +53,15 @@ class QSamplingPolicy(Protocol):
     def sample_q_values(self, obs: torch.Tensor, n_samples: int) -> torch.Tensor: ...
 
 
+@runtime_checkable
+class QActorSamplingPolicy(Protocol):
+    """An actor-critic policy with a deterministic critic and a stochastic actor (the DDPG
+    family): ``sample_action_values(obs, n_samples)`` returns ``Q(s, pi_z(s))``, ``(n_samples,
+    batch)``, for ``n_samples`` independent draws of the actor's activations."""
+
+    def sample_action_values(self, obs: torch.Tensor, n_samples: int) -> torch.Tensor: ...
+
+
 def vote(head_out: torch.Tensor, action_dist: Distribution) -> torch.Tensor:
     """The majority action over the sampled policies ``head_out`` (``(n, B, A)``, one row of
     logits per sampled activation). Discrete: each sample votes for its greedy action; ties go
@@ -91,9 +100,9 @@ def sampled_values(policy: SamplingPolicy, latents: torch.Tensor) -> torch.Tenso
     return torch.stack([policy.value_net(latent).reshape(latent.shape[0]) for latent in latents])
 
 
-def _policy_of(model: Any) -> SamplingPolicy | QSamplingPolicy:
+def _policy_of(model: Any) -> SamplingPolicy | QSamplingPolicy | QActorSamplingPolicy:
     policy = getattr(model, "policy", model)
-    if not isinstance(policy, (SamplingPolicy, QSamplingPolicy)):
+    if not isinstance(policy, (SamplingPolicy, QSamplingPolicy, QActorSamplingPolicy)):
         raise TypeError(
             f"model must be a saac model or policy with stochastic activations or a noisy Q-network, got {type(policy).__name__}"
         )
@@ -120,13 +129,16 @@ def value_variance(model: Any, obs: np.ndarray, n: int = 5, **state: Any) -> np.
     observation (a scalar for one unbatched observation). Recurrent policies take ``state`` and
     ``episode_start`` keywords as their ``sample_latents`` does. For the DQN family ``V(s) =
     max_a Q(s, a)`` over ``n`` draws of the Q-network's noise (SA-DQN's activations,
-    NN-DQN's weights)."""
+    NN-DQN's weights); for the DDPG family ``V(s) = Q(s, pi_z(s))`` over ``n`` draws of the
+    actor's activations (SDDPG, SA-TD3; the critic is deterministic)."""
     policy = _policy_of(model)
     validation.integer("n", n, low=2)
     obs_t, vectorized = policy.obs_to_tensor(obs)  # type: ignore[union-attr]
     with torch.no_grad():
         if isinstance(policy, QSamplingPolicy):
             values = policy.sample_q_values(obs_t, n).max(dim=-1).values  # (n, B)
+        elif isinstance(policy, QActorSamplingPolicy):
+            values = policy.sample_action_values(obs_t, n)  # (n, B)
         else:
             values = sampled_values(policy, policy.sample_latents(obs_t, n, **state))  # (n, B)
         var = values.var(dim=0, unbiased=True).cpu().numpy()
@@ -135,6 +147,7 @@ def value_variance(model: Any, obs: np.ndarray, n: int = 5, **state: Any) -> np.
 
 __all__ = [
     "INFERENCE_MODES",
+    "QActorSamplingPolicy",
     "QSamplingPolicy",
     "SamplingPolicy",
     "mean_weights",

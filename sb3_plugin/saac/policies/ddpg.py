@@ -344,6 +344,15 @@ class StochasticActorPolicy(TD3Policy):
         """The actor's ``n_samples`` sampled activations per observation, ``(n, B, width)``."""
         return self.actor.sample_latents(obs, n_samples)
 
+    def sample_action_values(self, obs: torch.Tensor, n_samples: int) -> torch.Tensor:
+        """The DDPG family's value ``V(s) = Q_1(s, pi_z(s))`` for ``n_samples`` sampled
+        activations of the actor, ``(n, B)``: the samples of section 5.4's value variance
+        (``saac.value_variance``); the critic is deterministic."""
+        actions = self.behaviour_samples(obs, n_samples)  # (n, B, A)
+        n, b = actions.shape[:2]
+        repeated = obs.unsqueeze(0).expand(n, *obs.shape).reshape(n * b, *obs.shape[1:])
+        return self.critic.q1_forward(repeated, actions.reshape(n * b, -1)).reshape(n, b)
+
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> torch.Tensor:
         if not deterministic:
             return self.behaviour_actions(observation)

@@ -33,6 +33,7 @@ from saac.nn import (
 )
 from saac.noise_replay import with_auxiliary_loss
 from saac.policies.distributions import unchecked
+from saac.policies.minatar import MinAtarTrunk, is_minatar_frame
 from saac.policies.trunks import PAPER_FRAME_SHAPE, PaperConvTrunk
 from saac.registry import Variant, Variants
 
@@ -100,10 +101,13 @@ class StochasticLatent(nn.Module):
 
 
 def default_extractor(observation_space: gym.Space) -> tuple[type, dict[str, Any]]:
-    """The paper's trunk for 3x80x80 frames, NatureCNN for other images (uint8, or float
-    channel-first frames such as saac's preprocessed ones), flattening otherwise."""
+    """The paper's trunk for 3x80x80 frames, MinAtar's network (:class:`MinAtarTrunk`: its conv
+    and 128 layer) for MinAtar's ``(C, 10, 10)`` frames, NatureCNN for other images (uint8, or
+    float channel-first frames such as saac's preprocessed ones), flattening otherwise."""
     if isinstance(observation_space, spaces.Box) and tuple(observation_space.shape) == PAPER_FRAME_SHAPE:
         return PaperConvTrunk, {}
+    if is_minatar_frame(observation_space):
+        return MinAtarTrunk, {}
     if is_image_space(observation_space, check_channels=False):
         return NatureCNN, {}
     shape: tuple[int, ...] = getattr(observation_space, "shape", None) or ()

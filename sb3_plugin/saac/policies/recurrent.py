@@ -77,7 +77,12 @@ def episode_starts_in(episode_start: np.ndarray | torch.Tensor | None, n: int, d
     """``predict``'s ``episode_start`` as ``n`` floats on ``device`` (zeros if None: no episode starts)."""
     if episode_start is None:
         return torch.zeros(n, device=device)
-    return torch.as_tensor(np.asarray(episode_start, dtype=np.float32).reshape(n), device=device)
+    starts = np.asarray(episode_start, dtype=np.float32)
+    if starts.size != n:
+        raise ValueError(
+            f"episode_start must hold one flag per env ({n} observation(s) given: shape ({n},)), got shape {starts.shape}"
+        )
+    return torch.as_tensor(starts.reshape(n), device=device)
 
 
 class RecurrentActing:
@@ -102,6 +107,17 @@ class RecurrentActing:
     def _state_in(self, state: Any, n: int) -> Any:
         if state is None or not self._carries_state():
             return self.initial_state(n)
+        want = self.initial_state(n)
+        shapes = [tuple(t.shape) for t in want]
+        parts = "(" + ", ".join(self.state_type._fields) + ")"
+        expected = f"the state predict returned: {len(shapes)} arrays {parts} of shapes {shapes} for {n} env(s)"
+        if not isinstance(state, (tuple, list)) or len(state) != len(shapes):
+            raise ValueError(
+                f"state must be {expected}, got {type(state).__name__} of {len(state) if hasattr(state, '__len__') else '?'} part(s)"
+            )
+        got = [tuple(np.shape(s)) for s in state]
+        if got != shapes:
+            raise ValueError(f"state must be {expected}, got shapes {got} (the number of envs or the policy differs?)")
         return self.state_type(*(torch.as_tensor(s, dtype=torch.float32, device=self.device) for s in state))
 
     def _act_for_user(

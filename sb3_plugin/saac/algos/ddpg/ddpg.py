@@ -9,9 +9,10 @@ import torch
 from gymnasium import spaces
 from stable_baselines3 import DDPG as SB3DDPG
 from stable_baselines3.common.base_class import maybe_make_env
+from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise, OrnsteinUhlenbeckActionNoise
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
 from stable_baselines3.td3.policies import TD3Policy
 
@@ -219,6 +220,46 @@ class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
     variants: ClassVar[Variants] = DDPG_FAMILY
     DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]] = {"sb3": None, "lillicrap": LILLICRAP_DDPG}
     DEFAULTS_POLICY: ClassVar[dict[str, type]] = {"lillicrap": StochasticActorPolicy}
+
+    def __init__(
+        self,
+        policy: str | type[TD3Policy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule | None = None,
+        buffer_size: int | None = None,
+        learning_starts: int = 100,
+        batch_size: int | None = None,
+        tau: float | None = None,
+        gamma: float | None = None,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | str | None = VARIANT_DEFAULT,
+        replay_buffer_class: type[ReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        n_steps: int = 1,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: torch.device | str = "auto",
+        _init_setup_model: bool = True,
+        *,
+        defaults: str = "sb3",
+        critic_learning_rate: float | Schedule | None = None,
+        probe: bool = True,
+        probe_every: int | None = None,
+    ) -> None:
+        # None: the defaults= set's value (SB3's DDPG: learning_rate 1e-3, buffer_size 1M, batch_size 256, tau 5e-3, gamma 0.99)
+        from_set = dict(learning_rate=learning_rate, buffer_size=buffer_size, batch_size=batch_size, tau=tau, gamma=gamma)
+        super().__init__(
+            policy, env, **{k: v for k, v in from_set.items() if v is not None}, learning_starts=learning_starts,
+            train_freq=train_freq, gradient_steps=gradient_steps, action_noise=action_noise,
+            replay_buffer_class=replay_buffer_class, replay_buffer_kwargs=replay_buffer_kwargs,
+            optimize_memory_usage=optimize_memory_usage, n_steps=n_steps, tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs, verbose=verbose, seed=seed, device=device, _init_setup_model=_init_setup_model,
+            defaults=defaults, critic_learning_rate=critic_learning_rate, probe=probe, probe_every=probe_every,
+        )  # fmt: skip
 
     @staticmethod
     def default_action_noise(n_actions: int) -> ActionNoise:
