@@ -40,7 +40,8 @@ from saac.defaults import PAPER_A3C
 from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import ACTIVATIONS, NoisyLinear, StochasticActivation, sigma_from
 from saac.policies.distributions import UncheckedCategoricalDistribution
-from saac.policies.feedforward import NoisePerUpdate, default_extractor
+from saac.policies.feedforward import NoisePerUpdate
+from saac.policies.layers import default_extractor, lstm_cell, mlp, net_arch_list
 from saac.policies.recurrent import RecurrentActing
 from saac.registry import Variant, Variants
 
@@ -117,17 +118,10 @@ class ACERNetwork(nn.Module):
     ) -> None:
         super().__init__()
         self.features_extractor = features_extractor
-        layers: list[nn.Module] = []
-        width = features_extractor.features_dim
-        for units in net_arch:
-            layers += [nn.Linear(width, units), activation_fn()]
-            width = units
-        self.trunk = nn.Sequential(*layers)
+        self.trunk, width = mlp(features_extractor.features_dim, net_arch, activation_fn)
         self.lstm: nn.LSTMCell | None = None
         if lstm_hidden_size > 0:
-            self.lstm = nn.LSTMCell(width, lstm_hidden_size)
-            for name, p in self.lstm.named_parameters():
-                nn.init.zeros_(p) if "bias" in name else nn.init.xavier_uniform_(p)
+            self.lstm = lstm_cell(width, lstm_hidden_size)
             width = lstm_hidden_size
         self.lstm_hidden_size = lstm_hidden_size
         self.sa = StochasticActivation(width, latent_dim, stochastic, sigma, neg_log_var, activation)
@@ -226,7 +220,7 @@ class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[m
         if sigma0 is not None:
             validation.number("sigma0", sigma0, low=0.0, low_open=True)
         if net_arch is not None:
-            net_arch = validation.int_list("net_arch", net_arch)
+            net_arch = net_arch_list("net_arch", net_arch)
         if features_extractor_class is None:
             features_extractor_class, defaults = default_extractor(observation_space)
             features_extractor_kwargs = features_extractor_kwargs or defaults

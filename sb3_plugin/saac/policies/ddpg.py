@@ -48,8 +48,8 @@ from torch.func import functional_call
 from saac import validation
 from saac.eval.inference import INFERENCE_MODES, vote
 from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, CReLU, StochasticActivation, sigma_from
-from saac.policies.ddpg_critic import DDPGCritic, hidden_layer, uniform_final_init
-from saac.policies.feedforward import default_extractor
+from saac.policies.ddpg_critic import DDPGCritic, uniform_final_init
+from saac.policies.layers import default_extractor, mlp, net_arch_list
 from saac.registry import Variant, Variants
 
 _ACTIVATION_MODULES: dict[str, type[nn.Module]] = {
@@ -72,6 +72,10 @@ class ActorLayer:
     neg_log_var: float | None = None
     activation: str = "relu"
     layer_norm: bool = False
+
+
+ACTOR_SA_LAYER = ("net_arch for the actor", "the SA layer")
+"""What the actor's last hidden layer is, for ``net_arch``'s check."""
 
 
 class StochasticActor(BasePolicy):
@@ -114,19 +118,10 @@ class StochasticActor(BasePolicy):
         stochastic, sigma, neg_log_var, activation, layer_norm = (
             layer.stochastic, layer.sigma, layer.neg_log_var, layer.activation, layer.layer_norm
         )  # fmt: skip
-        net_arch = validation.int_list("net_arch (the actor's hidden widths)", net_arch)
-        if not net_arch or net_arch[-1] < 2:
-            raise ValueError(
-                f"net_arch for the actor must end with a hidden layer of width >= 2 (the SA layer), got {net_arch!r}"
-            )
+        net_arch = net_arch_list("net_arch (the actor's hidden widths)", net_arch, last=ACTOR_SA_LAYER)
         self.net_arch, self.features_dim, self.activation_fn = net_arch, features_dim, activation_fn
 
-        layers: list[nn.Module] = []
-        width = features_dim
-        for units in net_arch[:-1]:
-            layers += hidden_layer(width, units, layer_norm, activation_fn)
-            width = units
-        self.trunk = nn.Sequential(*layers)
+        self.trunk, width = mlp(features_dim, net_arch[:-1], activation_fn, layer_norm=layer_norm)
         # with LayerNorm the non-linearity moves behind it: SA layer (identity) -> LayerNorm -> act
         self.sa = StochasticActivation(
             width, net_arch[-1], stochastic, sigma, neg_log_var, "identity" if layer_norm else activation
@@ -250,11 +245,8 @@ class StochasticActorPolicy(TD3Policy):
         if not isinstance(net_arch, (list, dict)) or (isinstance(net_arch, dict) and set(net_arch) != {"pi", "qf"}):
             raise ValueError(f"net_arch must be a list of ints or dict(pi=[...], qf=[...]), got {net_arch!r}")
         actor_arch, critic_arch = get_actor_critic_arch(net_arch)
-        if not actor_arch or validation.int_list("net_arch (the actor's hidden widths)", actor_arch)[-1] < 2:
-            raise ValueError(
-                f"net_arch for the actor must end with a hidden layer of width >= 2 (the SA layer), got {actor_arch!r}"
-            )
-        validation.int_list("net_arch (the critic's hidden widths)", critic_arch)
+        net_arch_list("net_arch (the actor's hidden widths)", actor_arch, last=ACTOR_SA_LAYER)
+        net_arch_list("net_arch (the critic's hidden widths)", critic_arch)
         self.critic_action_layer = validation.integer(
             f"critic_action_layer (0: with the input, up to the critic's {len(critic_arch)} hidden layers)",
             critic_action_layer, low=0, high=len(critic_arch),

@@ -12,6 +12,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from saac import validation
+from saac.policies.layers import mlp, net_arch_list
 
 
 def uniform_final_init(layer: nn.Linear, bound: float) -> None:
@@ -19,12 +20,6 @@ def uniform_final_init(layer: nn.Linear, bound: float) -> None:
     with torch.no_grad():
         layer.weight.uniform_(-bound, bound)
         layer.bias.uniform_(-bound, bound)
-
-
-def hidden_layer(width: int, units: int, layer_norm: bool, activation_fn: type[nn.Module]) -> list[nn.Module]:
-    """One hidden layer of the DDPG family's networks: linear, LayerNorm (``layer_norm``: Plappert
-    et al.'s parameter-noise networks) before the non-linearity."""
-    return [nn.Linear(width, units), *([nn.LayerNorm(units)] if layer_norm else []), activation_fn()]
 
 
 class QNetwork(nn.Module):
@@ -35,20 +30,12 @@ class QNetwork(nn.Module):
     def __init__(self, features_dim: int, action_dim: int, net_arch: list[int], activation_fn: type[nn.Module],
                  action_layer: int, layer_norm: bool, final_layer_init: float | None) -> None:  # fmt: skip
         super().__init__()
-        layers: list[nn.Module] = []
-        width = features_dim
-        for units in net_arch[:action_layer]:
-            layers += hidden_layer(width, units, layer_norm, activation_fn)
-            width = units
-        self.obs_net = nn.Sequential(*layers)
-        layers, width = [], width + action_dim
-        for units in net_arch[action_layer:]:
-            layers += hidden_layer(width, units, layer_norm, activation_fn)
-            width = units
+        self.obs_net, width = mlp(features_dim, net_arch[:action_layer], activation_fn, layer_norm=layer_norm)
+        joint, width = mlp(width + action_dim, net_arch[action_layer:], activation_fn, layer_norm=layer_norm)
         out = nn.Linear(width, 1)
         if final_layer_init is not None:
             uniform_final_init(out, final_layer_init)
-        self.joint_net = nn.Sequential(*layers, out)
+        self.joint_net = nn.Sequential(*joint, out)
 
     def forward(self, features: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         return self.joint_net(torch.cat([self.obs_net(features), actions], dim=1))
@@ -86,7 +73,7 @@ class DDPGCritic(BaseModel):
         super().__init__(
             observation_space, action_space, features_extractor=features_extractor, normalize_images=normalize_images
         )
-        net_arch = validation.int_list("net_arch (the critic's hidden widths)", net_arch)
+        net_arch = net_arch_list("net_arch (the critic's hidden widths)", net_arch)
         validation.integer("critic_action_layer", action_layer, low=0, high=len(net_arch))
         self.share_features_extractor = share_features_extractor
         self.n_critics = n_critics
@@ -109,4 +96,4 @@ class DDPGCritic(BaseModel):
         return self.q_networks[0](features, actions)
 
 
-__all__ = ["DDPGCritic", "QNetwork", "hidden_layer", "uniform_final_init"]
+__all__ = ["DDPGCritic", "QNetwork", "uniform_final_init"]

@@ -46,7 +46,7 @@ from torch import nn
 from saac import validation
 from saac.eval.inference import INFERENCE_MODES, mean_weights, value_variance, vote
 from saac.nn import ACTIVATIONS, NoisyLinear, StochasticActivation, sigma_from
-from saac.policies.feedforward import default_extractor
+from saac.policies.layers import default_extractor, mlp, net_arch_list
 from saac.policies.minatar import MinAtarConvTrunk, MinAtarTrunk, is_minatar_frame
 from saac.policies.trunks import PaperConvTrunk
 from saac.registry import Variant, Variants
@@ -122,12 +122,7 @@ class StochasticQNetwork(BasePolicy):
         def linear(n_in: int, n_out: int) -> nn.Module:
             return NoisyLinear(n_in, n_out, layer.factorised, layer.sigma0) if noisy else nn.Linear(n_in, n_out)
 
-        layers: list[nn.Module] = []
-        width = features_dim
-        for units in self.net_arch[:-1]:
-            layers += [linear(width, units), activation_fn()]
-            width = units
-        self.trunk = nn.Sequential(*layers)
+        self.trunk, width = mlp(features_dim, self.net_arch[:-1], activation_fn, linear=linear)
         self.sa: StochasticActivation | None = None  # the SA layer, or None and a noisy ``hidden`` layer
         if noisy:
             self.hidden = nn.Sequential(linear(width, self.net_arch[-1]), activation_fn())
@@ -229,12 +224,9 @@ class StochasticQNetwork(BasePolicy):
 
 def check_net_arch(net_arch: Any) -> list[int]:
     """Hidden widths with at least one layer, the last of width >= 2 (the SA or noisy layer)."""
-    widths = validation.int_list("net_arch (the Q-network's hidden widths)", net_arch)
-    if not widths or widths[-1] < 2:
-        raise ValueError(
-            f"net_arch must end with a hidden layer of width >= 2 (the SA or noisy layer of the Q-network), got {net_arch!r}"
-        )
-    return widths
+    return net_arch_list(
+        "net_arch (the Q-network's hidden widths)", net_arch, last=("net_arch", "the SA or noisy layer of the Q-network")
+    )
 
 
 def default_q_extractor(observation_space: gym.Space) -> tuple[type[BaseFeaturesExtractor], dict[str, Any]]:

@@ -13,11 +13,9 @@ from typing import Any, cast
 
 import gymnasium as gym
 import torch
-from gymnasium import spaces
 from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.policies import ActorCriticPolicy
-from stable_baselines3.common.preprocessing import is_image_space
-from stable_baselines3.common.torch_layers import FlattenExtractor, NatureCNN
+from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
 from saac import validation
@@ -33,8 +31,7 @@ from saac.nn import (
 )
 from saac.noise_replay import with_auxiliary_loss
 from saac.policies.distributions import unchecked
-from saac.policies.minatar import MinAtarTrunk, is_minatar_frame
-from saac.policies.trunks import PAPER_FRAME_SHAPE, PaperConvTrunk
+from saac.policies.layers import default_extractor, mlp, net_arch_list
 from saac.registry import Variant, Variants
 
 POLICY_STOCHASTIC = (*STOCHASTIC_MODES, "hp", "dropout")
@@ -60,12 +57,7 @@ class StochasticLatent(nn.Module):
         dropout_rate: float = 0.1,
     ) -> None:
         super().__init__()
-        layers: list[nn.Module] = []
-        width = features_dim
-        for units in net_arch:
-            layers += [nn.Linear(width, units), activation_fn()]
-            width = units
-        self.trunk = nn.Sequential(*layers)
+        self.trunk, width = mlp(features_dim, net_arch, activation_fn)
         self.sa: SharedLayer
         if stochastic == "hp":
             self.sa = HierarchicalPriorActivation(width, latent_dim, sigma, neg_log_var, activation=activation)
@@ -98,22 +90,6 @@ class StochasticLatent(nn.Module):
 
     def forward_critic(self, features: torch.Tensor) -> torch.Tensor:
         return self.latent(features)
-
-
-def default_extractor(observation_space: gym.Space) -> tuple[type, dict[str, Any]]:
-    """The paper's trunk for 3x80x80 frames, MinAtar's network (:class:`MinAtarTrunk`: its conv
-    and 128 layer) for MinAtar's ``(C, 10, 10)`` frames, NatureCNN for other images (uint8, or
-    float channel-first frames such as saac's preprocessed ones), flattening otherwise."""
-    if isinstance(observation_space, spaces.Box) and tuple(observation_space.shape) == PAPER_FRAME_SHAPE:
-        return PaperConvTrunk, {}
-    if is_minatar_frame(observation_space):
-        return MinAtarTrunk, {}
-    if is_image_space(observation_space, check_channels=False):
-        return NatureCNN, {}
-    shape: tuple[int, ...] = getattr(observation_space, "shape", None) or ()
-    if isinstance(observation_space, spaces.Box) and len(shape) == 3 and shape[0] <= 4 and min(shape[1:]) >= 36:
-        return NatureCNN, {"normalized_image": True}
-    return FlattenExtractor, {}
 
 
 class StochasticActPolicy(ActorCriticPolicy):
@@ -181,7 +157,7 @@ class StochasticActPolicy(ActorCriticPolicy):
         validation.choice("activation", activation, ACTIVATIONS)
         validation.integer("latent_dim", latent_dim, low=2)
         if net_arch is not None:
-            net_arch = validation.int_list("net_arch (hidden widths shared by both heads)", net_arch)
+            net_arch = net_arch_list("net_arch (hidden widths shared by both heads)", net_arch)
         sigma_from(sigma, neg_log_var)  # validate early, naming the parameter
         if kwargs.get("share_features_extractor") is False:
             raise ValueError("share_features_extractor must be True: both heads read one stochastic layer")

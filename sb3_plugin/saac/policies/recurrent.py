@@ -26,7 +26,8 @@ from saac.defaults import PAPER_A3C
 from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import DropoutActivation, HierarchicalPriorActivation, NoisyLinear, StochasticActivation
 from saac.policies.distributions import unchecked
-from saac.policies.feedforward import NoisePerUpdate, default_extractor
+from saac.policies.feedforward import NoisePerUpdate
+from saac.policies.layers import default_extractor, lstm_cell, mlp, net_arch_list
 from saac.registry import Variant, Variants
 
 ADAM_DEFAULTS: dict[str, Any] = {"eps": PAPER_A3C.adam_eps, "foreach": True}
@@ -234,7 +235,7 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
         crelu = validation.boolean("crelu", crelu)
         factorised = validation.boolean("factorised", factorised)
         if net_arch is not None:
-            net_arch = validation.int_list("net_arch", net_arch)
+            net_arch = net_arch_list("net_arch", net_arch)
         if use_sde:
             raise ValueError("use_sde must be False: the recurrent family explores through its activations")
         if features_extractor_class is None:
@@ -254,15 +255,8 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
         self.net_arch, self.activation_fn = list(net_arch), activation_fn
 
         self.features_extractor = self.make_features_extractor()
-        layers: list[nn.Module] = []
-        width = self.features_extractor.features_dim
-        for units in self.net_arch:
-            layers += [nn.Linear(width, units), activation_fn()]
-            width = units
-        self.trunk = nn.Sequential(*layers)
-        self.lstm = nn.LSTMCell(width, lstm_hidden_size)
-        for name, p in self.lstm.named_parameters():
-            nn.init.zeros_(p) if "bias" in name else nn.init.xavier_uniform_(p)
+        self.trunk, width = mlp(self.features_extractor.features_dim, self.net_arch, activation_fn)
+        self.lstm = lstm_cell(width, lstm_hidden_size)
         if variant == "HPA3C":
             self.head: StochasticActivation | HierarchicalPriorActivation | DropoutActivation = HierarchicalPriorActivation(
                 lstm_hidden_size, head_dim, sigma, neg_log_var, crelu_prior=self.crelu,
