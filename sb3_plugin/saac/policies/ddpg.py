@@ -165,9 +165,12 @@ class StochasticActor(BasePolicy):
         return self(observation) if deterministic else self.behaviour(observation)
 
 
-class StochasticActorPolicy(TD3Policy):
-    """SDDPG's policy (paper section 4.2): SB3's TD3 policy with a :class:`StochasticActor`;
-    the critics are SB3's. Behaviour actions sample the SA layer, updates use ``z = mu``.
+class ActorPolicy(TD3Policy):
+    """The DDPG family's policy: SB3's TD3 policy with a :class:`StochasticActor`; the critics are
+    SB3's (or :class:`saac.policies.ddpg_critic.DDPGCritic`). The variant's class (siblings over
+    this base) says how it explores: :class:`StochasticActorPolicy` (SDDPG / SA-TD3: behaviour
+    actions sample the SA layer, updates use ``z = mu``), :class:`DeterministicActorPolicy`
+    (DDPG / TD3: ``z = mu``, the action noise explores), :class:`ParamNoisePolicy` (PN-DDPG / PN-TD3).
 
     :param stochastic: ``"half"`` (SDDPG: x deterministic, z noisy), ``"full"`` (both noisy) or
         ``"none"`` (the deterministic twin, as ``"DDPG"``).
@@ -373,14 +376,18 @@ class StochasticActorPolicy(TD3Policy):
         return var if vectorized else var[0]
 
 
-class DeterministicActorPolicy(StochasticActorPolicy):
-    """The DDPG / TD3 baseline (Lillicrap et al.; paper section 4.2): the :class:`StochasticActor`'s
-    shapes with ``z = mu`` everywhere, exploring only through the algorithm's action noise. The
-    activation-noise settings (``stochastic``, ``sigma``, ``neg_log_var``) are refused, and
-    ``inference`` can only be ``"map"``."""
+class StochasticActorPolicy(ActorPolicy):
+    """SDDPG's and SA-TD3's policy (paper section 4.2): behaviour actions sample the actor's SA
+    layer (``z = mu + sigma * eps``, half its units by default), updates read ``z = mu``."""
+
+
+class NoActivationNoise:
+    """For the actors that explore otherwise (before :class:`ActorPolicy` in the bases): the SA
+    layer's shapes with ``z = mu`` everywhere; the activation-noise settings (``stochastic``,
+    ``sigma``, ``neg_log_var``) are refused, and ``inference`` can only be ``"map"``."""
 
     inference_modes: ClassVar[tuple[str, ...]] = ("map",)
-    variant_name: ClassVar[str] = "DDPG / TD3"
+    variant_name: ClassVar[str]
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         for key in ("stochastic", "sigma", "neg_log_var"):
@@ -389,13 +396,20 @@ class DeterministicActorPolicy(StochasticActorPolicy):
                     f"{key} must not be set for {self.variant_name}: its actor has no activation noise "
                     f"(stochastic is fixed to 'none'); use SDDPG / SA-TD3 for stochastic activations"
                 )
-        super().__init__(*args, stochastic="none", **kwargs)  # type: ignore[misc]
+        super().__init__(*args, stochastic="none", **kwargs)  # type: ignore[call-arg]
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
-        data = super()._get_constructor_parameters()
+        data = super()._get_constructor_parameters()  # type: ignore[misc]
         for key in ("stochastic", "sigma", "neg_log_var"):
             data.pop(key, None)
         return data
+
+
+class DeterministicActorPolicy(NoActivationNoise, ActorPolicy):
+    """The DDPG / TD3 baseline (Lillicrap et al.; paper section 4.2): the :class:`StochasticActor`'s
+    shapes with ``z = mu`` everywhere, exploring only through the algorithm's action noise."""
+
+    variant_name: ClassVar[str] = "DDPG / TD3"
 
 
 def perturbable_parameters(actor: StochasticActor) -> list[str]:
@@ -420,7 +434,7 @@ def perturb(source: StochasticActor, target: StochasticActor, sigma: float) -> N
             p.add_(torch.randn_like(p), alpha=sigma)
 
 
-class ParamNoisePolicy(DeterministicActorPolicy):
+class ParamNoisePolicy(NoActivationNoise, ActorPolicy):
     """PN-DDPG's policy: parameter-space noise (Plappert et al., "Parameter Space Noise for
     Exploration"; SB2's ``AdaptiveParamNoiseSpec``) on the deterministic actor with LayerNorm.
 
@@ -580,6 +594,8 @@ __all__ = [
     "DeterministicActorPolicy",
     "ParamNoisePolicy",
     "StochasticActor",
+    "ActorPolicy",
+    "NoActivationNoise",
     "StochasticActorPolicy",
     "perturb",
     "perturbable_parameters",

@@ -392,9 +392,14 @@ class QNoiseMixin:
         return value_variance(self, observation, n)
 
 
-class StochasticQPolicy(QNoiseMixin, DQNPolicy):
-    """SA-DQN's policy: SB3's ``DQNPolicy`` whose Q-networks have the paper's SA layer (section 4.1,
-    Algorithm 1) as their last hidden layer, ``z = W_mu h + b_mu + sigma * eps``.
+class QNetworkPolicy(QNoiseMixin, DQNPolicy):
+    """The DQN family's policy: SB3's ``DQNPolicy`` whose Q-networks are
+    :class:`StochasticQNetwork`; the variant's class says what noise they carry
+    (:class:`StochasticQPolicy`, :class:`NoisyQPolicy`, :class:`DeterministicQPolicy`, siblings
+    over this base). The settings below are SA-DQN's; the others refuse what they cannot use.
+
+    SA-DQN's Q-networks have the paper's SA layer (section 4.1, Algorithm 1) as their last hidden
+    layer, ``z = W_mu h + b_mu + sigma * eps``.
 
     Acting samples ``eps`` for each observation (``predict(deterministic=False)``, which SB3's
     rollout calls); no epsilon-greedy by default (``saac.DQN``): the noise explores.
@@ -434,7 +439,14 @@ class StochasticQPolicy(QNoiseMixin, DQNPolicy):
         return self.make_noise_net()
 
 
-class NoisyQPolicy(StochasticQPolicy):
+class StochasticQPolicy(QNetworkPolicy):
+    """SA-DQN's policy: the SA layer (``z = mu + sigma * eps``) as the Q-network's last hidden
+    layer, sampled while acting, ``z = mu`` in the update by default (see :class:`QNetworkPolicy`)."""
+
+    noise: ClassVar[str] = "activations"
+
+
+class NoisyQPolicy(QNetworkPolicy):
     """NN-DQN's policy, NoisyNet-DQN (Fortunato et al. 2018, "Noisy Networks for Exploration",
     section 3.1 and Algorithm 1): every fully connected layer of the Q-network is a noisy linear
     layer ``y = (mu_w + sigma_w * eps_w) x + mu_b + sigma_b * eps_b`` (eq. 9) with factorised
@@ -453,7 +465,7 @@ class NoisyQPolicy(StochasticQPolicy):
     variant_name: ClassVar[str] = "NN-DQN / NN-QRDQN"
 
 
-class DeterministicQPolicy(StochasticQPolicy):
+class DeterministicQPolicy(QNetworkPolicy):
     """The DQN baseline (Mnih et al. 2015; SB3's DQN): the :class:`StochasticQPolicy`'s shapes
     with ``z = mu`` everywhere, exploring through epsilon-greedy alone. The noise settings are
     refused and ``inference`` can only be ``"map"``."""
@@ -463,11 +475,12 @@ class DeterministicQPolicy(StochasticQPolicy):
     explores: ClassVar[bool] = False
 
 
-class StochasticQuantilePolicy(QNoiseMixin, QRDQNPolicy):
-    """SA-QRDQN's policy: sb3-contrib's ``QRDQNPolicy`` (Dabney et al. 2018, quantile regression
-    DQN) with :class:`StochasticQPolicy`'s SA layer, acting, inference and ``update_activations``;
-    the head gives ``n_quantiles`` (default 200) quantiles per action, the action values are their
-    mean. Other arguments as sb3-contrib's ``QRDQNPolicy``."""
+class QuantileNetworkPolicy(QNoiseMixin, QRDQNPolicy):
+    """The QR-DQN family's policy: sb3-contrib's ``QRDQNPolicy`` (Dabney et al. 2018, quantile
+    regression DQN) with :class:`QNetworkPolicy`'s Q-networks, acting, inference and
+    ``update_activations``; the head gives ``n_quantiles`` (default 200) quantiles per action,
+    the action values are their mean; the variant's class (a sibling over this base) says what
+    noise they carry. Other arguments as sb3-contrib's ``QRDQNPolicy``."""
 
     online_name: ClassVar[str] = "quantile_net"
     target_name: ClassVar[str] = "quantile_net_target"
@@ -478,14 +491,20 @@ class StochasticQuantilePolicy(QNoiseMixin, QRDQNPolicy):
         return self.make_noise_net()
 
 
-class NoisyQuantilePolicy(StochasticQuantilePolicy):
+class StochasticQuantilePolicy(QuantileNetworkPolicy):
+    """SA-QRDQN's policy: the SA layer in the quantile network, as :class:`StochasticQPolicy`."""
+
+    noise: ClassVar[str] = "activations"
+
+
+class NoisyQuantilePolicy(QuantileNetworkPolicy):
     """NN-QRDQN's policy: :class:`NoisyQPolicy`'s NoisyNet layers on the quantile head."""
 
     noise: ClassVar[str] = "weights"
     variant_name: ClassVar[str] = "NN-DQN / NN-QRDQN"
 
 
-class DeterministicQuantilePolicy(StochasticQuantilePolicy):
+class DeterministicQuantilePolicy(QuantileNetworkPolicy):
     """The QR-DQN baseline: the SA layer's shapes with ``z = mu``, epsilon-greedy exploration."""
 
     noise: ClassVar[str] = "none"
@@ -533,6 +552,8 @@ __all__ = [
     "QLayer",
     "QNoiseMixin",
     "StochasticQNetwork",
+    "QNetworkPolicy",
+    "QuantileNetworkPolicy",
     "StochasticQPolicy",
     "StochasticQuantilePolicy",
     "check_net_arch",

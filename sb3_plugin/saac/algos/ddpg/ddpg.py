@@ -22,7 +22,7 @@ from saac.algos.variant import VariantMixin
 from saac.callbacks import LiveProbeMixin, untouched_randomness
 from saac.defaults import DDPG_DEFAULTS, LILLICRAP_DDPG, Hyperparams
 from saac.eval.exploration import BEHAVIOUR_SAMPLES, behaviour_action_std
-from saac.policies.ddpg import DDPG_FAMILY, ParamNoisePolicy, StochasticActorPolicy
+from saac.policies.ddpg import DDPG_FAMILY, ActorPolicy, ParamNoisePolicy
 from saac.registry import Variants
 from saac.resume import ResumableMixin
 
@@ -123,7 +123,7 @@ class BehaviourActorMixin(VariantMixin, ParamNoiseMixin, ResumableMixin):
         self.critic_lr_schedule = self.lr_schedule if lr is None else FloatSchedule(lr)
         update_learning_rate(self.policy.critic.optimizer, self.critic_lr_schedule(1))
         if self._variant_action_noise:  # resolved once; a loaded model keeps the noise it saved
-            explores = isinstance(self.policy, StochasticActorPolicy) and self.policy.explores
+            explores = isinstance(self.policy, ActorPolicy) and self.policy.explores
             self.action_noise = None if explores else self.variant_action_noise(int(np.prod(self.action_space.shape)))
             self._variant_action_noise = False
 
@@ -203,7 +203,7 @@ class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
         None, or ``"variant"``: the table's default (OU noise unless the policy explores by itself).
     :param critic_learning_rate: the critic's learning rate (a float or a schedule); none: the
         ``learning_rate`` (SB3's single rate, whose schedule then drives both).
-    :param dict policy_kwargs: the policy's (``StochasticActorPolicy``'s ``stochastic``, ``sigma`` /
+    :param dict policy_kwargs: the policy's (``ActorPolicy``'s ``stochastic``, ``sigma`` /
         ``neg_log_var``, ``inference``, ``net_arch``, the critic's ``critic_action_layer``,
         ``critic_layer_norm``, ``critic_weight_decay``, ``final_layer_init``, ...;
         ``ParamNoisePolicy``'s ``sigma0``, ``delta``, ``adapt_every``); settings a variant cannot
@@ -219,7 +219,7 @@ class DDPG(BehaviourActorMixin, LiveProbeMixin, SB3DDPG):
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {v.policy.__name__: v.policy for v in DDPG_FAMILY}
     variants: ClassVar[Variants] = DDPG_FAMILY
     DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]] = {"sb3": None, "lillicrap": LILLICRAP_DDPG}
-    DEFAULTS_POLICY: ClassVar[dict[str, type]] = {"lillicrap": StochasticActorPolicy}
+    DEFAULTS_POLICY: ClassVar[dict[str, type]] = {"lillicrap": ActorPolicy}
 
     def __init__(
         self,
