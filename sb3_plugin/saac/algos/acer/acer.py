@@ -94,7 +94,7 @@ class ACER(ResumableMixin, OwnPolicyAlgorithm):
     :param delta: trust-region bound on the linearised KL to the average policy.
     :param alpha: decay of the average network.
     :param trust_region: use the trust region (False: ``z* = g``).
-    :param q_coef: weight of the Q loss.
+    :param q_coef: weight of the Q loss (SB3's loop keeps it as ``vf_coef``, its value-loss weight, too).
     :param ent_coef: weight of the entropy bonus.
     :param max_grad_norm: gradient-norm clip.
     :param replay_noise: SACER's activations in a replayed update: ``"stored"`` (the noise the
@@ -162,12 +162,10 @@ class ACER(ResumableMixin, OwnPolicyAlgorithm):
                     f"the env's observation_space must be a gymnasium.spaces.Box for ACER, got {env.observation_space}"
                 )
         super().__init__(
-            policy, env, learning_rate, n_steps, gamma, 1.0, ent_coef, q_coef, max_grad_norm,
-            supported_action_spaces=(spaces.Discrete,), **settings,
+            policy, env, learning_rate=learning_rate, n_steps=n_steps, gamma=gamma, gae_lambda=1.0, ent_coef=ent_coef,
+            vf_coef=q_coef, max_grad_norm=max_grad_norm, supported_action_spaces=(spaces.Discrete,), **settings,
         )  # fmt: skip
         self._last_state: ACERState | None = None
-        # the Poisson replay counts and the replayed segments come from here (seeded by seed)
-        self.replay_rng = np.random.default_rng(self.seed)
         if _init_setup_model:
             self._setup_model()
 
@@ -187,6 +185,8 @@ class ACER(ResumableMixin, OwnPolicyAlgorithm):
             )
         self._build_policy()
         self._make_buffer()
+        # the Poisson replay counts and the replayed segments come from here (seeded by seed; built
+        # here, not in __init__, so that a loaded model seeds it with its saved seed)
         self.replay_rng = np.random.default_rng(self.seed)
 
     def _make_buffer(self) -> None:
