@@ -209,6 +209,14 @@ def test_vec_env_attributes_methods_images_and_wrapper_answers():
     assert MinAtarVecEnv("Breakout", 2).get_images() == [None, None]
 
 
+@pytest.mark.parametrize("game", list(GAMES))
+def test_every_listing_of_a_games_minimal_action_set_is_the_packages(game):
+    minimal = [int(a) for a in minatar.Environment(GAMES[game].module).minimal_action_set()]
+    assert list(GAMES[game].minimal_action_set) == minimal and GAMES[game].n_actions == len(minimal)
+    assert _core.MinAtarCore(game, 0.1, True, 0).minimal_action_set == minimal
+    assert MinAtarVecEnv(game, 2).get_attr("actions") == [minimal, minimal] == [MinAtarEnv(game).actions] * 2
+
+
 def test_vec_env_reset_seeds_match_single_envs_and_seed_none_draws_fresh_entropy():
     venv = MinAtarVecEnv("Asterix", 2)
     venv.seed(10)

@@ -24,11 +24,13 @@ from saac.envs import _checks
 
 
 class MinAtarGame(NamedTuple):
-    """One MinAtar game: its module under ``minatar.environments`` and its observation channels."""
+    """One MinAtar game: its module under ``minatar.environments``, its observation channels, the
+    size of its minimal action set and that set (indices into MinAtar's full set of 6 actions)."""
 
     module: str
     channels: int
     n_actions: int
+    minimal_action_set: tuple[int, ...]
 
 
 def _module(game: str) -> str:
@@ -37,7 +39,7 @@ def _module(game: str) -> str:
 
 
 GAMES: dict[str, MinAtarGame] = {
-    name: MinAtarGame(_module(name), channels, len(actions)) for name, channels, actions in _core.minatar_games()
+    name: MinAtarGame(_module(name), channels, len(actions), tuple(actions)) for name, channels, actions in _core.minatar_games()
 }
 """The five games, as the native core lists them (Asterix, Breakout, Freeway, Seaquest,
 SpaceInvaders); channels and minimal action sets as MinAtar 1.0.15 reports them."""

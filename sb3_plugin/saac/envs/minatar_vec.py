@@ -31,7 +31,7 @@ class _EnvView:
         self.render_mode = venv.render_mode
         self.observation_space = venv.observation_space
         self.action_space = venv.action_space
-        self.actions = list(venv._full_actions)
+        self.actions = list(venv._minimal_action_set)
         self.metadata = MinAtarEnv.metadata
 
     def render(self) -> np.ndarray | None:
@@ -96,8 +96,8 @@ class MinAtarVecEnv(VecEnv):
         info = GAMES[self.game]
         observation_space = spaces.Box(0.0, 1.0, (info.channels, 10, 10), np.float32)
         action_space = spaces.Discrete(info.n_actions)
+        self._minimal_action_set = info.minimal_action_set
         # placeholders until reset(): each env is seeded afresh there
-        self._full_actions = _core.MinAtarCore(self.game, 0.0, True, 0).minimal_action_set
         self._core = _core.MinAtarVecCore(
             self.game, [minatar_seed(None) for _ in range(n)], self.sticky_action_prob, self.difficulty_ramping,
             self.max_episode_steps,
