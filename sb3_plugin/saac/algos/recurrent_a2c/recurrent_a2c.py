@@ -128,7 +128,8 @@ class StepOutput(NamedTuple):
         return StepOutput(actions, values, log_probs, state, eps)
 
 
-def _rows(state: RecurrentState, rows: slice) -> RecurrentState:
+def _rows(state: RecurrentState, rows: slice | torch.Tensor) -> RecurrentState:
+    """The recurrent state of the envs ``rows`` (a slice, or a tensor of env indices)."""
     return RecurrentState(state.h[rows], state.c[rows], state.z[rows])
 
 
@@ -285,8 +286,7 @@ class RecurrentA2C(OwnPolicyAlgorithm):
         if not cut:
             return
         obs = cast(torch.Tensor, self.policy.obs_to_tensor(np.stack([infos[i]["terminal_observation"] for i in cut]))[0])
-        index = torch.as_tensor(cut, device=self.device)
-        rows = RecurrentState(state.h[index], state.c[index], state.z[index])
+        rows = _rows(state, torch.as_tensor(cut, device=self.device))
         with torch.no_grad():
             rec = self.policy.recur(self.policy.features(obs), rows, torch.zeros(len(cut), device=self.device))
             values = self.policy.value_net(self.policy.head_step(rec, deterministic=True).latent).flatten()
