@@ -51,7 +51,6 @@ from saac.policies.minatar import MinAtarConvTrunk, MinAtarTrunk, is_minatar_fra
 from saac.policies.trunks import PaperConvTrunk
 from saac.registry import Variant, Variants
 
-NOISE_KINDS = ("activations", "weights", "none")
 """Where a Q-network's exploration noise lives: the SA layer, NoisyNet's weights, nowhere."""
 UPDATE_ACTIVATIONS = ("map", "online", "both")
 """SA-DQN's activations in the update: MAP in both networks, sampled in the online one only, sampled in both."""
@@ -542,7 +541,6 @@ QRDQN_VARIANTS = QRDQN_FAMILY.names
 
 __all__ = [
     "DQN_VARIANTS",
-    "NOISE_KINDS",
     "QRDQN_VARIANTS",
     "UPDATE_ACTIVATIONS",
     "DeterministicQPolicy",

@@ -86,6 +86,29 @@ def episode_starts_in(episode_start: np.ndarray | torch.Tensor | None, n: int, d
     return torch.as_tensor(starts.reshape(n), device=device)
 
 
+def _check_settings(
+    variant: str,
+    inference: str,
+    kl_coef: float,
+    crelu: bool,
+    dropout_rate: float,
+    factorised: bool,
+    sigma0: float | None,
+    n_votes: int,
+) -> None:
+    """The recurrent policy's choices, and the settings that apply to some variants only."""
+    validation.choice("variant", variant, VARIANTS)
+    validation.choice("inference", inference, INFERENCE_MODES)
+    validation.applies("kl_coef", kl_coef, PAPER_A3C.kl_coef, variant == "HPA3C", "HPA3C")
+    validation.applies("crelu", crelu, False, variant == "HPA3C", "HPA3C")
+    validation.applies("dropout_rate", dropout_rate, 0.1, variant == "Dropout-A3C", "Dropout-A3C")
+    validation.applies("factorised", factorised, False, variant == "NN-A3C", "NN-A3C")
+    validation.applies("sigma0", sigma0, None, variant == "NN-A3C", "NN-A3C")
+    validation.applies("n_votes", n_votes, 5, inference == "vote", "inference='vote'")
+    validation.integer("n_votes", n_votes, low=1)
+    validation.number("kl_coef", kl_coef, low=0.0)
+
+
 class RecurrentActing:
     """What the recurrent policies (the A3C-LSTM family's, ACER's) share for users, before
     ``BasePolicy`` in the bases: ``predict`` with sb3-contrib's RecurrentPPO convention (the
@@ -217,18 +240,9 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
         optimizer_kwargs: dict[str, Any] | None = None,
         use_sde: bool = False,
     ) -> None:
-        validation.choice("variant", variant, VARIANTS)
-        validation.choice("inference", inference, INFERENCE_MODES)
-        validation.applies("kl_coef", kl_coef, PAPER_A3C.kl_coef, variant == "HPA3C", "HPA3C")
-        validation.applies("crelu", crelu, False, variant == "HPA3C", "HPA3C")
-        validation.applies("dropout_rate", dropout_rate, 0.1, variant == "Dropout-A3C", "Dropout-A3C")
-        validation.applies("factorised", factorised, False, variant == "NN-A3C", "NN-A3C")
-        validation.applies("sigma0", sigma0, None, variant == "NN-A3C", "NN-A3C")
-        validation.applies("n_votes", n_votes, 5, inference == "vote", "inference='vote'")
-        validation.integer("n_votes", n_votes, low=1)
+        _check_settings(variant, inference, kl_coef, crelu, dropout_rate, factorised, sigma0, n_votes)
         validation.integer("lstm_hidden_size", lstm_hidden_size, low=2)
         validation.integer("head_dim", head_dim, low=2)
-        validation.number("kl_coef", kl_coef, low=0.0)
         dropout_rate = validation.probability("dropout_rate", dropout_rate)
         if not dropout_rate < 1:
             raise ValueError(f"dropout_rate must be in [0, 1), got {dropout_rate!r}")
@@ -253,23 +267,17 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
         if net_arch is None:
             net_arch = [128] if features_extractor_class is FlattenExtractor else []
         self.net_arch, self.activation_fn = list(net_arch), activation_fn
+        self._build_network(action_space)
+        # as SB3's _build: the base Optimizer's __init__ has no lr, every optimizer class takes one
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
 
+    def _build_network(self, action_space: gym.Space) -> None:
+        """features extractor -> MLP trunk -> LSTMCell -> the variant's head layer -> policy and
+        value heads, built (and initialised) in that order."""
         self.features_extractor = self.make_features_extractor()
-        self.trunk, width = mlp(self.features_extractor.features_dim, self.net_arch, activation_fn)
-        self.lstm = lstm_cell(width, lstm_hidden_size)
-        if variant == "HPA3C":
-            self.head: StochasticActivation | HierarchicalPriorActivation | DropoutActivation = HierarchicalPriorActivation(
-                lstm_hidden_size, head_dim, sigma, neg_log_var, crelu_prior=self.crelu,
-                activation="crelu" if self.crelu else "leaky_relu",
-            )  # fmt: skip
-            self.z_dim = self.head.z_features
-        elif variant == "Dropout-A3C":
-            self.head = DropoutActivation(lstm_hidden_size, head_dim, dropout_rate)
-            self.z_dim = 0
-        else:
-            mode = {"A3C-LSTM": "none", "SA3C": "half", "FSA3C": "full", "NN-A3C": "none"}[variant]
-            self.head = StochasticActivation(lstm_hidden_size, head_dim, mode, sigma, neg_log_var)
-            self.z_dim = 0
+        self.trunk, width = mlp(self.features_extractor.features_dim, self.net_arch, self.activation_fn)
+        self.lstm = lstm_cell(width, self.lstm_hidden_size)
+        self.head, self.z_dim = self._head_layer()
         out = self.head.out_features
         self.action_dist = unchecked(make_proba_distribution(action_space))  # SB3's values, without torch's per-call checks
         if not isinstance(self.action_dist, (CategoricalDistribution, DiagGaussianDistribution)):
@@ -279,16 +287,28 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
             if isinstance(action_space, spaces.Discrete)
             else int(np.prod(cast(spaces.Box, action_space).shape))
         )
-        if variant == "NN-A3C":
-            self.action_net: nn.Module = NoisyLinear(out, n_out, self.factorised, sigma0)
-            self.value_net: nn.Module = NoisyLinear(out, 1, self.factorised, sigma0)
+        if self.variant == "NN-A3C":
+            self.action_net: nn.Module = NoisyLinear(out, n_out, self.factorised, self.sigma0)
+            self.value_net: nn.Module = NoisyLinear(out, 1, self.factorised, self.sigma0)
         else:
             self.action_net = _normalized_columns(nn.Linear(out, n_out), 0.01)
             self.value_net = _normalized_columns(nn.Linear(out, 1), 1.0)
         if isinstance(self.action_dist, DiagGaussianDistribution):
             self.log_std = nn.Parameter(torch.zeros(n_out))
-        # as SB3's _build: the base Optimizer's __init__ has no lr, every optimizer class takes one
-        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
+
+    def _head_layer(self) -> tuple[StochasticActivation | HierarchicalPriorActivation | DropoutActivation, int]:
+        """The layer after the LSTM that the heads read, and the width of the ``z`` it carries to
+        the next step (HPA3C's prior input; 0 for the others)."""
+        h, width = self.lstm_hidden_size, self.head_dim
+        if self.variant == "HPA3C":
+            hp = HierarchicalPriorActivation(
+                h, width, self.sigma, self.neg_log_var, crelu_prior=self.crelu, activation="crelu" if self.crelu else "leaky_relu"
+            )
+            return hp, hp.z_features
+        if self.variant == "Dropout-A3C":
+            return DropoutActivation(h, width, self.dropout_rate), 0
+        mode = {"A3C-LSTM": "none", "SA3C": "half", "FSA3C": "full", "NN-A3C": "none"}[self.variant]
+        return StochasticActivation(h, width, mode, self.sigma, self.neg_log_var), 0
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
