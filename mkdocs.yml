@@ -46,6 +46,7 @@ validation:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - Choosing a variant: variants.md
   - Environments: environments.md
   - Algorithms:
       - A3C family: algorithms/a3c.md

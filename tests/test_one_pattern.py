@@ -182,3 +182,16 @@ def test_recurrent_state_mistakes_name_what_was_expected():
         model.predict(obs, state=tuple(s[:1] for s in state))
     with pytest.raises(ValueError, match=r"episode_start must hold one flag per env \(2 observation\(s\) given"):
         model.predict(obs, state=state, episode_start=np.zeros(3))
+
+
+def test_the_docs_and_the_readme_carry_the_registrys_table_and_their_examples_run():
+    from pathlib import Path
+
+    from saac.algos.variant import variants_table
+
+    root = Path(__file__).resolve().parents[1]
+    table = variants_table([saac.A2C, saac.PPO, saac.RecurrentA2C, saac.DDPG, saac.TD3, saac.ACER, saac.DQN, saac.QRDQN])
+    page, readme = (root / "docs/variants.md").read_text(), (root / "README.md").read_text()
+    assert table in page and table in readme
+    block = page.split("```python\n", 1)[1].split("```", 1)[0]
+    exec(compile(block, "docs/variants.md", "exec"), {})

@@ -23,6 +23,8 @@ class VariantMixin:
     policy_aliases: ClassVar[dict[str, type]]
     VARIANTS: ClassVar[tuple[str, ...]]
     """The variants' names, from :attr:`variants`."""
+    DEFAULTS_NOTE: ClassVar[str] = "none: SB3's defaults in the signature"
+    """What fills the arguments not given, for a class without named ``defaults=`` sets."""
     variant_name: str | None = None
     """The variant chosen by name (None: a policy class or an SB3 alias was given)."""
 
@@ -58,4 +60,16 @@ class VariantMixin:
         return super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)  # type: ignore[misc]
 
 
-__all__ = ["VariantMixin"]
+def variants_table(classes: list[type]) -> str:
+    """The Markdown table of the families: each algorithm class, its variants' names and its
+    ``defaults=`` sets (the docs and the README carry it; a test keeps them equal)."""
+    lines = ["| family | class | variant names (`policy`) | `defaults=` |", "|---|---|---|---|"]
+    for cls in classes:
+        sets = getattr(cls, "DEFAULT_SETS", None)
+        shown = ", ".join(f'`"{n}"`' for n in sets) if sets else cls.DEFAULTS_NOTE  # type: ignore[attr-defined]
+        names = ", ".join(v.name for v in cls.variants)  # type: ignore[attr-defined]
+        lines.append(f"| {cls.variants.family} | `saac.{cls.__name__}` | {names} | {shown} |")  # type: ignore[attr-defined]
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["VariantMixin", "variants_table"]

@@ -123,7 +123,7 @@ def sampled_heads(
     return sampled_values(policy, latents), torch.stack([policy.action_net(latent) for latent in latents])
 
 
-def value_variance(model: Any, obs: np.ndarray, n: int = 5, **state: Any) -> np.ndarray:
+def value_variance(model: Any, obs: np.ndarray | dict[str, np.ndarray], n: int = 5, **state: Any) -> np.ndarray:
     """Sample variance (ddof 1) of ``V(s)`` over ``n`` activation samples per observation,
     section 5.4's uncertainty signal ``sigma_v^2``; the trunk is computed once. One value per
     observation (a scalar for one unbatched observation). Recurrent policies take ``state`` and

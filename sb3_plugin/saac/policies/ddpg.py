@@ -46,7 +46,7 @@ from torch import nn
 from torch.func import functional_call
 
 from saac import validation
-from saac.eval.inference import INFERENCE_MODES, vote
+from saac.eval.inference import INFERENCE_MODES, value_variance, vote
 from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, CReLU, StochasticActivation, sigma_from
 from saac.policies.ddpg_critic import DDPGCritic, uniform_final_init
 from saac.policies.layers import default_extractor, mlp, net_arch_list
@@ -339,14 +339,18 @@ class ActorPolicy(TD3Policy):
         """The actor's ``n_samples`` sampled activations per observation, ``(n, B, width)``."""
         return self.actor.sample_latents(obs, n_samples)
 
-    def sample_action_values(self, obs: torch.Tensor, n_samples: int) -> torch.Tensor:
+    def sample_action_values(self, obs: PyTorchObs, n_samples: int) -> torch.Tensor:
         """The DDPG family's value ``V(s) = Q_1(s, pi_z(s))`` for ``n_samples`` sampled
         activations of the actor, ``(n, B)``: the samples of section 5.4's value variance
-        (``saac.value_variance``); the critic is deterministic."""
-        actions = self.behaviour_samples(obs, n_samples)  # (n, B, A)
-        n, b = actions.shape[:2]
-        repeated = obs.unsqueeze(0).expand(n, *obs.shape).reshape(n * b, *obs.shape[1:])
-        return self.critic.q1_forward(repeated, actions.reshape(n * b, -1)).reshape(n, b)
+        (:func:`saac.value_variance`, :meth:`q_variance`); the critic is deterministic."""
+        validation.integer("n_samples", n_samples, low=1)
+        actions = self.actor.sample_actions(obs, n_samples)  # (n, B, A)
+        n, batch = actions.shape[:2]
+        if isinstance(obs, dict):
+            repeated: PyTorchObs = {k: v.repeat(n, *([1] * (v.dim() - 1))) for k, v in obs.items()}
+        else:
+            repeated = obs.repeat(n, *([1] * (obs.dim() - 1)))
+        return self.critic.q1_forward(repeated, actions.reshape(n * batch, -1)).reshape(n, batch)  # type: ignore[arg-type]
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> torch.Tensor:
         if not deterministic:
@@ -360,20 +364,9 @@ class ActorPolicy(TD3Policy):
     def q_variance(self, observation: np.ndarray | dict[str, np.ndarray], n: int = 5) -> np.ndarray:
         """Sample variance (ddof 1) of ``Q_1(s, pi(s))`` over ``n`` sampled actor activations: the
         off-policy analogue of section 5.4's value variance (DDPG has no V head). One value per
-        observation (a scalar for one unbatched observation)."""
-        validation.integer("n", n, low=2)
+        observation (a scalar for one unbatched observation); :func:`saac.value_variance`."""
         self.set_training_mode(False)
-        obs_t, vectorized = self.obs_to_tensor(observation)
-        with torch.no_grad():
-            actions = self.actor.sample_actions(obs_t, n)  # (n, B, A)
-            batch = actions.shape[1]
-            if isinstance(obs_t, dict):
-                repeated: PyTorchObs = {k: v.repeat(n, *([1] * (v.dim() - 1))) for k, v in obs_t.items()}
-            else:
-                repeated = obs_t.repeat(n, *([1] * (obs_t.dim() - 1)))
-            q = self.critic.q1_forward(repeated, actions.reshape(n * batch, -1)).reshape(n, batch)  # type: ignore[arg-type]
-            var = q.var(dim=0, unbiased=True).cpu().numpy()
-        return var if vectorized else var[0]
+        return value_variance(self, observation, n)
 
 
 class StochasticActorPolicy(ActorPolicy):

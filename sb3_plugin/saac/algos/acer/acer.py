@@ -112,6 +112,7 @@ class ACER(ResumableMixin, OwnPolicyAlgorithm):
 
     policy_aliases: ClassVar[dict[str, type]] = {c.__name__: c for c in (ACERPolicy, *(v.policy for v in ACER_FAMILY))}
     variants: ClassVar[Variants] = ACER_FAMILY
+    DEFAULTS_NOTE: ClassVar[str] = "none: ACER's common settings in the signature (`saac.defaults.ACER_DEFAULTS`)"
     policy_base: ClassVar[type[BasePolicy]] = ACERPolicy
     policy: ACERPolicy  # type: ignore[assignment]  # its own (SB3 types an ActorCriticPolicy)
     rollout_buffer: TrajectoryReplayBuffer  # type: ignore[assignment]  # the replay buffer, which a rollout fills

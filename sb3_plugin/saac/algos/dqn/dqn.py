@@ -14,7 +14,7 @@ from saac import optim as saac_optim
 from saac import validation
 from saac.algos.variant import VariantMixin
 from saac.callbacks import LiveProbeMixin
-from saac.defaults import DQN_DEFAULTS, MINATAR_DQN
+from saac.defaults import MINATAR_DQN, Hyperparams
 from saac.policies.dqn import DQN_FAMILY
 from saac.registry import Variants
 from saac.resume import ResumableMixin
@@ -34,6 +34,7 @@ class QExplorationMixin(VariantMixin, ResumableMixin):
     the envs' episodes), so that a resumed run loses nothing."""
 
     VARIANTS: ClassVar[tuple[str, ...]]
+    DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]]
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]]
     policy_base: ClassVar[type[BasePolicy]]
     num_timesteps: int
@@ -61,7 +62,7 @@ class QExplorationMixin(VariantMixin, ResumableMixin):
         epsilon_greedy, exploration_steps = kwargs.pop("epsilon_greedy", None), kwargs.pop("exploration_steps", None)
         cls = validation.policy_class(policy, self.policy_aliases, self.policy_base)
         name = f"saac.{type(self).__name__}"
-        self.defaults = validation.choice("defaults", defaults, DQN_DEFAULTS)
+        self.defaults = validation.choice("defaults", defaults, tuple(self.DEFAULT_SETS))
         if env is not None:
             env = maybe_make_env(env, kwargs.get("verbose", 0))
             if not isinstance(env.action_space, spaces.Discrete):
@@ -179,6 +180,7 @@ class DQN(QExplorationMixin, LiveProbeMixin, SB3DQN):
         **{v.policy.__name__: v.policy for v in DQN_FAMILY},
     }
     variants: ClassVar[Variants] = DQN_FAMILY
+    DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]] = {"sb3": None, "minatar": MINATAR_DQN}
     policy_base: ClassVar[type[BasePolicy]] = DQNPolicy
 
 

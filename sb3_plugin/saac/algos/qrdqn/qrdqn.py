@@ -10,6 +10,7 @@ from stable_baselines3.common.policies import BasePolicy
 
 from saac.algos.dqn.dqn import QExplorationMixin
 from saac.callbacks import LiveProbeMixin
+from saac.defaults import MINATAR_DQN, Hyperparams
 from saac.policies.dqn import QRDQN_FAMILY
 from saac.registry import Variants
 
@@ -47,6 +48,7 @@ class QRDQN(QExplorationMixin, LiveProbeMixin, ContribQRDQN):
         **{v.policy.__name__: v.policy for v in QRDQN_FAMILY},
     }
     variants: ClassVar[Variants] = QRDQN_FAMILY
+    DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]] = {"sb3": None, "minatar": MINATAR_DQN}
     policy_base: ClassVar[type[BasePolicy]] = QRDQNPolicy
 
 

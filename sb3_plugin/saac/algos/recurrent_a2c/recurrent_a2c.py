@@ -184,6 +184,7 @@ class RecurrentA2C(OwnPolicyAlgorithm):
         c.__name__: c for c in (RecurrentStochasticPolicy, *(v.policy for v in RECURRENT_FAMILY))
     }
     variants: ClassVar[Variants] = RECURRENT_FAMILY
+    DEFAULTS_NOTE: ClassVar[str] = "none: the paper's A3C-LSTM settings in the signature (`saac.defaults.PAPER_A3C`)"
     policy_base: ClassVar[type[BasePolicy]] = RecurrentStochasticPolicy
     policy: RecurrentStochasticPolicy  # type: ignore[assignment]  # the family's own (SB3 types an ActorCriticPolicy)
     rollout_buffer: SequenceBuffer  # type: ignore[assignment]
