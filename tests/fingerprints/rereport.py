@@ -19,9 +19,11 @@ COMMANDS: dict[str, list[tuple[str, list[str]]]] = {
                          ("vs_nn_acer", ["--baseline", "NN-ACER", "--score-bounds", _MINATAR_B, "--no-plots"])],
     "acer_minatar_t5": [("", ["--baseline", "ACER", "--score-bounds", _MINATAR_B]),
                         ("vs_nn_acer", ["--baseline", "NN-ACER", "--score-bounds", _MINATAR_B, "--no-plots"])],
-    "ddpg_explore": [("", [])],
-    "minatar_dqn": [("", ["--baseline", "DQN"]), ("vs_nn_dqn", ["--baseline", "NN-DQN", "--no-plots"])],
-    "minatar_s4_2m": [("", [])],
+    "ddpg_explore": [("", []), ("vs_td3", ["--baseline", "TD3", "--no-plots"])],
+    "minatar_dqn": [("", ["--baseline", "DQN"]), ("vs_nn_dqn", ["--baseline", "NN-DQN", "--no-plots"]),
+                    ("vs_greedy_dqn", ["--baseline", "Greedy-DQN", "--no-plots"]),
+                    ("vs_eps10k_dqn", ["--baseline", "Eps10k-DQN", "--no-plots"])],
+    "minatar_s4_2m": [("", []), ("vs_nn_a3c", ["--baseline", "NN-A3C", "--no-plots"])],
 }  # fmt: skip
 """The committed folders with runs, and how their reports were made."""
 SWEEP = ["sweep", "docs/results/minatar_s4_2m", "docs/results/sweep_s2", "docs/results/sweep_s3", "docs/results/sweep_s6",

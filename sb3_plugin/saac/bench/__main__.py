@@ -1,4 +1,4 @@
-"""``python -m saac.bench {run,report,status,export,sweep,demo,models,presets}``: the paper's protocol from the command line."""
+"""``python -m saac.bench {run,report,status,export,sweep,forest,demo,models,presets}``: the paper's protocol from the command line."""
 
 from __future__ import annotations
 
@@ -68,6 +68,11 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("--reps", type=int, default=2000, help="bootstrap resamples (default: 2000)")
     sw.add_argument("--bootstrap-seed", type=int, default=0, help="np.random seed of the bootstrap (default: 0)")
     sw.add_argument("--plots", action=argparse.BooleanOptionalAction, default=True, help="write sweep.png (default: yes)")
+    fo = sub.add_parser(
+        "forest", help="every study's P(variant > rival) with its CI: forest.png, .md, .csv from the committed folders"
+    )
+    fo.add_argument("results", nargs="?", default="docs/results", help="the folder of committed studies (default: docs/results)")
+    fo.add_argument("--out", default=None, help="output folder (default: the results folder)")
     _run_arguments(
         sub.add_parser("demo", help="the short protocol with 2 runs per model (`run --preset demo`), then its report"), "demo"
     )
@@ -167,6 +172,11 @@ def _main(ns: argparse.Namespace) -> int:
             sweep = sweep_report(ns.folders, ns.out, ns.model, ns.baseline, reps=ns.reps, seed=ns.bootstrap_seed, plots=ns.plots)
             print(sweep.markdown)
             print("Written:\n" + "\n".join(f"  {f}" for f in sweep.files))
+            return 0
+        if ns.command == "forest":
+            from saac.bench.forest import forest
+
+            print(forest(ns.results, ns.out))
             return 0
         if ns.command == "report":
             agg = dict(baseline=ns.baseline, score_bounds=ns.score_bounds, reps=ns.reps, seed=ns.bootstrap_seed,
