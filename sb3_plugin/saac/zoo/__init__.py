@@ -31,9 +31,9 @@ COMMANDS = ("train", "enjoy", "record_video")
 
 def zoo_algos() -> dict[str, type]:
     """saac's algorithms under their rl-zoo3 names; ``saac_acer`` only where ``saac`` has ``ACER``."""
-    import saac
+    from saac import algos
 
-    return {name: getattr(saac, cls) for name, cls in ZOO_NAMES.items() if hasattr(saac, cls)}
+    return {name: getattr(algos, cls) for name, cls in ZOO_NAMES.items() if hasattr(algos, cls)}
 
 
 def register_algos() -> dict[str, Any]:
