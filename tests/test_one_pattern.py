@@ -12,6 +12,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+import sb3_contrib
 import stable_baselines3 as sb3
 import torch
 
@@ -145,7 +146,11 @@ def test_minatar_frames_get_minatars_network_in_every_family(algo, variant):
     env.close()
 
 
-@pytest.mark.parametrize("ours,theirs", [(saac.A2C, sb3.A2C), (saac.PPO, sb3.PPO), (saac.DDPG, sb3.DDPG), (saac.TD3, sb3.TD3)])
+@pytest.mark.parametrize(
+    "ours,theirs",
+    [(saac.A2C, sb3.A2C), (saac.PPO, sb3.PPO), (saac.DDPG, sb3.DDPG), (saac.TD3, sb3.TD3), (saac.DQN, sb3.DQN),
+     (saac.QRDQN, sb3_contrib.QRDQN)],
+)  # fmt: skip
 def test_the_signatures_show_sb3s_arguments_with_sb3s_defaults(ours, theirs):
     mine = inspect.signature(ours.__init__).parameters
     sb3s = inspect.signature(theirs.__init__).parameters
