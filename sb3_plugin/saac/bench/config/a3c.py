@@ -1,0 +1,161 @@
+"""The A3C family's presets: ``short`` and ``demo`` (a memory task, the MLP trunk), ``paper``
+(the paper's Atari settings), ``minatar`` and ``minatar-study`` (MinAtar with MinAtar's trunk),
+and the constants of the MinAtar studies the other families share."""
+
+from __future__ import annotations
+
+from saac.bench.config.preset import Preset
+from saac.defaults import PAPER_A3C
+
+MINATAR_IDS = [f"saac/MinAtar-{g}-v0" for g in ("Asterix", "Breakout", "Freeway", "Seaquest", "SpaceInvaders")]
+MINATAR_STUDY_ENVS, MINATAR_STUDY_T_MAX, MINATAR_STUDY_LR = 16, 5, 1e-3
+"""The ``minatar-study`` batch: 16 native envs x t_max 5 at lr 1e-3, the ``minatar`` preset's; the
+batch sweep (docs/results/minatar_batch) found 64 envs learning less per frame and, at 2-2.5x
+the frames/s, less per second too."""
+MINATAR_STUDY_VAL_EVERY = 100_000 // (MINATAR_STUDY_ENVS * MINATAR_STUDY_T_MAX)
+"""Validation every ~100k frames."""
+MINATAR_STUDY_FRAMES = 2_000_000
+"""Frames per run of the MinAtar studies (issue 20: at least 2M)."""
+STUDY_GAMES = ("saac/MinAtar-Breakout-v0", "saac/MinAtar-Asterix-v0")
+"""The two MinAtar games the noise sweep and the ACER family run on: those where the A3C-LSTM
+check (docs/results/minatar_s4_2m) learned clearly within 2M frames (test 21.1 and 25.0 against
+a random policy's 0.29 and 0.41), and the first the A3C study runs."""
+
+_PAPER_CODE = "paper code (its public A3C-LSTM code)"
+_OURS = "ours (the paper is silent)"
+
+SHORT = Preset(
+    "short",
+    doc="""The defaults (``ProtocolConfig``'s): a short protocol on a memory task with the MLP trunk.""",
+    values={},
+)
+
+DEMO = Preset(
+    "demo",
+    doc="""The ``short`` protocol with 2 runs per model (``python -m saac.bench demo``).""",
+    values=dict(runs=2),
+)
+
+PAPER = Preset(
+    "paper",
+    doc="""The paper's Atari settings (64 envs x 20 steps, 150k updates, LSTM 512), from its public
+    A3C-LSTM code (``saac.defaults.paper_a3c``), on one of Table 2's games.""",
+    values=dict(
+        models=["A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C"], envs=["saac/Seaquest-v0"], env_kwargs={},
+        runs=3, updates=PAPER_A3C.updates, n_envs=PAPER_A3C.n_envs, n_steps=PAPER_A3C.n_steps,
+        learning_rate=PAPER_A3C.learning_rate, gamma=PAPER_A3C.gamma, gae_lambda=PAPER_A3C.gae_lambda,
+        ent_coef=PAPER_A3C.ent_coef, vf_coef=PAPER_A3C.vf_coef, max_grad_norm=PAPER_A3C.max_grad_norm,
+        clip_reward=PAPER_A3C.clip_reward, lstm_hidden_size=PAPER_A3C.lstm_hidden_size, head_dim=PAPER_A3C.head_dim,
+        net_arch=None, val_every=PAPER_A3C.val_every, val_episodes=1, test_episodes=1,
+        neg_log_var=4.0, model_policy_kwargs={"HPA3C": {"crelu": True}}, env_table_scheme={"saac/Freeway-v0": "sample"},
+        env_trunk={},
+    ),
+    sources={
+        "models": "paper text (section 5: A3C-LSTM, SA3C, FSA3C, HPA3C, NoisyNet-A3C)",
+        "envs": "ours (one of Table 2's games; give the others with --envs)",
+        "env_kwargs": "paper text (section 5.1: frame skip 2-4, cropped, 80x80: saac/<Game>-v0's defaults)",
+        "runs": "paper text (section 5.2, step 1: 3 runs)",
+        **dict.fromkeys(
+            ["updates", "n_envs", "n_steps", "learning_rate", "gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm",
+             "clip_reward", "lstm_hidden_size", "head_dim", "val_every"],
+            _PAPER_CODE,
+        ),
+        "net_arch": "paper code (the conv trunk feeds the LSTM directly)",
+        "val_episodes": "paper code (one greedy validation episode)",
+        "test_episodes": "paper text (section 5.2, step 3: one score per test seed)",
+        "test_seeds": "paper text (section 5.2, step 3: 10 other seeds)",
+        "seed": _OURS,
+        "schemes": "paper text (Table 3: MAP, one sample, votes over 5 and 50)",
+        "table_scheme": "paper text (Table 2: vote over 5 sampled activations)",
+        "env_table_scheme": "paper text (Table 2, footnote 2: 1 sample for Freeway)",
+        "neg_log_var": "paper code (s = 4 in its published runs; the layer default stays 6): SA3C, FSA3C and HPA3C's prior",
+        "model_policy_kwargs": "paper text (section 5.2: HPA3C with concatenated ReLU)",
+        "env_trunk": "paper text names a slimmer CNN for Boxing, Breakout and Freeway whose sizes are in an appendix we "
+        "do not have: the paper trunk on every game",
+        "trunk": "paper code (the paper's conv trunk for 3x80x80 frames, the policies' default)",
+        "variance_steps": "paper text (Fig. 4: the first 700 steps)",
+        "variance_samples": "paper text (Fig. 3-4: 5 samples)",
+    },
+)  # fmt: skip
+
+MINATAR = Preset(
+    "minatar",
+    doc="""The ``minatar`` preset: the A3C family on three MinAtar games (``saac/MinAtar-<Game>-v0``) with
+    MinAtar's network as the trunk (``trunk="minatar"``: 16 3x3 filters, a 128 layer; no ``net_arch``
+    on top), LSTM and head widths 128 to match it, MinAtar's discount 0.99 and its paper's budget of
+    5M frames. Its learning rate and t_max come from a short sweep
+    of A3C-LSTM on Breakout (16 envs, ~175k frames, mean return of the last 100 training episodes,
+    seed 0 / seed 1): lr 2e-3, t_max 5: 5.47 / 0.0 (5.5 at 150k, then collapsed); lr 1e-3, t_max 5:
+    4.86 / 6.14 (rising steadily); lr 1e-3, t_max 20: 2.40; lr 5e-4, t_max 20: 1.09; lr 2e-3,
+    t_max 20: collapsed to ~0 four times in 624k frames (peak 8.0). So lr 1e-3, the largest that did
+    not collapse, and t_max 5, which learns about twice as much per frame as t_max 20 at about the
+    same training frames/s (benchmarks/minatar_throughput.py). A uniformly random policy scores
+    (100 episodes, mean +- s.e.) Breakout 0.52 +- 0.09, Freeway 0.31 +- 0.05, SpaceInvaders
+    4.03 +- 0.31. Validation every 1250 updates is every 100k frames.""",
+    values=dict(
+        models=["A3C-LSTM", "SA3C", "NN-A3C"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-Freeway-v0", "saac/MinAtar-SpaceInvaders-v0"],
+        env_kwargs={}, runs=3, frames=5_000_000, n_envs=16, n_steps=5, learning_rate=1e-3, gamma=0.99,
+        lstm_hidden_size=128, head_dim=128, net_arch=None, trunk="minatar", val_every=1250, val_episodes=8, test_episodes=5,
+    ),
+    sources={
+        "envs": "MinAtar (Young & Tian 2019): three of its five games",
+        "trunk": "MinAtar's network (16 3x3 filters, a 128 layer)",
+        "lstm_hidden_size": "ours (128, to match MinAtar's network)",
+        "head_dim": "ours (128, to match MinAtar's network)",
+        "gamma": "MinAtar (0.99)",
+        "frames": "MinAtar (5M frames)",
+        "learning_rate": "ours (a sweep of A3C-LSTM on Breakout, see PRESETS' docstring)",
+        "n_steps": "ours (a sweep of A3C-LSTM on Breakout, see PRESETS' docstring)",
+    },
+)  # fmt: skip
+
+MINATAR_STUDY = Preset(
+    "minatar-study",
+    doc="""The A3C family on MinAtar's five games at the paper's s = 4: the ``minatar`` preset's batch
+    (``MINATAR_STUDY_ENVS``: 16 native envs x t_max 5 at lr 1e-3), ``MINATAR_STUDY_FRAMES`` (2M)
+    frames per run, 5 runs, validation every ~100k frames.""",
+    values=dict(
+        models=["A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C"], envs=MINATAR_IDS, env_kwargs={}, runs=5, frames=2_000_000,
+        n_envs=MINATAR_STUDY_ENVS, n_steps=MINATAR_STUDY_T_MAX, learning_rate=MINATAR_STUDY_LR, gamma=0.99,
+        lstm_hidden_size=128, head_dim=128, net_arch=None, trunk="minatar", neg_log_var=4.0,
+        model_policy_kwargs={"HPA3C": {"crelu": True}}, env_table_scheme={"saac/MinAtar-Freeway-v0": "sample"},
+        val_every=MINATAR_STUDY_VAL_EVERY, val_episodes=8, test_episodes=5, schemes=["map", "sample", "vote5"],
+    ),
+    sources={
+        "models": "paper text (section 5: A3C-LSTM, SA3C, FSA3C, HPA3C, NoisyNet-A3C)",
+        "envs": "MinAtar (Young & Tian 2019): its five games",
+        "runs": "ours (5, so that a difference of the paper's size shows; the paper: 3)",
+        "frames": "ours (2M per run, what fits this machine; MinAtar: 5M)",
+        "n_envs": "ours (the batch sweep in docs/results/minatar_batch: 16 envs beat 64 at equal frames and equal wall time)",
+        "learning_rate": "ours (the batch sweep in docs/results/minatar_batch)",
+        "n_steps": "ours (the batch sweep in docs/results/minatar_batch)",
+        "neg_log_var": "paper code (s = 4 in its published runs): SA3C, FSA3C and HPA3C's prior",
+        "model_policy_kwargs": "paper text (section 5.2: HPA3C with concatenated ReLU)",
+        "env_table_scheme": "paper text (Table 2, footnote 2: 1 sample for Freeway)",
+        "schemes": "paper text (Table 3: MAP, one sample, vote over 5; vote over 50 left out for time)",
+        "trunk": "MinAtar's network (16 3x3 filters, a 128 layer)",
+        "lstm_hidden_size": "ours (128, to match MinAtar's network)",
+        "head_dim": "ours (128, to match MinAtar's network)",
+        "gamma": "MinAtar (0.99)",
+        "val_every": "ours (every ~100k frames)",
+    },
+)  # fmt: skip
+
+A3C_PRESETS = (SHORT, DEMO, PAPER, MINATAR, MINATAR_STUDY)
+"""The A3C family's presets."""
+
+__all__ = [
+    "A3C_PRESETS",
+    "DEMO",
+    "MINATAR",
+    "MINATAR_IDS",
+    "MINATAR_STUDY",
+    "MINATAR_STUDY_ENVS",
+    "MINATAR_STUDY_FRAMES",
+    "MINATAR_STUDY_LR",
+    "MINATAR_STUDY_T_MAX",
+    "MINATAR_STUDY_VAL_EVERY",
+    "PAPER",
+    "SHORT",
+    "STUDY_GAMES",
+]

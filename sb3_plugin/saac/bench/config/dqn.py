@@ -1,0 +1,70 @@
+"""The DQN family's preset: ``dqn`` (DQN, SA-DQN, NN-DQN and two exploration controls on MinAtar
+with MinAtar's DQN)."""
+
+from __future__ import annotations
+
+from saac.bench.config.preset import Preset
+from saac.defaults import MINATAR_DQN
+
+DQN = Preset(
+    "dqn",
+    doc="""The ``dqn`` preset: DQN (epsilon-greedy), SA-DQN (s = 4) and NN-DQN (NoisyNet-DQN) on MinAtar's
+    Breakout and SpaceInvaders with MinAtar's DQN (``examples/dqn.py``, ``saac.algos.dqn.settings.
+    MINATAR_DQN``): its network (a 16-filter 3x3 conv, ``trunk="minatar_conv"``, and a 128 layer,
+    ``net_arch=[128]``, which is the SA layer in SA-DQN and a noisy layer in NN-DQN), one env, one
+    update of a 32-transition minibatch per frame from a 100k replay, 5000 uniformly random frames
+    first, ``dqn_defaults="minatar"`` for the rest (centered RMSprop lr 2.5e-4, alpha 0.95, momentum
+    0.95, eps 0.01; the Huber loss; the target copied every 1000 frames; DQN's epsilon 1 -> 0.1 over
+    the next 100k frames, SA-DQN and NN-DQN with none; no gradient clipping), gamma 0.99 and 5M
+    frames. The envs are saac's ids: each game's minimal action set (MinAtar's ``-v1``: Breakout 3,
+    SpaceInvaders 4), while MinAtar's published DQN curves used the full set of 6. An iteration is
+    one frame: validation every 100k frames; Table 2 tests the greedy MAP policy (mean weights for
+    NN-DQN), whose values SA-DQN's update learns (``update_activations="map"``). Two exploration
+    controls share DQN's network and settings: Greedy-DQN acts greedily after the random frames (no
+    epsilon, no noise; MinAtar's sticky actions still on), Eps10k-DQN anneals epsilon 1 -> 0.01 over
+    the 10k frames after them. Every validation and the test record how often the behaviour action
+    differs from the greedy one (``greedy_disagreement``).""",
+    values=dict(
+        models=["DQN", "SA-DQN", "NN-DQN", "Greedy-DQN", "Eps10k-DQN"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-SpaceInvaders-v0"],
+        env_kwargs={},
+        runs=5, frames=MINATAR_DQN.frames, n_envs=1, n_steps=MINATAR_DQN.train_freq, gradient_steps=MINATAR_DQN.gradient_steps,
+        dqn_defaults="minatar", learning_rate=MINATAR_DQN.learning_rate, gamma=MINATAR_DQN.gamma,
+        buffer_size=MINATAR_DQN.buffer_size, batch_size=MINATAR_DQN.batch_size, learning_starts=MINATAR_DQN.learning_starts,
+        trunk="minatar_conv", net_arch=[MINATAR_DQN.hidden], neg_log_var=4.0, val_every=100_000, val_episodes=8, test_episodes=5,
+        schemes=["map", "sample", "vote5"], table_scheme="map",
+    ),
+    sources={
+        "models": "ours (SB3's DQN with epsilon-greedy, SA-DQN, NoisyNet-DQN as Fortunato et al. 2018); the exploration "
+        "controls: Greedy-DQN (DQN's network acting greedily after the random frames: no epsilon, no noise) and Eps10k-DQN "
+        "(epsilon 1 -> 0.01 over the 10k frames after the random ones), ours, so that the noise variants are compared "
+        "with a DQN that does not spend most of the budget at random",
+        "envs": "ours: two MinAtar games with published DQN curves (Young & Tian 2019) whose rewards come from the first "
+        "episodes, the games of the A3C family's MinAtar study",
+        "env_kwargs": "saac's ids: MinAtar's sticky actions 0.1 and difficulty ramping, each game's minimal action set "
+        "(MinAtar's published curves: all 6 actions)",
+        "frames": "MinAtar (examples/dqn.py: NUM_FRAMES 5M)",
+        "n_envs": "MinAtar (examples/dqn.py: one env)",
+        "n_steps": "MinAtar (examples/dqn.py: TRAINING_FREQ 1, an update every frame)",
+        "gradient_steps": "MinAtar (examples/dqn.py: one minibatch per update)",
+        "learning_rate": "MinAtar (examples/dqn.py: STEP_SIZE 2.5e-4)",
+        "gamma": "MinAtar (examples/dqn.py: GAMMA 0.99)",
+        "buffer_size": "MinAtar (examples/dqn.py: REPLAY_BUFFER_SIZE 100k)",
+        "batch_size": "MinAtar (examples/dqn.py: BATCH_SIZE 32)",
+        "learning_starts": "MinAtar (examples/dqn.py: REPLAY_START_SIZE 5000 uniformly random frames)",
+        "dqn_defaults": "MinAtar (examples/dqn.py): centered RMSprop alpha 0.95, momentum 0.95, eps 0.01; the Huber loss; "
+        "the target copied every 1000 frames; DQN's epsilon 1 -> 0.1 over the 100k frames after the random ones "
+        "(SA-DQN and NN-DQN: epsilon 0, the noise explores); no gradient clipping",
+        "trunk": "MinAtar (examples/dqn.py: one 16-filter 3x3 conv, stride 1)",
+        "net_arch": "MinAtar (examples/dqn.py: one 128-unit hidden layer; SA-DQN's SA layer, NN-DQN's noisy layer)",
+        "neg_log_var": "paper code (s = 4 in its published runs)",
+        "schemes": "paper text (Table 3: MAP, one sample, vote over 5; vote over 50 left out for time)",
+        "table_scheme": "ours: the greedy MAP policy (mean weights for NN-DQN), whose values SA-DQN's update learns",
+        "tau": "unused by the DQN family (the target network is copied every 1000 frames: dqn_defaults)",
+        "max_grad_norm": "unused by the DQN family (dqn_defaults: no gradient clipping, as MinAtar)",
+    },
+)  # fmt: skip
+
+DQN_PRESETS = (DQN,)
+"""The DQN family's presets."""
+
+__all__ = ["DQN", "DQN_PRESETS"]
