@@ -18,6 +18,7 @@ from saac.bench.protocol import RunOptions, run
 from saac.bench.provenance import OtherCodeWarning
 from saac.bench.report import report
 from saac.cli import add_dataclass_arguments
+from saac.eval.aggregate import BOOTSTRAP_REPS
 
 ALIASES = {"envs": ["--env"], "models": ["--model"]}
 
@@ -46,7 +47,8 @@ def parser() -> argparse.ArgumentParser:
     rep.add_argument("--baseline", default=None, help="model compared with by P(X > Y) (default: A3C-LSTM, else the first)")
     rep.add_argument("--score-bounds", default=None, type=_score_bounds,
                      help='per-env [low, high] normalisation, JSON or a .json file: \'{"env": [random, human]}\' (default: min-max, random policy / best run)')  # fmt: skip
-    rep.add_argument("--reps", type=int, default=2000, help="bootstrap resamples of the rliable CIs (default: 2000)")
+    rep.add_argument("--reps", type=int, default=BOOTSTRAP_REPS,
+                     help=f"bootstrap resamples of the rliable CIs (default: {BOOTSTRAP_REPS})")  # fmt: skip
     rep.add_argument("--bootstrap-seed", type=int, default=0, help="np.random seed of the bootstrap (default: 0)")
     rep.add_argument("--skip-unreadable", action="store_true",
                      help="report without the runs whose state.json cannot be read (named in the output and the files); default: fail naming them")  # fmt: skip
@@ -65,7 +67,7 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", required=True, help="output folder for sweep.md, sweep.csv and sweep.png")
     sw.add_argument("--model", default="SA3C", help="the stochastic-activation model swept (default: SA3C)")
     sw.add_argument("--baseline", default="A3C-LSTM", help="the deterministic model at sigma = 0 (default: A3C-LSTM)")
-    sw.add_argument("--reps", type=int, default=2000, help="bootstrap resamples (default: 2000)")
+    sw.add_argument("--reps", type=int, default=BOOTSTRAP_REPS, help=f"bootstrap resamples (default: {BOOTSTRAP_REPS})")
     sw.add_argument("--bootstrap-seed", type=int, default=0, help="np.random seed of the bootstrap (default: 0)")
     sw.add_argument("--plots", action=argparse.BooleanOptionalAction, default=True, help="write sweep.png (default: yes)")
     _run_arguments(

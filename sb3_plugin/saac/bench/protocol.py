@@ -354,6 +354,8 @@ def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = N
 
 RAY_PROBE_TIMEOUT_S = 5.0
 """How long ``--address`` waits for the head's port to answer before giving up."""
+RAY_HEAD_PORT = 6379
+"""The Ray head's GCS port unless ``ray start --head --port`` gives another."""
 
 
 class RayUnreachable(ConnectionError, RuntimeError):
@@ -366,7 +368,7 @@ def _head_endpoint(address: str) -> tuple[str, int]:
     host, sep, port = rest.rstrip("/").rpartition(":")
     if not sep or not host or not port.isdigit():
         raise ValueError(
-            f"address must be host:port (the head's GCS port, 6379 unless `ray start --head --port` says), got {address!r}"
+            f"address must be host:port (the head's GCS port, {RAY_HEAD_PORT} unless `ray start --head --port` says), got {address!r}"
         )
     return host.strip("[]"), int(port)
 
@@ -379,7 +381,7 @@ def _join_ray(address: str, init: dict[str, Any]) -> None:
 
     import ray
 
-    port = _head_endpoint(address)[1] if address != "auto" else 6379
+    port = _head_endpoint(address)[1] if address != "auto" else RAY_HEAD_PORT
     hint = (
         f"start the head on that machine with `ray start --head --port {port} --num-cpus <n>` (and `ray start "
         f"--address <head ip>:{port}` on each other node), check that the port is reachable from here, "

@@ -25,7 +25,7 @@ from saac.bench.models import model_spec
 from saac.bench.protocol import load_config, read_config, recorded_codes
 from saac.bench.provenance import OtherCodeWarning, code_identity, describe, same_code
 from saac.bench.runner import BEHAVIOUR_STATES, env_slug, make_env, read_json, row_solves, run_dir, write_atomic, write_json
-from saac.eval.aggregate import RANDOM_SCORES, aggregate_report
+from saac.eval.aggregate import BOOTSTRAP_REPS, RANDOM_SCORES, aggregate_report, png_bytes
 from saac.eval.episodes import parse_scheme
 from saac.eval.exploration import BEHAVIOUR_SAMPLES
 from saac.eval.stats import BestAvg, best_and_avg, median_iqr
@@ -459,9 +459,7 @@ def plot_action_votes(run: RunRecord, path: Path, n_actions: int | None = None) 
 
 
 def _save(fig: Any, path: Path) -> None:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    write_atomic(path, buf.getvalue())
+    write_atomic(path, png_bytes(fig))
 
 
 def report(
@@ -471,7 +469,7 @@ def report(
     *,
     baseline: str | None = None,
     score_bounds: dict[str, list[float]] | None = None,
-    reps: int = 2000,
+    reps: int = BOOTSTRAP_REPS,
     seed: int = 0,
     skip_unreadable: bool = False,
 ) -> Report:

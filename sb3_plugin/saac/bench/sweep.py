@@ -21,7 +21,6 @@ and hold one s each.
 from __future__ import annotations
 
 import functools
-import io
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -32,19 +31,22 @@ import numpy as np
 
 from saac.bench.report import RunRecord, collect, table_scheme
 from saac.bench.runner import make_env, read_json, write_atomic, write_json
+from saac.defaults import PAPER_A3C
 from saac.eval.aggregate import (
+    BOOTSTRAP_REPS,
     RANDOM_SCORES,
     Interval,
     aggregate,
     min_max_bounds,
     normalise,
+    png_bytes,
     random_scores,
     score_matrix,
     seeded_global_rng,
 )
 
-DEFAULT_NEG_LOG_VAR = 6.0
-"""The SA layer's s when a folder's config gives none (``neg_log_var`` null)."""
+DEFAULT_NEG_LOG_VAR = PAPER_A3C.neg_log_var
+"""The SA layer's s when a folder's config gives none (``neg_log_var`` null): the layers' default, 6."""
 IGNORED = ("neg_log_var", "models", "envs", "runs")
 """Settings the folders of one sweep may differ in."""
 
@@ -106,7 +108,7 @@ def sweep_report(
     model: str = "SA3C",
     baseline: str = "A3C-LSTM",
     *,
-    reps: int = 2000,
+    reps: int = BOOTSTRAP_REPS,
     seed: int = 0,
     plots: bool = True,
 ) -> SweepReport:
@@ -263,10 +265,7 @@ def plot_sweep(points: list[SweepPoint], envs: Sequence[str], baseline: str, mod
         ax.set(xlabel=f"sigma of {model}'s activation noise (by rank)", title=title)
         ax.title.set_fontsize(9)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig)
 
 
 __all__ = ["DEFAULT_NEG_LOG_VAR", "SweepPoint", "SweepReport", "disagreement", "plot_sweep", "sweep_report"]

@@ -35,6 +35,10 @@ RANDOM_SCORES = "random_scores.json"
 """The file (in the results folder) that caches the random policy's test scores per env."""
 DEFAULT_BASELINE = "A3C-LSTM"
 """The baseline of the probability of improvement when present (the paper's deterministic A3C-LSTM)."""
+BOOTSTRAP_REPS = 2000
+"""Bootstrap resamples of the 95% CIs unless told otherwise (``--reps``)."""
+PNG_DPI = 110
+"""Resolution of every figure of a report or a sweep."""
 RANDOM_POLICY = "uniform-random policy (action_space.sample, the action space seeded with each test seed)"
 
 
@@ -204,7 +208,7 @@ def score_distribution(scores: np.ndarray, taus: np.ndarray) -> np.ndarray:
 
 
 def aggregate(
-    normalised: Mapping[str, np.ndarray], baseline: str, reps: int = 2000, seed: int = 0, n_taus: int = 51
+    normalised: Mapping[str, np.ndarray], baseline: str, reps: int = BOOTSTRAP_REPS, seed: int = 0, n_taus: int = 51
 ) -> Aggregate:
     """IQM (per model), probability of improvement over ``baseline`` and performance profiles
     (``n_taus`` thresholds over [0, 1]); each of the three bootstraps starts from ``np.random.seed(seed)``."""
@@ -298,7 +302,7 @@ def plot_iqm(agg: Aggregate, n_runs: int, n_envs: int) -> bytes:
     ax.invert_yaxis()
     ax.set(xlabel="IQM of normalised score", title=f"IQM and 95% CI ({n_runs} runs x {n_envs} envs, {agg.reps} resamples)")
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def plot_profiles(agg: Aggregate) -> bytes:
@@ -314,14 +318,15 @@ def plot_profiles(agg: Aggregate) -> bytes:
     )
     ax.legend()
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
-def _png(fig: Any) -> bytes:
+def png_bytes(fig: Any) -> bytes:
+    """A matplotlib figure as PNG bytes at ``PNG_DPI``; the figure is closed."""
     import matplotlib.pyplot as plt
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
+    fig.savefig(buf, format="png", dpi=PNG_DPI)
     plt.close(fig)
     return buf.getvalue()
 
@@ -368,7 +373,7 @@ def aggregate_report(
     *,
     baseline: str | None = None,
     score_bounds: Mapping[str, Sequence[float]] | None = None,
-    reps: int = 2000,
+    reps: int = BOOTSTRAP_REPS,
     seed: int = 0,
     random_cache: Mapping[str, Any] | None = None,
     plots: bool = True,
@@ -489,6 +494,7 @@ def aggregate_report(
 __all__ = [
     "Aggregate",
     "AggregateReport",
+    "BOOTSTRAP_REPS",
     "Bounds",
     "DEFAULT_BASELINE",
     "Interval",
@@ -502,6 +508,7 @@ __all__ = [
     "iqm_func",
     "min_max_bounds",
     "normalise",
+    "png_bytes",
     "probability_of_improvement",
     "random_policy_scores",
     "random_scores",

@@ -4,15 +4,24 @@ and the constants of the MinAtar studies the other families share."""
 
 from __future__ import annotations
 
-from saac.bench.config.preset import Preset
-from saac.defaults import PAPER_A3C
+from saac.bench.config.preset import PUBLISHED_NEG_LOG_VAR, QUICK_SCHEMES, STUDY_RUNS, Preset
+from saac.defaults import MINATAR_DQN, PAPER_A3C
+from saac.envs.minatar import env_ids
 
-MINATAR_IDS = [f"saac/MinAtar-{g}-v0" for g in ("Asterix", "Breakout", "Freeway", "Seaquest", "SpaceInvaders")]
+MINATAR_IDS = env_ids()
+"""The five MinAtar games' ids (``saac/MinAtar-<Game>-v0``)."""
+MINATAR_WIDTH = MINATAR_DQN.hidden
+"""The width of MinAtar's network's hidden layer (128), which the LSTM and the heads of the
+MinAtar presets match."""
+MINATAR_VAL_FRAMES = 100_000
+"""Frames between two validations in the MinAtar studies (~100k; rounded down to whole iterations)."""
+MINATAR_VAL_EPISODES, MINATAR_TEST_EPISODES = 8, 5
+"""Greedy episodes per validation and episodes per test seed in the MinAtar studies."""
 MINATAR_STUDY_ENVS, MINATAR_STUDY_T_MAX, MINATAR_STUDY_LR = 16, 5, 1e-3
-"""The ``minatar-study`` batch: 16 native envs x t_max 5 at lr 1e-3, the ``minatar`` preset's; the
-batch sweep (docs/results/minatar_batch) found 64 envs learning less per frame and, at 2-2.5x
+"""The batch of the ``minatar`` and ``minatar-study`` presets: 16 native envs x t_max 5 at lr
+1e-3 (the ``minatar`` preset's sweep, in its doc); the batch sweep (docs/results/minatar_batch) found 64 envs learning less per frame and, at 2-2.5x
 the frames/s, less per second too."""
-MINATAR_STUDY_VAL_EVERY = 100_000 // (MINATAR_STUDY_ENVS * MINATAR_STUDY_T_MAX)
+MINATAR_STUDY_VAL_EVERY = MINATAR_VAL_FRAMES // (MINATAR_STUDY_ENVS * MINATAR_STUDY_T_MAX)
 """Validation every ~100k frames."""
 MINATAR_STUDY_FRAMES = 2_000_000
 """Frames per run of the MinAtar studies (issue 20: at least 2M)."""
@@ -47,7 +56,7 @@ PAPER = Preset(
         ent_coef=PAPER_A3C.ent_coef, vf_coef=PAPER_A3C.vf_coef, max_grad_norm=PAPER_A3C.max_grad_norm,
         clip_reward=PAPER_A3C.clip_reward, lstm_hidden_size=PAPER_A3C.lstm_hidden_size, head_dim=PAPER_A3C.head_dim,
         net_arch=None, val_every=PAPER_A3C.val_every, val_episodes=1, test_episodes=1,
-        neg_log_var=4.0, model_policy_kwargs={"HPA3C": {"crelu": True}}, env_table_scheme={"saac/Freeway-v0": "sample"},
+        neg_log_var=PUBLISHED_NEG_LOG_VAR, model_policy_kwargs={"HPA3C": {"crelu": True}}, env_table_scheme={"saac/Freeway-v0": "sample"},
         env_trunk={},
     ),
     sources={
@@ -94,8 +103,10 @@ MINATAR = Preset(
     4.03 +- 0.31. Validation every 1250 updates is every 100k frames.""",
     values=dict(
         models=["A3C-LSTM", "SA3C", "NN-A3C"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-Freeway-v0", "saac/MinAtar-SpaceInvaders-v0"],
-        env_kwargs={}, runs=3, frames=5_000_000, n_envs=16, n_steps=5, learning_rate=1e-3, gamma=0.99,
-        lstm_hidden_size=128, head_dim=128, net_arch=None, trunk="minatar", val_every=1250, val_episodes=8, test_episodes=5,
+        env_kwargs={}, runs=3, frames=MINATAR_DQN.frames, n_envs=MINATAR_STUDY_ENVS, n_steps=MINATAR_STUDY_T_MAX,
+        learning_rate=MINATAR_STUDY_LR, gamma=MINATAR_DQN.gamma, lstm_hidden_size=MINATAR_WIDTH, head_dim=MINATAR_WIDTH,
+        net_arch=None, trunk="minatar", val_every=MINATAR_STUDY_VAL_EVERY, val_episodes=MINATAR_VAL_EPISODES,
+        test_episodes=MINATAR_TEST_EPISODES,
     ),
     sources={
         "envs": "MinAtar (Young & Tian 2019): three of its five games",
@@ -115,11 +126,13 @@ MINATAR_STUDY = Preset(
     (``MINATAR_STUDY_ENVS``: 16 native envs x t_max 5 at lr 1e-3), ``MINATAR_STUDY_FRAMES`` (2M)
     frames per run, 5 runs, validation every ~100k frames.""",
     values=dict(
-        models=["A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C"], envs=MINATAR_IDS, env_kwargs={}, runs=5, frames=2_000_000,
-        n_envs=MINATAR_STUDY_ENVS, n_steps=MINATAR_STUDY_T_MAX, learning_rate=MINATAR_STUDY_LR, gamma=0.99,
-        lstm_hidden_size=128, head_dim=128, net_arch=None, trunk="minatar", neg_log_var=4.0,
+        models=["A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C"], envs=MINATAR_IDS, env_kwargs={}, runs=STUDY_RUNS,
+        frames=MINATAR_STUDY_FRAMES, n_envs=MINATAR_STUDY_ENVS, n_steps=MINATAR_STUDY_T_MAX, learning_rate=MINATAR_STUDY_LR,
+        gamma=MINATAR_DQN.gamma, lstm_hidden_size=MINATAR_WIDTH, head_dim=MINATAR_WIDTH, net_arch=None, trunk="minatar",
+        neg_log_var=PUBLISHED_NEG_LOG_VAR,
         model_policy_kwargs={"HPA3C": {"crelu": True}}, env_table_scheme={"saac/MinAtar-Freeway-v0": "sample"},
-        val_every=MINATAR_STUDY_VAL_EVERY, val_episodes=8, test_episodes=5, schemes=["map", "sample", "vote5"],
+        val_every=MINATAR_STUDY_VAL_EVERY, val_episodes=MINATAR_VAL_EPISODES, test_episodes=MINATAR_TEST_EPISODES,
+        schemes=list(QUICK_SCHEMES),
     ),
     sources={
         "models": "paper text (section 5: A3C-LSTM, SA3C, FSA3C, HPA3C, NoisyNet-A3C)",
@@ -155,6 +168,10 @@ __all__ = [
     "MINATAR_STUDY_LR",
     "MINATAR_STUDY_T_MAX",
     "MINATAR_STUDY_VAL_EVERY",
+    "MINATAR_TEST_EPISODES",
+    "MINATAR_VAL_EPISODES",
+    "MINATAR_VAL_FRAMES",
+    "MINATAR_WIDTH",
     "PAPER",
     "SHORT",
     "STUDY_GAMES",

@@ -3,13 +3,44 @@
 
 from __future__ import annotations
 
-from saac.bench.config.a3c import MINATAR_STUDY_FRAMES, MINATAR_STUDY_T_MAX, STUDY_GAMES
-from saac.bench.config.preset import Preset
-from saac.defaults import PAPER_A3C
+from typing import Any
 
-ACER_MINATAR_VAL_EVERY = 100_000 // (16 * 20)
+from saac.bench.config.a3c import (
+    MINATAR_STUDY_FRAMES,
+    MINATAR_STUDY_T_MAX,
+    MINATAR_TEST_EPISODES,
+    MINATAR_VAL_EPISODES,
+    MINATAR_VAL_FRAMES,
+    MINATAR_WIDTH,
+    STUDY_GAMES,
+)
+from saac.bench.config.preset import PUBLISHED_NEG_LOG_VAR, QUICK_SCHEMES, STUDY_RUNS, Preset
+from saac.defaults import ACER_DEFAULTS, PAPER_A3C
+
+ACER_MODELS = ("ACER", "SACER", "NN-ACER")
+"""The ACER family the presets compare (the paper's ACER, SACER, NoisyNet-ACER)."""
+ACER_N_ENVS = 16
+"""Wang et al.'s 16 actor-learner threads, as parallel envs."""
+ACER_REPLAY_START = 10_000
+"""Stored transitions before replay starts: the reference code's ``replay_start`` (OpenAI
+baselines' ACER; it counts per env, ours all envs' transitions)."""
+ACER_COMMON: dict[str, Any] = dict(
+    n_envs=ACER_N_ENVS, n_steps=ACER_DEFAULTS.n_steps, learning_rate=ACER_DEFAULTS.learning_rate, lr_schedule="linear",
+    gamma=ACER_DEFAULTS.gamma, ent_coef=ACER_DEFAULTS.ent_coef, max_grad_norm=ACER_DEFAULTS.max_grad_norm,
+    buffer_size=ACER_DEFAULTS.buffer_size, learning_starts=ACER_REPLAY_START, replay_ratio=ACER_DEFAULTS.replay_ratio,
+    replay_noise="stored",
+)  # fmt: skip
+"""ACER's common defaults as every ACER preset trains with them: segments of 16 envs x 20 steps,
+RMSprop 7e-4 decayed linearly to 0, replay ratio 4 from 10k stored transitions, a 50k-transition
+buffer, entropy 0.01, clip 10; SACER replays its stored activation noise."""
+
+TABLE4_VALIDATION_RUNS = 10
+"""Table 4's validation average over 10 runs: the ``acer`` preset's greedy episodes per validation,
+whose mean counts as solved at 900."""
+
+ACER_MINATAR_VAL_EVERY = MINATAR_VAL_FRAMES // (ACER_N_ENVS * ACER_DEFAULTS.n_steps)
 """Validation every ~100k frames (312 iterations of 16 envs x 20 steps), as the A3C study's."""
-ACER_MINATAR_T5_VAL_EVERY = ACER_MINATAR_VAL_EVERY * 20 // MINATAR_STUDY_T_MAX
+ACER_MINATAR_T5_VAL_EVERY = ACER_MINATAR_VAL_EVERY * ACER_DEFAULTS.n_steps // MINATAR_STUDY_T_MAX
 """``acer-minatar-t5``'s validation: 1248 iterations of 16 envs x 5 steps, the same 99,840 frames
 as ``acer-minatar``'s, so that the two studies' curves are read at the same frames."""
 
@@ -28,13 +59,12 @@ ACER = Preset(
     buffer per env of 3x80x80 float frames would take 16 x 50k x 77 kB = 62 GB. SACER replays the
     stored activation noise (``replay_noise="stored"``: exact importance weights).""",
     values=dict(
-        models=["ACER", "SACER", "NN-ACER"], envs=["saac/CarRacing-v0"], env_kwargs={"cut_bar": False}, runs=3, updates=10_000,
-        n_envs=16, n_steps=20, learning_rate=7e-4, lr_schedule="linear", gamma=0.99, ent_coef=0.01, max_grad_norm=10.0,
-        buffer_size=50_000, learning_starts=10_000, replay_ratio=4.0, replay_noise="stored", net_arch=None, head_dim=512,
-        lstm_hidden_size=PAPER_A3C.lstm_hidden_size,
-        model_policy_kwargs={m: {"lstm": True, "lstm_hidden_size": PAPER_A3C.lstm_hidden_size} for m in ("ACER", "SACER", "NN-ACER")},
-        val_every=100, val_episodes=10, test_episodes=1, solve_at=900.0, solve_episodes=10, stop_when_solved=True,
-        schemes=["map", "sample", "vote5"], table_scheme="vote5", variance_checkpoints=0, vote_states=0,
+        models=list(ACER_MODELS), envs=["saac/CarRacing-v0"], env_kwargs={"cut_bar": False}, runs=3, updates=10_000,
+        **ACER_COMMON, net_arch=None, head_dim=512, lstm_hidden_size=PAPER_A3C.lstm_hidden_size,
+        model_policy_kwargs={m: {"lstm": True, "lstm_hidden_size": PAPER_A3C.lstm_hidden_size} for m in ACER_MODELS},
+        val_every=100, val_episodes=TABLE4_VALIDATION_RUNS, test_episodes=1, solve_at=900.0,
+        solve_episodes=TABLE4_VALIDATION_RUNS, stop_when_solved=True,
+        schemes=list(QUICK_SCHEMES), table_scheme="vote5", variance_checkpoints=0, vote_states=0,
     ),
     sources={
         "models": "paper text (section 4.2: ACER, SACER, NoisyNet-ACER)",
@@ -75,30 +105,20 @@ ACER_MINATAR = Preset(
     entropy 0.01, clip 10); validation every ~100k frames over 8 greedy episodes; schemes and
     tests as ``minatar-study``.""",
     values=dict(
-        models=["ACER", "SACER", "NN-ACER"],
+        models=list(ACER_MODELS),
         envs=list(STUDY_GAMES),
         env_kwargs={},
-        runs=5,
+        runs=STUDY_RUNS,
         frames=MINATAR_STUDY_FRAMES,
-        n_envs=16,
-        n_steps=20,
-        learning_rate=7e-4,
-        lr_schedule="linear",
-        gamma=0.99,
-        ent_coef=0.01,
-        max_grad_norm=10.0,
-        buffer_size=50_000,
-        learning_starts=10_000,
-        replay_ratio=4.0,
-        replay_noise="stored",
+        **ACER_COMMON,
         net_arch=None,
-        head_dim=128,
+        head_dim=MINATAR_WIDTH,
         trunk="minatar",
-        neg_log_var=4.0,
+        neg_log_var=PUBLISHED_NEG_LOG_VAR,
         val_every=ACER_MINATAR_VAL_EVERY,
-        val_episodes=8,
-        test_episodes=5,
-        schemes=["map", "sample", "vote5"],
+        val_episodes=MINATAR_VAL_EPISODES,
+        test_episodes=MINATAR_TEST_EPISODES,
+        schemes=list(QUICK_SCHEMES),
         table_scheme="vote5",
         variance_checkpoints=0,
         vote_states=0,
@@ -143,4 +163,16 @@ ACER_MINATAR_T5 = Preset(
 ACER_PRESETS = (ACER, ACER_MINATAR, ACER_MINATAR_T5)
 """The ACER family's presets."""
 
-__all__ = ["ACER", "ACER_MINATAR", "ACER_MINATAR_T5", "ACER_MINATAR_T5_VAL_EVERY", "ACER_MINATAR_VAL_EVERY", "ACER_PRESETS"]
+__all__ = [
+    "ACER",
+    "ACER_COMMON",
+    "ACER_MINATAR",
+    "ACER_MINATAR_T5",
+    "ACER_MINATAR_T5_VAL_EVERY",
+    "ACER_MINATAR_VAL_EVERY",
+    "ACER_MODELS",
+    "ACER_N_ENVS",
+    "ACER_PRESETS",
+    "ACER_REPLAY_START",
+    "TABLE4_VALIDATION_RUNS",
+]

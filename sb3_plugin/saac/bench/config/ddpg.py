@@ -3,8 +3,15 @@
 
 from __future__ import annotations
 
-from saac.bench.config.preset import Preset
+from saac.bench.config.preset import PUBLISHED_NEG_LOG_VAR, QUICK_SCHEMES, STUDY_RUNS, Preset
 from saac.defaults import LILLICRAP_DDPG
+
+SB2_DDPG_CYCLE = 100
+"""Env steps per iteration of the DDPG family's presets, each followed by as many gradient steps
+(SB2's DDPG cycle)."""
+GYM_SOLVE_EPISODES = 100
+"""Gym's "average over 100 consecutive episodes": the greedy episodes from the validation seed
+whose mean must reach an env's reward threshold for it to count as solved."""
 
 EXPLORE_FRAMES = {"MountainCarContinuous-v0": 50_000, "LunarLanderContinuous-v3": 150_000}
 """The ``ddpg-explore`` budget per env (env steps per run)."""
@@ -32,11 +39,11 @@ DDPG = Preset(
     random steps first, a greedy validation episode every 10 iterations, 10k iterations (1M frames).""",
     values=dict(
         models=["DDPG", "SDDPG", "PN-DDPG"], envs=["saac/BipedalWalker-v0"], env_kwargs={},
-        runs=3, updates=10_000, n_envs=1, n_steps=100, ddpg_defaults="lillicrap", learning_rate=LILLICRAP_DDPG.actor_learning_rate,
+        runs=3, updates=10_000, n_envs=1, n_steps=SB2_DDPG_CYCLE, ddpg_defaults="lillicrap", learning_rate=LILLICRAP_DDPG.actor_learning_rate,
         critic_learning_rate=LILLICRAP_DDPG.critic_learning_rate, gamma=LILLICRAP_DDPG.gamma, tau=LILLICRAP_DDPG.tau,
         buffer_size=LILLICRAP_DDPG.buffer_size, batch_size=LILLICRAP_DDPG.batch_size, learning_starts=10_000, gradient_steps=-1,
-        net_arch=list(LILLICRAP_DDPG.net_arch), neg_log_var=4.0, val_every=10, val_episodes=1, test_episodes=1, solve_at=300.0,
-        solve_episodes=100, schemes=["map", "sample", "vote5"], table_scheme="map", variance_checkpoints=0, vote_states=0,
+        net_arch=list(LILLICRAP_DDPG.net_arch), neg_log_var=PUBLISHED_NEG_LOG_VAR, val_every=10, val_episodes=1, test_episodes=1,
+        solve_at=300.0, solve_episodes=GYM_SOLVE_EPISODES, schemes=list(QUICK_SCHEMES), table_scheme="map", variance_checkpoints=0, vote_states=0,
         model_policy_kwargs={"SDDPG": {"final_layer_init": None}},
     ),
     sources={
@@ -81,13 +88,14 @@ DDPG_EXPLORE = Preset(
     10 test seeds x 2 episodes. The SA actors keep torch's final-layer
     init, as in the ``ddpg`` preset.""",
     values=dict(
-        models=["DDPG", "SDDPG", "PN-DDPG", "TD3", "SA-TD3"], envs=list(EXPLORE_FRAMES), env_kwargs={}, runs=5,
-        frames=max(EXPLORE_FRAMES.values()), env_frames=dict(EXPLORE_FRAMES), n_envs=1, n_steps=100, ddpg_defaults="lillicrap",
+        models=["DDPG", "SDDPG", "PN-DDPG", "TD3", "SA-TD3"], envs=list(EXPLORE_FRAMES), env_kwargs={},
+        runs=STUDY_RUNS, frames=max(EXPLORE_FRAMES.values()), env_frames=dict(EXPLORE_FRAMES), n_envs=1, n_steps=SB2_DDPG_CYCLE,
+        ddpg_defaults="lillicrap",
         learning_rate=LILLICRAP_DDPG.actor_learning_rate, critic_learning_rate=LILLICRAP_DDPG.critic_learning_rate,
         gamma=LILLICRAP_DDPG.gamma, tau=LILLICRAP_DDPG.tau, buffer_size=LILLICRAP_DDPG.buffer_size,
         batch_size=LILLICRAP_DDPG.batch_size, learning_starts=EXPLORE_LEARNING_STARTS, gradient_steps=-1, net_arch=[64, 64],
-        neg_log_var=4.0, val_every=50, val_episodes=5, test_episodes=2, env_solve_at=dict(EXPLORE_SOLVE_AT),
-        solve_episodes=100, schemes=["map", "sample", "vote5"], table_scheme="map", variance_checkpoints=0, vote_states=0,
+        neg_log_var=PUBLISHED_NEG_LOG_VAR, val_every=50, val_episodes=5, test_episodes=2, env_solve_at=dict(EXPLORE_SOLVE_AT),
+        solve_episodes=GYM_SOLVE_EPISODES, schemes=list(QUICK_SCHEMES), table_scheme="map", variance_checkpoints=0, vote_states=0,
         model_policy_kwargs={"SDDPG": {"final_layer_init": None}, "SA-TD3": {"final_layer_init": None}},
     ),
     sources={
@@ -115,4 +123,13 @@ DDPG_EXPLORE = Preset(
 DDPG_PRESETS = (DDPG, DDPG_EXPLORE)
 """The DDPG family's presets."""
 
-__all__ = ["DDPG", "DDPG_EXPLORE", "DDPG_PRESETS", "EXPLORE_FRAMES", "EXPLORE_LEARNING_STARTS", "EXPLORE_SOLVE_AT"]
+__all__ = [
+    "DDPG",
+    "DDPG_EXPLORE",
+    "DDPG_PRESETS",
+    "EXPLORE_FRAMES",
+    "EXPLORE_LEARNING_STARTS",
+    "EXPLORE_SOLVE_AT",
+    "GYM_SOLVE_EPISODES",
+    "SB2_DDPG_CYCLE",
+]

@@ -3,7 +3,8 @@ with MinAtar's DQN)."""
 
 from __future__ import annotations
 
-from saac.bench.config.preset import Preset
+from saac.bench.config.a3c import MINATAR_TEST_EPISODES, MINATAR_VAL_EPISODES, MINATAR_VAL_FRAMES
+from saac.bench.config.preset import PUBLISHED_NEG_LOG_VAR, QUICK_SCHEMES, STUDY_RUNS, Preset
 from saac.defaults import MINATAR_DQN
 
 DQN = Preset(
@@ -27,11 +28,12 @@ DQN = Preset(
     values=dict(
         models=["DQN", "SA-DQN", "NN-DQN", "Greedy-DQN", "Eps10k-DQN"], envs=["saac/MinAtar-Breakout-v0", "saac/MinAtar-SpaceInvaders-v0"],
         env_kwargs={},
-        runs=5, frames=MINATAR_DQN.frames, n_envs=1, n_steps=MINATAR_DQN.train_freq, gradient_steps=MINATAR_DQN.gradient_steps,
+        runs=STUDY_RUNS, frames=MINATAR_DQN.frames, n_envs=1, n_steps=MINATAR_DQN.train_freq, gradient_steps=MINATAR_DQN.gradient_steps,
         dqn_defaults="minatar", learning_rate=MINATAR_DQN.learning_rate, gamma=MINATAR_DQN.gamma,
         buffer_size=MINATAR_DQN.buffer_size, batch_size=MINATAR_DQN.batch_size, learning_starts=MINATAR_DQN.learning_starts,
-        trunk="minatar_conv", net_arch=[MINATAR_DQN.hidden], neg_log_var=4.0, val_every=100_000, val_episodes=8, test_episodes=5,
-        schemes=["map", "sample", "vote5"], table_scheme="map",
+        trunk="minatar_conv", net_arch=[MINATAR_DQN.hidden], neg_log_var=PUBLISHED_NEG_LOG_VAR,
+        val_every=MINATAR_VAL_FRAMES // MINATAR_DQN.train_freq,  # an iteration: one env x train_freq frames
+        val_episodes=MINATAR_VAL_EPISODES, test_episodes=MINATAR_TEST_EPISODES, schemes=list(QUICK_SCHEMES), table_scheme="map",
     ),
     sources={
         "models": "ours (SB3's DQN with epsilon-greedy, SA-DQN, NoisyNet-DQN as Fortunato et al. 2018); the exploration "

@@ -6,6 +6,14 @@ import inspect
 from dataclasses import dataclass, field
 from typing import Any
 
+PUBLISHED_NEG_LOG_VAR = 4.0
+"""s = -log variance of the activation noise in the paper code's published runs, the presets'
+``neg_log_var`` (the layers' default stays 6)."""
+STUDY_RUNS = 5
+"""Runs per model and env of the studies beyond the paper's own (the paper: 3), for power."""
+QUICK_SCHEMES = ("map", "sample", "vote5")
+"""Table 3's schemes but the vote over 50 (left out for time): MAP, one sample, a vote over 5."""
+
 
 @dataclass(frozen=True)
 class Preset:
@@ -31,4 +39,4 @@ class Preset:
         object.__setattr__(self, "doc", inspect.cleandoc(self.doc))
 
 
-__all__ = ["Preset"]
+__all__ = ["PUBLISHED_NEG_LOG_VAR", "QUICK_SCHEMES", "STUDY_RUNS", "Preset"]
