@@ -14,9 +14,13 @@ from saac import validation
 ALGOS = ("RecurrentA2C", "A2C", "DDPG", "TD3", "ACER", "DQN", "QRDQN")
 """The saac algorithms a model can be trained by."""
 ON_POLICY = ("RecurrentA2C", "A2C")
-OFF_POLICY = ("DDPG", "TD3")
-DISCRETE_ONLY = ("ACER", "DQN", "QRDQN")
+"""The algorithms of the on-policy models (the A3C family, the feed-forward policies)."""
+DDPG_ALGOS = ("DDPG", "TD3")
+"""The DDPG family's algorithms: replay on a Box action space, a deterministic actor."""
+ACER_ALGOS = ("ACER",)
+"""The ACER family's algorithm: on-policy segments and their replay, on a Discrete action space."""
 VALUE_BASED = ("DQN", "QRDQN")
+"""The DQN family's algorithms: a Q-network from a replay buffer, on a Discrete action space."""
 
 
 @dataclass(frozen=True)
@@ -38,28 +42,32 @@ class ModelSpec:
 
     @property
     def recurrent(self) -> bool:
+        """The A3C-LSTM family on ``saac.RecurrentA2C``."""
         return self.algo == "RecurrentA2C"
 
     @property
-    def off_policy(self) -> bool:
-        """Trained from a replay buffer on a Box action space (the DDPG family, Table 4's left half)."""
-        return self.algo in OFF_POLICY
+    def ddpg_family(self) -> bool:
+        """The DDPG family (DDPG, TD3 and their variants, Table 4's left half): a deterministic actor
+        trained from a replay buffer, on a Box action space only."""
+        return self.algo in DDPG_ALGOS
 
     @property
-    def discrete_only(self) -> bool:
-        """Trained on Discrete action spaces only (the ACER family, Table 4's right half; the DQN family)."""
-        return self.algo in DISCRETE_ONLY
+    def acer_family(self) -> bool:
+        """The ACER family (ACER, SACER, NN-ACER, Table 4's right half): on-policy segments replayed
+        from a buffer, on a Discrete action space only."""
+        return self.algo in ACER_ALGOS
 
     @property
     def value_based(self) -> bool:
-        """A Q-network trained from a replay buffer (the DQN family): its values are ``max_a Q``."""
+        """The DQN family: a Q-network trained from a replay buffer, on a Discrete action space only;
+        its values are ``max_a Q``."""
         return self.algo in VALUE_BASED
 
     @property
     def probes(self) -> bool:
         """Fig. 3-5's probes apply: sampled activations read by a value head (on-policy models; the DQN
         family's value is ``max_a Q``)."""
-        return self.stochastic_activation and not self.off_policy
+        return self.stochastic_activation and not self.ddpg_family
 
 
 def _registry() -> dict[str, Any]:

@@ -2,7 +2,7 @@
 
 Table 2 (Best and Avg, protocol steps 4-5), Table 3 (MAP / 1 / 5 / 50 sampled activations),
 Table 4's left half (median iteration of solving, when the config has ``solve_at``), the
-off-policy models' behaviour-action std at the start and the end of training (``exploration``),
+DDPG family's behaviour-action std at the start and the end of training (``exploration``),
 Fig. 2 (validation curves, median and interquartile range over runs), Fig. 3 (actions of 5
 sampled policies at chosen states), Fig. 4 and 5 (value variance over 5 activation samples
 along an episode at several training checkpoints, and at the last one).
@@ -61,7 +61,7 @@ class Report:
     aggregate: str = ""
     """IQM, probability of improvement and performance profiles across runs x envs (rliable)."""
     exploration: str = ""
-    """The off-policy models' behaviour-action std at the start and the end of training (empty without one)."""
+    """The DDPG family's behaviour-action std at the start and the end of training (empty without one)."""
     code: str = ""
     """Which code trained the runs and which made this report (``saac.bench.provenance``)."""
     unreadable: list[str] = field(default_factory=list)
@@ -264,14 +264,14 @@ def table4(cfg: Any, records: list[RunRecord]) -> tuple[str, list[dict[str, Any]
 
 def exploration_table(records: list[RunRecord]) -> tuple[str, list[dict[str, Any]]]:
     """Per env and model, the median over runs of the behaviour-action std (``saac.eval.exploration``)
-    measured when training started and when it ended; empty without an off-policy model."""
+    measured when training started and when it ended; empty without a model of the DDPG family."""
     envs, models = _ordered([r.env for r in records]), _ordered([r.model for r in records])
     lines = ["| env | model | behaviour-action std at start | at end | runs |", "|---|---|---|---|---|"]
     rows = []
     for env_id in envs:
         for m in models:
             runs = [r for r in records if r.env == env_id and r.model == m and r.state.get("behaviour_action_std")]
-            if not runs or not model_spec(m).off_policy:
+            if not runs or not model_spec(m).ddpg_family:
                 continue
             cells, row = [], {"env": env_id, "model": m, "runs": len(runs)}
             for when in ("init", "final"):

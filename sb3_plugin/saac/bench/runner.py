@@ -2,7 +2,7 @@
 training env sees, keep the best checkpoint, test it on the test seeds; resumable.
 
 Everything lands in the run's folder: ``state.json`` (the source of truth: progress, seeds, the
-validation history, the checkpoint to resume from, the test scores, the off-policy models'
+validation history, the checkpoint to resume from, the test scores, the DDPG family's
 behaviour-action std at the start and the end of training), ``metrics.csv`` (the
 validation curve), ``test_scores.csv`` (scheme, seed, score), ``progress.json`` (frames, for the driver's progress bar), ``tb/``
 (TensorBoard), ``checkpoints/`` (``last_<update>.zip``, ``best_<update>.zip``, ``update_<update>.zip``
@@ -264,7 +264,7 @@ class ProtocolRun:
 
     def new_model(self, env: VecEnv) -> Any:
         c = self.cfg
-        if self.spec.off_policy:
+        if self.spec.ddpg_family:
             extra: dict[str, Any] = {"defaults": c.ddpg_defaults} if self.spec.algo == "DDPG" else {}
             if c.critic_learning_rate is not None:
                 extra["critic_learning_rate"] = c.critic_learning_rate
@@ -290,7 +290,7 @@ class ProtocolRun:
             return self.algo_class()(
                 self.spec.policy, env, vf_coef=c.vf_coef, max_grad_norm=c.max_grad_norm, clip_reward=c.clip_reward, **common
             )
-        if self.spec.discrete_only:  # ACER: its replay buffer (transitions) fills from learning_starts on
+        if self.spec.acer_family:  # its replay buffer (transitions) fills from learning_starts on
             common.pop("gae_lambda")
             decay = {"constant": None, "linear": c.total_frames}  # a linear decay to 0 over the whole budget
             if c.lr_schedule not in decay:
@@ -394,9 +394,9 @@ class ProtocolRun:
         return random_action_states(self.eval_env, n, self.seeds.validation)
 
     def record_behaviour_std(self, model: Any, when: str) -> None:
-        """The off-policy models' behaviour-action std (``saac.eval.exploration``) on
+        """The DDPG family's behaviour-action std (``saac.eval.exploration``) on
         :meth:`behaviour_states`, kept in ``state["behaviour_action_std"][when]``."""
-        if not self.spec.off_policy:
+        if not self.spec.ddpg_family:
             return
         std = model.behaviour_action_std(self.behaviour_states(), seed=self.seeds.validation)
         self.state.setdefault("behaviour_action_std", {})[when] = std

@@ -130,11 +130,11 @@ def validate(cfg: ProtocolConfig, make_envs: bool = True) -> None:
             env = check_env(env_id, cfg.env_kwargs)
             try:
                 for spec in specs:
-                    if spec.off_policy and not isinstance(env.action_space, spaces.Box):
+                    if spec.ddpg_family and not isinstance(env.action_space, spaces.Box):
                         raise ValueError(
                             f"model {spec.name!r} needs a Box (continuous) action space; env {env_id!r} has {env.action_space}"
                         )
-                    if spec.discrete_only and not isinstance(env.action_space, spaces.Discrete):
+                    if (spec.acer_family or spec.value_based) and not isinstance(env.action_space, spaces.Discrete):
                         raise ValueError(
                             f"model {spec.name!r} needs a Discrete action space; env {env_id!r} has {env.action_space}"
                         )
