@@ -491,6 +491,28 @@ def report(
     matplotlib.use("Agg")
     results = Path(results)
     cfg, records, unreadable = collect(results)
+    _check_readable(results, records, unreadable, skip_unreadable)
+    out = Path(out) if out is not None else results / "report"
+    tables, outputs = _tables(cfg, records)
+    agg = _aggregate(cfg, records, results, baseline=baseline, score_bounds=score_bounds, reps=reps, seed=seed, plots=plots)
+    code_note, footer = _code_footer(results, unreadable)
+    files = []
+    for name, text in [*outputs, *agg.outputs.items()]:
+        write_atomic(out / name, text + footer if isinstance(text, str) and name.endswith(".md") else text)
+        files.append(out / name)
+    if plots:
+        files += _figures(cfg, records, out)
+    markdown = [(n, t) for n, t in [*outputs, *agg.outputs.items()] if n.endswith(".md") and isinstance(t, str)]
+    page = report_page(cfg, records, markdown, files, footer)
+    write_atomic(out / REPORT_PAGE, page)
+    files.append(out / REPORT_PAGE)
+    return Report(
+        tables["table2"], tables["table3"], files, tables["table4"], agg.markdown, tables["exploration"], code_note, unreadable
+    )
+
+
+def _check_readable(results: Path, records: list[RunRecord], unreadable: list[str], skip_unreadable: bool) -> None:
+    """Refuses a report that would lack runs (unless ``skip_unreadable``) or have none."""
     if unreadable and not skip_unreadable:
         raise UnreadableRuns(
             f"{len(unreadable)} run(s) of {str(results)!r} cannot be read, so the tables would lack them:\n  "
@@ -500,11 +522,15 @@ def report(
         )
     if not records:
         raise ValueError(f"results folder {str(results)!r} holds no run yet; start one with `python -m saac.bench run`")
-    out = Path(out) if out is not None else results / "report"
+
+
+def _tables(cfg: Any, records: list[RunRecord]) -> tuple[dict[str, str], list[tuple[str, str]]]:
+    """The tables' Markdown by name (``table2``, ``table3``, ``table4``, ``exploration``) and the
+    files that hold them, ``(name, text)``, each table's Markdown then its CSV; Table 4, MinAtar's
+    published curves, the behaviour-action std and the disagreement only where they apply."""
     t2, rows2 = table2(cfg, records)
     t3, rows3 = table3(cfg, records)
     t4, rows4 = table4(cfg, records)
-    files = []
     outputs = [
         ("table2.md", "# Table 2\n\n" + t2),
         ("table2.csv", _csv(rows2)),
@@ -522,44 +548,57 @@ def report(
     td, rowsd = disagreement_table(records)
     if td:
         outputs += [("disagreement.md", "# Behaviour against greedy actions\n\n" + td), ("disagreement.csv", _csv(rowsd))]
+    return {"table2": t2, "table3": t3, "table4": t4, "exploration": tx}, outputs
+
+
+def _aggregate(cfg: Any, records: list[RunRecord], results: Path, *, plots: bool, **options: Any) -> Any:
+    """The rliable aggregate of the runs (``saac.eval.aggregate.aggregate_report`` with ``options``:
+    baseline, score_bounds, reps, seed), each under its model's Table 2 scheme; the random policy's
+    scores cached in the results folder, rewritten when some were played."""
     cache = results / RANDOM_SCORES
     schemes = {(r.env, r.model): table_scheme(cfg, r.model, r.env) for r in records}
-    agg = aggregate_report(cfg, records, schemes, make_env, baseline=baseline, score_bounds=score_bounds, reps=reps, seed=seed,
-                           random_cache=read_json(cache) if cache.exists() else None, plots=plots)  # fmt: skip
+    agg = aggregate_report(cfg, records, schemes, make_env, **options, random_cache=read_json(cache) if cache.exists() else None,
+                           plots=plots)  # fmt: skip
     if agg.random_cache is not None:
         write_json(cache, agg.random_cache)
+    return agg
+
+
+def _code_footer(results: Path, unreadable: list[str]) -> tuple[str, str]:
+    """The code line (which code trained the runs, which made this report; an ``OtherCodeWarning``
+    to ``report``'s caller where they may differ) and the footer of every Markdown file: the code
+    line and the runs left out."""
     code, codes = code_identity(), recorded_codes(read_config(results))
     code_note = code_line(codes, code)
     if not (codes and any(same_code(code, c) for c in codes)):
-        warnings.warn(f"{str(results)!r}: {code_note}", OtherCodeWarning, stacklevel=2)
+        warnings.warn(f"{str(results)!r}: {code_note}", OtherCodeWarning, stacklevel=3)
     left_out = "".join(f"\n- {u}" for u in unreadable)
     footer = f"\n{code_note}\n" + (f"\nLeft out, their state.json could not be read:{left_out}\n" if unreadable else "")
-    for name, text in [*outputs, *agg.outputs.items()]:
-        write_atomic(out / name, text + footer if isinstance(text, str) and name.endswith(".md") else text)
-        files.append(out / name)
-    if plots:
-        for env_id in _ordered([r.env for r in records]):
-            slug = env_slug(env_id)
-            if plot_training_curves(cfg, records, env_id, out / f"fig2_training_{slug}.png"):
-                files.append(out / f"fig2_training_{slug}.png")
-            for m in _ordered([r.model for r in records if r.env == env_id]):
-                if not model_spec(m).probes:
-                    continue
-                best = _best_run(cfg, records, env_id, m)
-                if best is None:
-                    continue
-                for fig_name, fn in (
-                    (f"fig3_votes_{slug}_{m}.png", lambda p, b=best: plot_action_votes(b, p)),
-                    (f"fig4_value_variance_{slug}_{m}.png", lambda p, b=best: plot_value_variance(b, p)),
-                    (f"fig5_value_variance_last_{slug}_{m}.png", lambda p, b=best: plot_value_variance(b, p, last_only=True)),
-                ):
-                    if fn(out / fig_name):
-                        files.append(out / fig_name)
-    markdown = [(n, t) for n, t in [*outputs, *agg.outputs.items()] if n.endswith(".md") and isinstance(t, str)]
-    page = report_page(cfg, records, markdown, files, footer)
-    write_atomic(out / REPORT_PAGE, page)
-    files.append(out / REPORT_PAGE)
-    return Report(t2, t3, files, t4, agg.markdown, tx, code_note, unreadable)
+    return code_note, footer
+
+
+def _figures(cfg: Any, records: list[RunRecord], out: Path) -> list[Path]:
+    """Fig. 2 per env and, for the models with probes, Fig. 3-5 of each env's best run; the files
+    written (a figure without data is not)."""
+    files = []
+    for env_id in _ordered([r.env for r in records]):
+        slug = env_slug(env_id)
+        if plot_training_curves(cfg, records, env_id, out / f"fig2_training_{slug}.png"):
+            files.append(out / f"fig2_training_{slug}.png")
+        for m in _ordered([r.model for r in records if r.env == env_id]):
+            if not model_spec(m).probes:
+                continue
+            best = _best_run(cfg, records, env_id, m)
+            if best is None:
+                continue
+            for fig_name, fn in (
+                (f"fig3_votes_{slug}_{m}.png", lambda p, b=best: plot_action_votes(b, p)),
+                (f"fig4_value_variance_{slug}_{m}.png", lambda p, b=best: plot_value_variance(b, p)),
+                (f"fig5_value_variance_last_{slug}_{m}.png", lambda p, b=best: plot_value_variance(b, p, last_only=True)),
+            ):
+                if fn(out / fig_name):
+                    files.append(out / fig_name)
+    return files
 
 
 REPORT_PAGE = "report.md"

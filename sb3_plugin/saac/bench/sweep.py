@@ -35,7 +35,9 @@ from saac.defaults import PAPER_A3C
 from saac.eval.aggregate import (
     BOOTSTRAP_REPS,
     RANDOM_SCORES,
+    Aggregate,
     Interval,
+    ScoreMatrix,
     aggregate,
     min_max_bounds,
     normalise,
@@ -118,6 +120,38 @@ def sweep_report(
     runs come from the first folder that has them."""
     if not folders:
         raise ValueError("give at least one results folder (one per neg_log_var)")
+    loaded = _read_folders(folders)
+    first_cfg = loaded[0][1]
+    labelled, points_meta, base_dir = _label_runs(loaded, model, baseline)
+    # the relabelled runs ("SA3C s=4") take their model's Table 2 scheme
+    schemes = {(r.env, r.model): table_scheme(first_cfg, r.model if r.model == baseline else model, r.env) for r in labelled}
+    matrix = score_matrix(labelled, schemes)
+    missing = [label for label, _, _ in points_meta if label not in matrix.scores]
+    if missing:
+        raise ValueError(f"no run tested on every env yet for {missing}: nothing to compare")
+    cache_path = base_dir / RANDOM_SCORES
+    cached = read_json(cache_path) if cache_path.exists() else None
+    rand, cache = random_scores(first_cfg, matrix.envs, make_env, cached)
+    bounds = min_max_bounds(matrix, rand)
+    norm = normalise(matrix, bounds)
+    agg = aggregate(norm, baseline, reps=reps, seed=seed)
+    points = _points(points_meta, labelled, matrix, agg, reps, seed)
+    markdown = _markdown(points, matrix.envs, baseline, bounds, reps, seed, first_cfg)
+    out = Path(out)
+    files = [out / "sweep.md", out / "sweep.csv"]
+    write_atomic(files[0], markdown)
+    write_atomic(files[1], _csv(points, matrix.envs))
+    if plots:
+        files.append(out / "sweep.png")
+        write_atomic(files[-1], plot_sweep(points, matrix.envs, baseline, model))
+    if cache != cached:  # rewritten only when something was played
+        write_json(cache_path, cache)
+    return SweepReport(points, markdown, files)
+
+
+def _read_folders(folders: Sequence[str | Path]) -> list[tuple[Path, Any, list[RunRecord]]]:
+    """``(folder, config, runs)`` of each folder; ValueError where one differs from the first in a
+    setting other than ``IGNORED``."""
     loaded = [(Path(f), *collect(Path(f))[:2]) for f in folders]
     first_dir, first_cfg, _ = loaded[0]
     for d, cfg, _ in loaded[1:]:
@@ -127,6 +161,16 @@ def sweep_report(
             raise ValueError(
                 f"{str(d)!r} and {str(first_dir)!r} differ in {diff}: a sweep's folders may differ only in neg_log_var"
             )
+    return loaded
+
+
+def _label_runs(
+    loaded: list[tuple[Path, Any, list[RunRecord]]], model: str, baseline: str
+) -> tuple[list[RunRecord], list[tuple[str, float | None, Path]], Path]:
+    """The runs of ``model`` relabelled by their folder's s (``SA3C s=4``) and the baseline's runs of
+    the first folder that has them; the points ``(label, s, folder)``, the largest s first and the
+    baseline (s None) last; the baseline's folder. ValueError for an s held twice, a folder
+    without ``model``, or no baseline."""
     labelled: list[RunRecord] = []
     points_meta: list[tuple[str, float | None, Path]] = []
     seen: dict[float, Path] = {}
@@ -149,18 +193,19 @@ def sweep_report(
         raise ValueError(f"no folder holds the baseline {baseline!r}")
     points_meta.sort(key=lambda p: -(p[1] or 0.0))  # largest s (least noise) first
     points_meta.append((baseline, None, base_dir))
-    # the relabelled runs ("SA3C s=4") take their model's Table 2 scheme
-    schemes = {(r.env, r.model): table_scheme(first_cfg, r.model if r.model == baseline else model, r.env) for r in labelled}
-    matrix = score_matrix(labelled, schemes)
-    missing = [label for label, _, _ in points_meta if label not in matrix.scores]
-    if missing:
-        raise ValueError(f"no run tested on every env yet for {missing}: nothing to compare")
-    cache_path = base_dir / RANDOM_SCORES
-    cached = read_json(cache_path) if cache_path.exists() else None
-    rand, cache = random_scores(first_cfg, matrix.envs, make_env, cached)
-    bounds = min_max_bounds(matrix, rand)
-    norm = normalise(matrix, bounds)
-    agg = aggregate(norm, baseline, reps=reps, seed=seed)
+    return labelled, points_meta, base_dir
+
+
+def _points(
+    points_meta: list[tuple[str, float | None, Path]],
+    labelled: list[RunRecord],
+    matrix: ScoreMatrix,
+    agg: Aggregate,
+    reps: int,
+    seed: int,
+) -> list[SweepPoint]:
+    """Each point's runs used, IQM, P(X > baseline), per-env mean score and policy disagreement,
+    each with its 95% CI."""
     by_label: dict[str, list[RunRecord]] = {}
     for r in labelled:
         by_label.setdefault(r.model, []).append(r)
@@ -173,17 +218,7 @@ def sweep_report(
         share = _mean_ci(np.array(shares), reps, seed) if shares else None
         improvement = agg.improvement.get(label)
         points.append(SweepPoint(label, s_point, d, matrix.runs[label], agg.iqm[label], improvement, per_env, share))
-    markdown = _markdown(points, matrix.envs, baseline, bounds, reps, seed, first_cfg)
-    out = Path(out)
-    files = [out / "sweep.md", out / "sweep.csv"]
-    write_atomic(files[0], markdown)
-    write_atomic(files[1], _csv(points, matrix.envs))
-    if plots:
-        files.append(out / "sweep.png")
-        write_atomic(files[-1], plot_sweep(points, matrix.envs, baseline, model))
-    if cache != cached:  # rewritten only when something was played
-        write_json(cache_path, cache)
-    return SweepReport(points, markdown, files)
+    return points
 
 
 def _cell(x: Interval | None, digits: int = 3) -> str:

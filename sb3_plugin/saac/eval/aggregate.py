@@ -390,27 +390,60 @@ def aggregate_report(
             )
         return AggregateReport("No run has a test score on every env yet: nothing to aggregate.\n")
     base = choose_baseline(models, baseline)
-    new_cache = None
-    if score_bounds is not None:
-        bounds = given_bounds(score_bounds, matrix.envs)
-        how = "given bounds: (score - low) / (high - low)"
-    else:
-        rand, cache = random_scores(cfg, matrix.envs, make_env, random_cache)
-        new_cache = cache if cache != random_cache else None  # rewrite the cache only when something was played
-        bounds = min_max_bounds(matrix, rand)
-        how = (
-            f"min-max, (score - random) / (best - random): random = the test score of a {RANDOM_POLICY} "
-            f"over {cfg.test_episodes} episode(s) on each of the {cfg.test_seeds} test seeds"
-            + (f", cut at {cfg.max_eval_steps} steps" if cfg.max_eval_steps is not None else "")
-            + f" (cached in {RANDOM_SCORES}); best = the best run score of any model in the folder"
-        )
+    bounds, how, new_cache = _bounds(cfg, matrix, make_env, score_bounds, random_cache)
     norm = normalise(matrix, bounds)
     agg = aggregate(norm, base, reps=reps, seed=seed)
-    n_runs, n_envs = len(next(iter(matrix.runs.values()))), len(matrix.envs)
+    markdown = _aggregate_markdown(cfg, matrix, agg, base, bounds, how, schemes, plots)
+    outputs: dict[str, str | bytes] = {
+        "aggregate.md": "# Aggregate over runs and envs (rliable)\n\n" + markdown,
+        **_aggregate_csvs(matrix, norm, agg, base, bounds),
+    }
+    if plots:
+        outputs["aggregate_iqm.png"] = plot_iqm(agg, len(next(iter(matrix.runs.values()))), len(matrix.envs))
+        outputs["performance_profile.png"] = plot_profiles(agg)
+    return AggregateReport(markdown, outputs, new_cache)
 
+
+def _bounds(
+    cfg: Any,
+    matrix: ScoreMatrix,
+    make_env: Callable[[str, dict[str, Any]], gym.Env],
+    score_bounds: Mapping[str, Sequence[float]] | None,
+    random_cache: Mapping[str, Any] | None,
+) -> tuple[dict[str, Bounds], str, dict[str, Any] | None]:
+    """Each env's normalisation bounds, how they were chosen (a phrase) and the random policy's cache
+    to write (None when unchanged): ``score_bounds`` when given, else min-max between the random
+    policy's test score and the best run."""
+    if score_bounds is not None:
+        return given_bounds(score_bounds, matrix.envs), "given bounds: (score - low) / (high - low)", None
+    rand, cache = random_scores(cfg, matrix.envs, make_env, random_cache)
+    new_cache = cache if cache != random_cache else None  # rewrite the cache only when something was played
+    how = (
+        f"min-max, (score - random) / (best - random): random = the test score of a {RANDOM_POLICY} "
+        f"over {cfg.test_episodes} episode(s) on each of the {cfg.test_seeds} test seeds"
+        + (f", cut at {cfg.max_eval_steps} steps" if cfg.max_eval_steps is not None else "")
+        + f" (cached in {RANDOM_SCORES}); best = the best run score of any model in the folder"
+    )
+    return min_max_bounds(matrix, rand), how, new_cache
+
+
+def _aggregate_markdown(
+    cfg: Any,
+    matrix: ScoreMatrix,
+    agg: Aggregate,
+    base: str,
+    bounds: Mapping[str, Bounds],
+    how: str,
+    schemes: Mapping[tuple[str, str], str],
+    plots: bool,
+) -> str:
+    """``aggregate.md``'s body: the IQM and P(X > base) table, the normalisation and its bounds, which
+    scores enter, and what the performance profiles are."""
+    models = list(matrix.scores)
+    n_runs, n_envs = len(next(iter(matrix.runs.values()))), len(matrix.envs)
     lines = [
         f"IQM of normalised scores over {n_runs} run(s) x {n_envs} env(s) per model, with 95% stratified bootstrap CIs "
-        f"({reps} resamples, np.random seeded with {seed}); P(X > {base}): the probability of improvement over {base}.",
+        f"({agg.reps} resamples, np.random seeded with {agg.seed}); P(X > {base}): the probability of improvement over {base}.",
         "",
         f"| model | runs used | IQM | 95% CI | P(X > {base}) | 95% CI |",
         "|---|---|---|---|---|---|",
@@ -439,8 +472,16 @@ def aggregate_report(
         f"Performance profiles: the fraction of (run, env) normalised scores above τ, {len(agg.taus)} values of τ over [0, 1] "
         "(performance_profile.csv" + (", performance_profile.png" if plots else "") + ").",
     ]
-    markdown = "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n"
 
+
+def _aggregate_csvs(
+    matrix: ScoreMatrix, norm: Mapping[str, np.ndarray], agg: Aggregate, base: str, bounds: Mapping[str, Bounds]
+) -> dict[str, str]:
+    """``aggregate.csv`` (per model), ``aggregate_scores.csv`` (every raw and normalised score) and
+    ``performance_profile.csv``."""
+    models = list(matrix.scores)
+    n_runs, n_envs = len(next(iter(matrix.runs.values()))), len(matrix.envs)
     per_model = _csv(
         ["model", "runs", "n_runs", "n_envs", "iqm", "iqm_low", "iqm_high", "baseline", "p_improvement", "p_low", "p_high"],
         [
@@ -479,16 +520,7 @@ def aggregate_report(
             for k, t in enumerate(agg.taus)
         ],
     )
-    outputs: dict[str, str | bytes] = {
-        "aggregate.md": "# Aggregate over runs and envs (rliable)\n\n" + markdown,
-        "aggregate.csv": per_model,
-        "aggregate_scores.csv": scores,
-        "performance_profile.csv": profiles,
-    }
-    if plots:
-        outputs["aggregate_iqm.png"] = plot_iqm(agg, n_runs, n_envs)
-        outputs["performance_profile.png"] = plot_profiles(agg)
-    return AggregateReport(markdown, outputs, new_cache)
+    return {"aggregate.csv": per_model, "aggregate_scores.csv": scores, "performance_profile.csv": profiles}
 
 
 __all__ = [
