@@ -21,7 +21,6 @@ and hold one s each.
 from __future__ import annotations
 
 import functools
-import io
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -32,19 +31,24 @@ import numpy as np
 
 from saac.bench.report import RunRecord, collect, table_scheme
 from saac.bench.runner import make_env, read_json, write_atomic, write_json
+from saac.defaults import PAPER_A3C
 from saac.eval.aggregate import (
+    BOOTSTRAP_REPS,
     RANDOM_SCORES,
+    Aggregate,
     Interval,
+    ScoreMatrix,
     aggregate,
     min_max_bounds,
     normalise,
+    png_bytes,
     random_scores,
     score_matrix,
     seeded_global_rng,
 )
 
-DEFAULT_NEG_LOG_VAR = 6.0
-"""The SA layer's s when a folder's config gives none (``neg_log_var`` null)."""
+DEFAULT_NEG_LOG_VAR = PAPER_A3C.neg_log_var
+"""The SA layer's s when a folder's config gives none (``neg_log_var`` null): the layers' default, 6."""
 IGNORED = ("neg_log_var", "models", "envs", "runs")
 """Settings the folders of one sweep may differ in."""
 
@@ -106,7 +110,7 @@ def sweep_report(
     model: str = "SA3C",
     baseline: str = "A3C-LSTM",
     *,
-    reps: int = 2000,
+    reps: int = BOOTSTRAP_REPS,
     seed: int = 0,
     plots: bool = True,
 ) -> SweepReport:
@@ -116,6 +120,38 @@ def sweep_report(
     runs come from the first folder that has them."""
     if not folders:
         raise ValueError("give at least one results folder (one per neg_log_var)")
+    loaded = _read_folders(folders)
+    first_cfg = loaded[0][1]
+    labelled, points_meta, base_dir = _label_runs(loaded, model, baseline)
+    # the relabelled runs ("SA3C s=4") take their model's Table 2 scheme
+    schemes = {(r.env, r.model): table_scheme(first_cfg, r.model if r.model == baseline else model, r.env) for r in labelled}
+    matrix = score_matrix(labelled, schemes)
+    missing = [label for label, _, _ in points_meta if label not in matrix.scores]
+    if missing:
+        raise ValueError(f"no run tested on every env yet for {missing}: nothing to compare")
+    cache_path = base_dir / RANDOM_SCORES
+    cached = read_json(cache_path) if cache_path.exists() else None
+    rand, cache = random_scores(first_cfg, matrix.envs, make_env, cached)
+    bounds = min_max_bounds(matrix, rand)
+    norm = normalise(matrix, bounds)
+    agg = aggregate(norm, baseline, reps=reps, seed=seed)
+    points = _points(points_meta, labelled, matrix, agg, reps, seed)
+    markdown = _markdown(points, matrix.envs, baseline, bounds, reps, seed, first_cfg)
+    out = Path(out)
+    files = [out / "sweep.md", out / "sweep.csv"]
+    write_atomic(files[0], markdown)
+    write_atomic(files[1], _csv(points, matrix.envs))
+    if plots:
+        files.append(out / "sweep.png")
+        write_atomic(files[-1], plot_sweep(points, matrix.envs, baseline, model))
+    if cache != cached:  # rewritten only when something was played
+        write_json(cache_path, cache)
+    return SweepReport(points, markdown, files)
+
+
+def _read_folders(folders: Sequence[str | Path]) -> list[tuple[Path, Any, list[RunRecord]]]:
+    """``(folder, config, runs)`` of each folder; ValueError where one differs from the first in a
+    setting other than ``IGNORED``."""
     loaded = [(Path(f), *collect(Path(f))[:2]) for f in folders]
     first_dir, first_cfg, _ = loaded[0]
     for d, cfg, _ in loaded[1:]:
@@ -125,6 +161,16 @@ def sweep_report(
             raise ValueError(
                 f"{str(d)!r} and {str(first_dir)!r} differ in {diff}: a sweep's folders may differ only in neg_log_var"
             )
+    return loaded
+
+
+def _label_runs(
+    loaded: list[tuple[Path, Any, list[RunRecord]]], model: str, baseline: str
+) -> tuple[list[RunRecord], list[tuple[str, float | None, Path]], Path]:
+    """The runs of ``model`` relabelled by their folder's s (``SA3C s=4``) and the baseline's runs of
+    the first folder that has them; the points ``(label, s, folder)``, the largest s first and the
+    baseline (s None) last; the baseline's folder. ValueError for an s held twice, a folder
+    without ``model``, or no baseline."""
     labelled: list[RunRecord] = []
     points_meta: list[tuple[str, float | None, Path]] = []
     seen: dict[float, Path] = {}
@@ -147,18 +193,19 @@ def sweep_report(
         raise ValueError(f"no folder holds the baseline {baseline!r}")
     points_meta.sort(key=lambda p: -(p[1] or 0.0))  # largest s (least noise) first
     points_meta.append((baseline, None, base_dir))
-    # the relabelled runs ("SA3C s=4") take their model's Table 2 scheme
-    schemes = {(r.env, r.model): table_scheme(first_cfg, r.model if r.model == baseline else model, r.env) for r in labelled}
-    matrix = score_matrix(labelled, schemes)
-    missing = [label for label, _, _ in points_meta if label not in matrix.scores]
-    if missing:
-        raise ValueError(f"no run tested on every env yet for {missing}: nothing to compare")
-    cache_path = base_dir / RANDOM_SCORES
-    cached = read_json(cache_path) if cache_path.exists() else None
-    rand, cache = random_scores(first_cfg, matrix.envs, make_env, cached)
-    bounds = min_max_bounds(matrix, rand)
-    norm = normalise(matrix, bounds)
-    agg = aggregate(norm, baseline, reps=reps, seed=seed)
+    return labelled, points_meta, base_dir
+
+
+def _points(
+    points_meta: list[tuple[str, float | None, Path]],
+    labelled: list[RunRecord],
+    matrix: ScoreMatrix,
+    agg: Aggregate,
+    reps: int,
+    seed: int,
+) -> list[SweepPoint]:
+    """Each point's runs used, IQM, P(X > baseline), per-env mean score and policy disagreement,
+    each with its 95% CI."""
     by_label: dict[str, list[RunRecord]] = {}
     for r in labelled:
         by_label.setdefault(r.model, []).append(r)
@@ -171,17 +218,7 @@ def sweep_report(
         share = _mean_ci(np.array(shares), reps, seed) if shares else None
         improvement = agg.improvement.get(label)
         points.append(SweepPoint(label, s_point, d, matrix.runs[label], agg.iqm[label], improvement, per_env, share))
-    markdown = _markdown(points, matrix.envs, baseline, bounds, reps, seed, first_cfg)
-    out = Path(out)
-    files = [out / "sweep.md", out / "sweep.csv"]
-    write_atomic(files[0], markdown)
-    write_atomic(files[1], _csv(points, matrix.envs))
-    if plots:
-        files.append(out / "sweep.png")
-        write_atomic(files[-1], plot_sweep(points, matrix.envs, baseline, model))
-    if cache != cached:  # rewritten only when something was played
-        write_json(cache_path, cache)
-    return SweepReport(points, markdown, files)
+    return points
 
 
 def _cell(x: Interval | None, digits: int = 3) -> str:
@@ -263,10 +300,7 @@ def plot_sweep(points: list[SweepPoint], envs: Sequence[str], baseline: str, mod
         ax.set(xlabel=f"sigma of {model}'s activation noise (by rank)", title=title)
         ax.title.set_fontsize(9)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig)
 
 
 __all__ = ["DEFAULT_NEG_LOG_VAR", "SweepPoint", "SweepReport", "disagreement", "plot_sweep", "sweep_report"]
