@@ -170,7 +170,9 @@ def test_map_acts_as_the_same_weights_with_z_equal_to_mu(results, model_name, tw
     algo = ALGO[model_name]
     model = algo.load(run_dir(folder, cfg.envs[0], model_name, 0) / state["best"]["checkpoint"])
     kwargs = {
-        k: v for k, v in model.policy_kwargs.items() if k not in ("stochastic", "neg_log_var", "sigma", "inference", "n_votes")
+        k: v
+        for k, v in model.policy_kwargs.items()
+        if k not in ("variant", "stochastic", "neg_log_var", "sigma", "inference", "n_votes")  # what makes the variant
     }
     twin = algo(twin_name, eval_env(), policy_kwargs={**kwargs, **twin_kwargs}, seed=1)
     twin.policy.load_state_dict(model.policy.state_dict())  # strict: the same parameters

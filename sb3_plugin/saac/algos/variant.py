@@ -12,7 +12,19 @@ from saac.registry import Variants, resolve
 
 
 def _default_log_name(cls: type) -> Any:
-    return inspect.signature(cls.learn).parameters["tb_log_name"].default  # type: ignore[attr-defined]
+    """The ``tb_log_name`` default of the first ``learn`` up ``cls``'s MRO that has one (a wrapper
+    around ``learn`` with ``*args, **kwargs`` is looked through); None if none has."""
+    for klass in cls.__mro__:
+        learn = klass.__dict__.get("learn")
+        if learn is None:
+            continue
+        try:
+            param = inspect.signature(learn).parameters.get("tb_log_name")
+        except (TypeError, ValueError):
+            continue
+        if param is not None and param.default is not param.empty:
+            return param.default
+    return None
 
 
 class VariantMixin:

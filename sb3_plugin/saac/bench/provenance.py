@@ -4,6 +4,7 @@ the tree was dirty, recorded in ``config.json`` by every ``run`` call and named 
 from __future__ import annotations
 
 import functools
+import importlib.metadata
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -32,10 +33,11 @@ def code_identity() -> dict[str, Any]:
     ``dirty`` (tracked or new files of the package, the Rust core or the build files differ from
     the commit) are None where saac does not run from a git checkout (installed from a wheel),
     or git is not there; nothing here raises."""
-    import saac
-
-    version = getattr(saac, "__version__", None)
-    package = Path(saac.__file__).resolve().parent
+    try:
+        version: str | None = importlib.metadata.version("saac")  # saac.__version__ is this
+    except importlib.metadata.PackageNotFoundError:
+        version = None
+    package = Path(__file__).resolve().parents[1]  # the saac package
     commit = dirty = None
     # a checkout's own files only: a wheel installed into a venv inside a checkout is not that checkout's code
     if _git(package, "ls-files", "--error-unmatch", "__init__.py") is not None:

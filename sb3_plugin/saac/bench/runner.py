@@ -222,11 +222,9 @@ class ProtocolRun:
     # --- models ---------------------------------------------------------------------------
     def algo_class(self) -> type[Any]:
         """The saac algorithm class of this model (the families' constructors take different keywords)."""
-        import saac
+        from saac import algos  # late: the algorithms import what the bench's modules need
 
-        algos = {"RecurrentA2C": saac.RecurrentA2C, "A2C": saac.A2C, "DDPG": saac.DDPG, "TD3": saac.TD3, "ACER": saac.ACER,
-                 "DQN": saac.DQN, "QRDQN": saac.QRDQN}  # fmt: skip
-        return algos[self.spec.algo]
+        return getattr(algos, self.spec.algo)
 
     @property
     def frames_per_update(self) -> int:
