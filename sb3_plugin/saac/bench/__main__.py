@@ -47,6 +47,8 @@ def parser() -> argparse.ArgumentParser:
     rep.add_argument("--baseline", default=None, help="model compared with by P(X > Y) (default: A3C-LSTM, else the first)")
     rep.add_argument("--score-bounds", default=None, type=_score_bounds,
                      help='per-env [low, high] normalisation, JSON or a .json file: \'{"env": [random, human]}\' (default: min-max, random policy / best run)')  # fmt: skip
+    rep.add_argument("--models", default=None, type=lambda v: [m for m in v.split(",") if m],
+                     help="report only these models of the folder, in this order (comma-separated; default: all)")  # fmt: skip
     rep.add_argument("--reps", type=int, default=BOOTSTRAP_REPS,
                      help=f"bootstrap resamples of the rliable CIs (default: {BOOTSTRAP_REPS})")  # fmt: skip
     rep.add_argument("--bootstrap-seed", type=int, default=0, help="np.random seed of the bootstrap (default: 0)")
@@ -182,7 +184,7 @@ def _main(ns: argparse.Namespace) -> int:
             return 0
         if ns.command == "report":
             agg = dict(baseline=ns.baseline, score_bounds=ns.score_bounds, reps=ns.reps, seed=ns.bootstrap_seed,
-                       skip_unreadable=ns.skip_unreadable)  # fmt: skip
+                       skip_unreadable=ns.skip_unreadable, models=ns.models)  # fmt: skip
             _report(Path(ns.results), ns.out, ns.plots, **agg)
             return 0
         cfg, opts, results = _protocol(ns)

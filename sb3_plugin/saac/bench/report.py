@@ -15,12 +15,14 @@ import io
 import json
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from saac import validation
 from saac.bench.models import model_spec
 from saac.bench.protocol import load_config, read_config, recorded_codes
 from saac.bench.provenance import OtherCodeWarning, code_identity, describe, same_code
@@ -472,6 +474,7 @@ def report(
     reps: int = BOOTSTRAP_REPS,
     seed: int = 0,
     skip_unreadable: bool = False,
+    models: Sequence[str] | None = None,
 ) -> Report:
     """Writes ``table2.{md,csv}``, ``table3.{md,csv}``, the rliable aggregate (``aggregate.md`` and
     its CSVs and PNGs, see ``saac.eval.aggregate``), the figures and ``report.md`` (all of it on
@@ -485,12 +488,22 @@ def report(
     A run whose ``state.json`` cannot be read raises :class:`UnreadableRuns` naming every such
     run, unless ``skip_unreadable``: then the tables leave them out and every Markdown file names
     them. Every Markdown file ends with the code that trained the runs and the code of this
-    report; an ``OtherCodeWarning`` says when they may differ."""
+    report; an ``OtherCodeWarning`` says when they may differ. ``models`` reports only those of the
+    folder's models, in that order (say, a study's first comparison beside the runs added later)."""
     import matplotlib
 
     matplotlib.use("Agg")
     results = Path(results)
     cfg, records, unreadable = collect(results)
+    if models is not None:  # a comparison among some of the folder's models, in the order given
+        found = sorted({r.model for r in records})
+        wanted = validation.names("models (of the folder's runs)", list(models), found)
+        rank = {m: i for i, m in enumerate(wanted)}
+        env_rank = {e: i for i, e in enumerate(cfg.envs)}
+        records = sorted(
+            (r for r in records if r.model in rank),
+            key=lambda r: (env_rank.get(r.env, len(env_rank)), r.env, rank[r.model], r.run),
+        )
     _check_readable(results, records, unreadable, skip_unreadable)
     out = Path(out) if out is not None else results / "report"
     tables, outputs = _tables(cfg, records)
