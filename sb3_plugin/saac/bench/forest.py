@@ -42,9 +42,9 @@ COMPARISONS: tuple[Comparison, ...] = (
     Comparison("ACER family", "MinAtar, 2M frames, t_max 5", "acer_minatar_t5", "vs_nn_acer", "SACER", "NN-ACER"),
     Comparison("DQN family", "MinAtar, 150k frames", "minatar_dqn", "", "SA-DQN", "DQN"),
     Comparison("DQN family", "MinAtar, 150k frames", "minatar_dqn", "vs_nn_dqn", "SA-DQN", "NN-DQN"),
-    Comparison("DQN family", "MinAtar, 150k frames", "minatar_dqn", "vs_greedy_dqn", "SA-DQN", "Greedy-DQN"),
-    Comparison("DQN family", "MinAtar, 150k frames", "minatar_dqn", "vs_eps10k_dqn", "SA-DQN", "Eps10k-DQN"),
-    Comparison("DQN family", "MinAtar, 150k frames", "minatar_dqn", "vs_greedy_dqn", "NN-DQN", "Greedy-DQN"),
+    Comparison("DQN family", "MinAtar, 150k frames, controls", "minatar_dqn", "controls", "SA-DQN", "Greedy-DQN"),
+    Comparison("DQN family", "MinAtar, 150k frames, controls", "minatar_dqn", "controls", "NN-DQN", "Greedy-DQN"),
+    Comparison("DQN family", "MinAtar, 150k frames, controls", "minatar_dqn", "controls/vs_eps10k_dqn", "SA-DQN", "Eps10k-DQN"),
 )
 """The rows of the figure, in order."""
 
