@@ -12,6 +12,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+_DQN, _DQN_ALL = "DQN,SA-DQN,NN-DQN", "Greedy-DQN,Eps10k-DQN,DQN,SA-DQN,NN-DQN"
 _MINATAR_B = '{"saac/MinAtar-Breakout-v0": [0.42, 34.02], "saac/MinAtar-Asterix-v0": [0.64, 26.8]}'
 COMMANDS: dict[str, list[tuple[str, list[str]]]] = {
     # folder -> (the output folder inside it, the report's arguments), as each folder's README gives them
@@ -20,9 +21,9 @@ COMMANDS: dict[str, list[tuple[str, list[str]]]] = {
     "acer_minatar_t5": [("", ["--baseline", "ACER", "--score-bounds", _MINATAR_B]),
                         ("vs_nn_acer", ["--baseline", "NN-ACER", "--score-bounds", _MINATAR_B, "--no-plots"])],
     "ddpg_explore": [("", []), ("vs_td3", ["--baseline", "TD3", "--no-plots"])],
-    "minatar_dqn": [("", ["--baseline", "DQN"]), ("vs_nn_dqn", ["--baseline", "NN-DQN", "--no-plots"]),
-                    ("vs_greedy_dqn", ["--baseline", "Greedy-DQN", "--no-plots"]),
-                    ("vs_eps10k_dqn", ["--baseline", "Eps10k-DQN", "--no-plots"])],
+    "minatar_dqn": [("", ["--baseline", "DQN", "--models", _DQN]), ("vs_nn_dqn", ["--baseline", "NN-DQN", "--models", _DQN, "--no-plots"]),
+                    ("controls", ["--baseline", "Greedy-DQN", "--models", _DQN_ALL]),
+                    ("controls/vs_eps10k_dqn", ["--baseline", "Eps10k-DQN", "--models", _DQN_ALL, "--no-plots"])],
     "minatar_s4_2m": [("", []), ("vs_nn_a3c", ["--baseline", "NN-A3C", "--no-plots"])],
 }  # fmt: skip
 """The committed folders with runs, and how their reports were made."""

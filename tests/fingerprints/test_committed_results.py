@@ -20,7 +20,7 @@ def test_a_committed_folder_re_reports_byte_for_byte(folder, tmp_path):
     assert rereport(folder, tmp_path) == []
 
 
-@pytest.mark.parametrize("folder", ["minatar_dqn", "minatar_s4_2m"])
+@pytest.mark.parametrize("folder", ["acer_minatar_t5", "minatar_s4_2m"])  # complete folders: every run of their last call
 def test_a_committed_folder_resumes_with_every_run_done(folder, tmp_path):
     src = ROOT / "docs/results" / folder
     results = tmp_path / folder
