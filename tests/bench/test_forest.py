@@ -28,6 +28,7 @@ def test_the_committed_forest_is_what_the_committed_folders_give(tmp_path):
     for name in ("forest.md", "forest.csv"):
         assert (tmp_path / name).read_text() == (RESULTS / name).read_text(), f"re-make docs/results/{name}: {table}"
     assert (tmp_path / "forest.png").stat().st_size > 10_000
+    assert table.strip() in (ROOT / "docs/results.md").read_text()  # the results page opens with it
 
 
 def test_no_study_found_is_refused(tmp_path):
