@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
-import torch
 from sb3_contrib import QRDQN as ContribQRDQN
 from sb3_contrib.qrdqn.policies import QRDQNPolicy
-from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from saac.algos.dqn.dqn import QExplorationMixin
 from saac.callbacks import LiveProbeMixin
@@ -46,58 +43,6 @@ class QRDQN(QExplorationMixin, LiveProbeMixin, ContribQRDQN):
     """
 
     probe_every_default: ClassVar[int] = 1000
-
-    def __init__(
-        self,
-        policy: str | type[QRDQNPolicy],
-        env: GymEnv | str,
-        learning_rate: float | Schedule | None = None,
-        buffer_size: int | None = None,
-        learning_starts: int | None = None,
-        batch_size: int | None = None,
-        tau: float = 1.0,
-        gamma: float | None = None,
-        train_freq: int | tuple[int, str] | None = None,
-        gradient_steps: int | None = None,
-        replay_buffer_class: type[ReplayBuffer] | None = None,
-        replay_buffer_kwargs: dict[str, Any] | None = None,
-        optimize_memory_usage: bool = False,
-        n_steps: int = 1,
-        target_update_interval: int | None = None,
-        exploration_fraction: float | None = None,
-        exploration_initial_eps: float | None = None,
-        exploration_final_eps: float | None = None,
-        max_grad_norm: float | None = None,
-        stats_window_size: int = 100,
-        tensorboard_log: str | None = None,
-        policy_kwargs: dict[str, Any] | None = None,
-        verbose: int = 0,
-        seed: int | None = None,
-        device: torch.device | str = "auto",
-        _init_setup_model: bool = True,
-        *,
-        defaults: str = "sb3",
-        epsilon_greedy: bool | None = None,
-        exploration_steps: int | None = None,
-        probe: bool = True,
-        probe_every: int | None = None,
-    ) -> None:
-        # None: the defaults= set's value, else sb3-contrib's QR-DQN's (learning_rate 5e-5, buffer_size 1M, learning_starts 100, batch_size 32, gamma 0.99, train_freq 4, gradient_steps 1, target_update_interval 10000, epsilon 1 -> 0.01 over 0.5% of the budget, no gradient clipping); the epsilon settings are
-        # refused (not ignored) on a variant without epsilon-greedy, so only the given ones pass on
-        from_set = dict(
-            learning_rate=learning_rate, buffer_size=buffer_size, learning_starts=learning_starts, batch_size=batch_size,
-            gamma=gamma, train_freq=train_freq, gradient_steps=gradient_steps, target_update_interval=target_update_interval,
-            exploration_fraction=exploration_fraction, exploration_initial_eps=exploration_initial_eps,
-            exploration_final_eps=exploration_final_eps, max_grad_norm=max_grad_norm,
-        )  # fmt: skip
-        super().__init__(
-            policy, env, defaults=defaults, epsilon_greedy=epsilon_greedy, exploration_steps=exploration_steps,
-            **{k: v for k, v in from_set.items() if v is not None}, tau=tau, replay_buffer_class=replay_buffer_class,
-            replay_buffer_kwargs=replay_buffer_kwargs, optimize_memory_usage=optimize_memory_usage, n_steps=n_steps,
-            stats_window_size=stats_window_size, tensorboard_log=tensorboard_log, policy_kwargs=policy_kwargs,
-            verbose=verbose, seed=seed, device=device, _init_setup_model=_init_setup_model, probe=probe,
-            probe_every=probe_every,
-        )  # fmt: skip
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         **ContribQRDQN.policy_aliases,
