@@ -212,6 +212,12 @@ class MinAtarVecCore:
         returns the observations, (n, C, 10, 10)."""
     def observe(self) -> npt.NDArray[np.float32]:
         """The current observations, (n, C, 10, 10), without stepping."""
+    def get_state(self) -> bytes:
+        """Every env's state (its episode's generator before the reset, the sticky action then
+        and the actions since) with the game and settings, for ``set_state``."""
+    def set_state(self, state: bytes) -> None:
+        """Restores what ``get_state`` returned on a vector of the same game, size and settings
+        (ValueError naming ``state`` otherwise, and nothing changes)."""
     def step(
         self, actions: npt.NDArray[np.int64]
     ) -> tuple[

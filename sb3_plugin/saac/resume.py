@@ -1,34 +1,42 @@
-"""What a continued run needs beyond ``model.save``: the *training state* of an off-policy model.
+"""What a continued run needs beyond ``model.save``: the *training state*.
 
 ``model.save`` keeps the weights, the optimizers, the counters and the action noise (SB3 pickles
 it with the model: OU's last value included; parameter noise's sigma and perturbed copy are
-buffers and modules of the policy), but not the replay buffer, the random generators or the
-envs' episodes, so a run continued from it trains on an almost empty buffer with other random
-numbers. :class:`ResumableMixin` (in the bases of ``saac.DDPG``, ``saac.TD3``, ``saac.ACER``,
-``saac.DQN`` and ``saac.QRDQN``)
-saves and restores the rest with :meth:`~ResumableMixin.save_training_state` /
-:meth:`~ResumableMixin.load_training_state`:
+buffers and modules of the policy), but not the replay buffer, the random generators, the
+recurrent state or the envs' episodes, so a run continued from it trains on an almost empty
+buffer with other random numbers. :class:`ResumableMixin` (in the bases of ``saac.DDPG``,
+``saac.TD3``, ``saac.ACER``, ``saac.DQN`` and ``saac.QRDQN``) and :class:`RolloutResumableMixin`
+(``saac.RecurrentA2C``, ``saac.A2C``, ``saac.PPO``) save and restore the rest with
+:meth:`~ResumableMixin.save_training_state` / :meth:`~ResumableMixin.load_training_state`:
 
 - the replay buffer (SB3's ``save_replay_buffer`` for the DDPG and DQN families; ACER's trajectory buffer
   with the behaviour probabilities, SACER's activation noise and the LSTM states at the segments'
   starts) and what an algorithm keeps beside it (ACER: the LSTM state the next step starts from
-  and the generator of the replay draws);
+  and the generator of the replay draws; RecurrentA2C: the LSTM state the next rollout starts
+  from); an on-policy algorithm has no buffer to keep (its rollout buffer is refilled from each
+  rollout's start);
 - python's, numpy's (SB3's replay sampling and action noise draw from it) and torch's generators
   (CPU and CUDA: the activation noise and the perturbations), and the action space's (the random
-  actions before ``learning_starts``);
-- the last observations and episode starts, and the envs' episodes where the training envs are
-  wrapped in :class:`ResumableEnv`: an env whose episode had just begun is reset again from the
-  generator it was reset with, which redraws the same episode; one in the middle of an episode
-  (whose simulator state cannot be saved in general) starts a new episode from its generator's
-  current state (the action noise is reset and a perturbed actor re-drawn for it, as at an
-  episode end).
+  actions before ``learning_starts``); SB3's episode statistics (``ep_info_buffer``);
+- the last observations and episode starts, and the envs:
+
+  - a VecEnv that saves its envs exactly (:class:`ExactStateVecEnv`: ``saac.MinAtarVecEnv``,
+    whose native games save every env's episode, its generator and sticky action), under
+    ``VecMonitor`` / ``VecTransposeImage`` at most, is saved whole: every env goes on exactly,
+    mid-episode or not;
+  - otherwise, where the training envs are wrapped in :class:`ResumableEnv`, an env whose episode
+    had just begun is reset again from the generator it was reset with, which redraws the same
+    episode; one in the middle of an episode (whose simulator state cannot be saved in general)
+    starts a new episode from its generator's current state (the action noise is reset and a
+    perturbed actor re-drawn for it, as at an episode end).
 
 A model loaded from a checkpoint and given the training state saved with it trains on exactly as
-the uninterrupted model would have when every env was at an episode start (fixed-length
-episodes that end with the iterations, e.g. Pendulum's 200 steps), bit for bit; otherwise the
-episodes in flight restart. Generators an env keeps outside Gymnasium's ``np_random`` (ALE's
-emulator, ``StochasticFrameSkip``'s native sampler) are not saved: such an env's episodes after
-the resume differ.
+the uninterrupted model would have on MinAtar, and elsewhere when every env was at an episode
+start (fixed-length episodes that end with the iterations, e.g. Pendulum's 200 steps), bit for
+bit; otherwise the episodes in flight restart. Generators an env keeps outside Gymnasium's
+``np_random`` (ALE's emulator, ``StochasticFrameSkip``'s native sampler) are not saved: such an
+env's episodes after the resume differ. An on-policy training state must be saved between
+rollouts (the protocol saves it at a rollout's start): the rollout in progress is not kept.
 """
 
 from __future__ import annotations
@@ -39,7 +47,7 @@ import pickle
 import random
 from collections.abc import Callable
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
@@ -153,6 +161,58 @@ def restore_vec_env_episodes(env: VecEnv, episodes: list[dict[str, Any]], last_o
     return obs, restarted
 
 
+@runtime_checkable
+class ExactStateVecEnv(Protocol):
+    """A VecEnv that saves and restores its envs exactly, the simulators' state and generators
+    included (``saac.MinAtarVecEnv``: the native games)."""
+
+    def save_env_state(self) -> dict[str, Any]: ...
+
+    def restore_env_state(self, state: dict[str, Any]) -> np.ndarray: ...
+
+
+def _exact_chain(env: VecEnv) -> tuple[list[VecEnvWrapper], ExactStateVecEnv] | None:
+    """``env``'s VecEnv wrappers (outermost first) and the innermost VecEnv, when that one saves
+    its state exactly and every wrapper is one whose state is known here (VecMonitor's episode
+    counters; VecTransposeImage has none); None otherwise."""
+    wrappers: list[VecEnvWrapper] = []
+    while isinstance(env, VecEnvWrapper):
+        if not isinstance(env, (VecMonitor, VecTransposeImage)):
+            return None
+        wrappers.append(env)
+        env = env.venv
+    return (wrappers, env) if isinstance(env, ExactStateVecEnv) else None
+
+
+def vec_env_state(env: VecEnv) -> dict[str, Any] | None:
+    """The exact state of ``env`` (:class:`ExactStateVecEnv`, under VecMonitor / VecTransposeImage
+    at most, whose episode counters come along), or None where it has none."""
+    chain = _exact_chain(env)
+    if chain is None:
+        return None
+    wrappers, inner = chain
+    monitors = [
+        (m.episode_returns.copy(), m.episode_lengths.copy(), m.episode_count) for m in wrappers if isinstance(m, VecMonitor)
+    ]
+    return {"env": inner.save_env_state(), "monitors": monitors}
+
+
+def restore_vec_env_state(env: VecEnv, state: dict[str, Any]) -> bool:
+    """Restores what :func:`vec_env_state` returned into ``env`` (the same chain of VecEnvs);
+    False (nothing restored) where ``env`` is not such a chain."""
+    chain = _exact_chain(env)
+    if chain is None:
+        return False
+    wrappers, inner = chain
+    monitors = [m for m in wrappers if isinstance(m, VecMonitor)]
+    if len(monitors) != len(state["monitors"]):
+        return False
+    inner.restore_env_state(state["env"])
+    for m, (returns, lengths, count) in zip(monitors, state["monitors"]):
+        m.episode_returns, m.episode_lengths, m.episode_count = returns.copy(), lengths.copy(), count
+    return True
+
+
 def _open(path: str | Path | IO[bytes], mode: str) -> tuple[IO[bytes], bool]:
     if isinstance(path, (str, Path)):
         return open(path, mode + "b"), True  # closed by the caller
@@ -173,6 +233,8 @@ class ResumableMixin:
     _last_obs: Any
     _last_original_obs: Any
     _last_episode_starts: Any
+    ep_info_buffer: Any
+    ep_success_buffer: Any
 
     def _extra_training_state(self) -> dict[str, Any]:
         return {}
@@ -197,6 +259,7 @@ class ResumableMixin:
     def save_training_state(self, path: str | Path | IO[bytes]) -> None:
         """Writes the training state (the module docstring says what) to ``path`` (a file name
         or a binary file object), to pair with the ``model.save`` made at the same step."""
+        env_state = vec_env_state(self.env) if self.env is not None else None
         header = {
             "format": TRAINING_STATE_FORMAT,
             "algorithm": type(self).__name__,
@@ -206,7 +269,10 @@ class ResumableMixin:
             "last_obs": self._last_obs,
             "last_original_obs": self._last_original_obs,
             "last_episode_starts": self._last_episode_starts,
-            "episodes": vec_env_episodes(self.env) if self.env is not None else None,
+            "env_state": env_state,
+            "episodes": vec_env_episodes(self.env) if self.env is not None and env_state is None else None,
+            "ep_info_buffer": copy.deepcopy(getattr(self, "ep_info_buffer", None)),
+            "ep_success_buffer": copy.deepcopy(getattr(self, "ep_success_buffer", None)),
             # NoisyNet draws its noise when the policy leaves training mode: a resumed rollout must not draw again
             "policy_training": bool(self.policy.training),
             "extra": self._extra_training_state(),
@@ -241,9 +307,15 @@ class ResumableMixin:
         self._set_extra_training_state(header["extra"])
         self.policy.train(header["policy_training"])  # nn.Module's flag only: no noise is drawn
         self.action_space._np_random = copy.deepcopy(header["action_space_rng"])
-        episodes, restored = header["episodes"], None
-        if self.env is not None and episodes is not None and header["last_obs"] is not None:
-            restored = restore_vec_env_episodes(self.env, episodes, header["last_obs"])
+        episodes, env_state, restored = header["episodes"], header.get("env_state"), None
+        if self.env is not None and header["last_obs"] is not None:
+            if env_state is not None and restore_vec_env_state(self.env, env_state):
+                restored = header["last_obs"], np.zeros(self.env.num_envs, dtype=bool)  # every env goes on exactly
+            elif episodes is not None:
+                restored = restore_vec_env_episodes(self.env, episodes, header["last_obs"])
+        for name in ("ep_info_buffer", "ep_success_buffer"):  # the episode statistics SB3 logs
+            if header.get(name) is not None:
+                setattr(self, name, header[name])
         if restored is None:
             self._last_obs = None  # the next learn() resets the env
             restarted = np.ones(self.env.num_envs if self.env is not None else 1, dtype=bool)
@@ -258,12 +330,29 @@ class ResumableMixin:
         return restarted
 
 
+class RolloutResumableMixin(ResumableMixin):
+    """:class:`ResumableMixin` for an on-policy algorithm (``saac.RecurrentA2C``, ``saac.A2C``,
+    ``saac.PPO``): no replay buffer to keep. Its rollout buffer is refilled from each rollout's
+    start, so a training state saved between rollouts (the protocol saves at a rollout's start)
+    resumes the run exactly where the envs save their state (:class:`ExactStateVecEnv`)."""
+
+    def _dump_replay_buffer(self, f: IO[bytes]) -> None:
+        pass
+
+    def _load_replay_buffer(self, f: IO[bytes]) -> None:
+        pass
+
+
 __all__ = [
+    "ExactStateVecEnv",
+    "RolloutResumableMixin",
     "TRAINING_STATE_FORMAT",
     "ResumableEnv",
     "ResumableMixin",
     "restore_vec_env_episodes",
+    "restore_vec_env_state",
     "rng_state",
     "set_rng_state",
     "vec_env_episodes",
+    "vec_env_state",
 ]

@@ -5,6 +5,7 @@
 use numpy::ndarray::{Array1, Array4};
 use numpy::{PyArray1, PyArray3, PyArray4, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
+use pyo3::types::PyBytes;
 use saac_core::minatar::{Environment, GameKind, StepBuffers, VecEnvironment};
 
 use crate::errors::CoreResult;
@@ -126,6 +127,17 @@ impl MinAtarVecCore {
         // SAFETY: a fresh array nothing else references.
         self.v.observe(unsafe { obs.as_slice_mut() }.expect("a fresh array is contiguous"))?;
         Ok(obs)
+    }
+
+    /// Every env's state (its episode's generator, sticky action and actions so far) as bytes,
+    /// for `set_state` on a vector of the same game, size and settings.
+    fn get_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.v.state())
+    }
+
+    /// Restores what `get_state` returned: every env continues as the saved one would have.
+    fn set_state(&mut self, state: &[u8]) -> CoreResult<()> {
+        Ok(self.v.set_state(state)?)
     }
 
     /// One step of every env with `actions` (int64, one minimal-set index per env), with the GIL

@@ -212,8 +212,9 @@ class ProtocolRun:
         return f"checkpoints/{name}"
 
     def save_training_state(self, model: Any, name: str) -> str | None:
-        """The off-policy models' training state beside their last checkpoint (``saac.resume``:
-        the replay buffer, the generators, the envs' episodes), streamed to disk; None for the others."""
+        """The training state beside the last checkpoint (``saac.resume``: the generators, the
+        envs, the last observations, an off-policy model's replay buffer), streamed to disk; None
+        for a model without one."""
         if not isinstance(model, ResumableMixin):
             return None
         write_atomic(self.dir / "checkpoints" / name, model.save_training_state)
@@ -305,9 +306,9 @@ class ProtocolRun:
         return model
 
     def resume_training_state(self, model: Any) -> None:
-        """An off-policy model resumes with the training state saved beside its checkpoint (then
-        it trains on as the uninterrupted run; ``saac.resume`` says when exactly); a folder
-        written before these existed resumes as then, with an empty replay buffer, and says so."""
+        """A model resumes with the training state saved beside its checkpoint (then it trains
+        on as the uninterrupted run; ``saac.resume`` says when exactly); a folder written before
+        these existed resumes as then (an empty replay buffer, fresh envs), and says so."""
         if not isinstance(model, ResumableMixin):
             return
         rel = self.state.get("training_state")
@@ -315,8 +316,9 @@ class ProtocolRun:
             if f"checkpoints/{leftover.name}" != rel:
                 leftover.unlink()
         if rel is None or not (self.dir / rel).exists():
+            empty = "; the replay buffer starts empty" if hasattr(model, "replay_buffer") else ""
             print(f"{self.env_id} {self.spec.name} run {self.run}: resumed from {self.state['checkpoint']} without a training "
-                  "state (written before saac saved one): the replay buffer starts empty", flush=True)  # fmt: skip
+                  f"state (written before saac saved one): the envs start afresh{empty}", flush=True)  # fmt: skip
             return
         restarted = model.load_training_state(self.dir / rel)
         if restarted.any():

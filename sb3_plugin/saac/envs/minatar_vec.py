@@ -4,6 +4,7 @@ into one float32 array and auto-resets; Python owns the spaces, the checks and S
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -152,6 +153,28 @@ class MinAtarVecEnv(VecEnv):
                     "episode": {"r": r, "l": length, "t": t},
                 }
         return obs, rewards, terminated | truncated, infos
+
+    def save_env_state(self) -> dict[str, Any]:
+        """Everything the envs' future depends on: every game's episode so far (its generator
+        before the episode's reset, the sticky action then and the actions since: the game state,
+        the generator now, the sticky action, the return and length follow by replaying it) and
+        the seeds pending for the next ``reset()``. :meth:`restore_env_state` takes it back; a
+        resumed run saves it with its training state (``saac.resume``)."""
+        return {"core": self._core.get_state(), "seeds": list(self._seeds), "options": copy.deepcopy(self._options)}
+
+    def restore_env_state(self, state: dict[str, Any]) -> np.ndarray:
+        """Restores what :meth:`save_env_state` returned (of a vec env of the same game, size
+        and settings: ValueError otherwise, and nothing changes); every env then continues exactly
+        as the saved one would have. Returns the current observations."""
+        if not isinstance(state, dict) or not {"core", "seeds"} <= state.keys():
+            raise ValueError(f"invalid state: {type(state).__name__}; allowed: a dict from MinAtarVecEnv.save_env_state()")
+        if len(state["seeds"]) != self.num_envs:
+            raise ValueError(f"invalid state: seeds for {len(state['seeds'])} envs; this vec env has {self.num_envs}")
+        self._core.set_state(state["core"])
+        self._seeds = list(state["seeds"])
+        self._options = copy.deepcopy(state.get("options", [{} for _ in range(self.num_envs)]))
+        self._last_obs = self._core.observe()
+        return self._last_obs.copy()
 
     def close(self) -> None:
         pass

@@ -6,6 +6,8 @@
 //! MT19937 seeded by `init_genrand`, `rand`'s 53-bit doubles from two 32-bit words, and
 //! `randint`'s masked rejection sampling on 32-bit words (numpy's `_rand_int64` path).
 
+use crate::error::{CoreError, Result};
+
 /// What a game draws: uniform doubles in [0, 1) and uniform integers in [low, high).
 pub trait GameRng {
     /// One double in [0, 1), as `RandomState.rand()`.
@@ -14,7 +16,8 @@ pub trait GameRng {
     fn randint(&mut self, low: i64, high: i64) -> i64;
 }
 
-const N: usize = 624;
+/// Words of MT19937's state.
+pub const N: usize = 624;
 const M: usize = 397;
 
 /// numpy's legacy `RandomState`: the MT19937 generator and the legacy sampling rules.
@@ -46,6 +49,25 @@ impl RandomState {
             self.key[i] = self.key[(i + M) % N] ^ (y >> 1) ^ mag;
         }
         self.pos = 0;
+    }
+
+    /// The generator's state: the 624 key words and the position of the next one (numpy's
+    /// `get_state()[1:3]`).
+    pub fn words(&self) -> (&[u32; N], usize) {
+        (&self.key, self.pos)
+    }
+
+    /// The generator whose state is `key` and `pos`, as [`RandomState::words`] gave them.
+    pub fn from_words(key: &[u32], pos: usize) -> Result<Self> {
+        if key.len() != N {
+            return Err(CoreError::Shape { what: "MT19937 key", got: key.len(), expected: N });
+        }
+        if pos > N {
+            return Err(CoreError::invalid("MT19937 position", pos, format!("0..={N}")));
+        }
+        let mut k = [0u32; N];
+        k.copy_from_slice(key);
+        Ok(RandomState { key: k, pos })
     }
 
     /// The next tempered 32-bit word (`genrand_int32`).

@@ -16,9 +16,10 @@ from saac.noise_replay import NoiseReplayMixin
 from saac.policies import POLICY_ALIASES
 from saac.policies.feedforward import A2C_FAMILY
 from saac.registry import Variants
+from saac.resume import RolloutResumableMixin
 
 
-class A2C(VariantMixin, LiveProbeMixin, NoiseReplayMixin, SB3A2C):
+class A2C(VariantMixin, RolloutResumableMixin, LiveProbeMixin, NoiseReplayMixin, SB3A2C):
     """Advantage actor-critic (SB3's A2C, synchronous A3C) for stochastic activation policies.
 
     Same arguments as ``stable_baselines3.A2C`` and every SB3 policy works. What differs: the

@@ -16,9 +16,10 @@ from saac.noise_replay import NoiseReplayMixin
 from saac.policies import POLICY_ALIASES
 from saac.policies.feedforward import PPO_FAMILY
 from saac.registry import Variants
+from saac.resume import RolloutResumableMixin
 
 
-class PPO(VariantMixin, LiveProbeMixin, NoiseReplayMixin, SB3PPO):
+class PPO(VariantMixin, RolloutResumableMixin, LiveProbeMixin, NoiseReplayMixin, SB3PPO):
     """Proximal policy optimisation (SB3's PPO) for stochastic activation policies.
 
     Same arguments as ``stable_baselines3.PPO``. The noise behind each stored action is

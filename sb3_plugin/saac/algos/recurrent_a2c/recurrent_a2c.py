@@ -25,6 +25,7 @@ from saac.nn import DropoutActivation, HierarchicalPriorActivation
 from saac.noise_replay import NoiseStore
 from saac.policies.recurrent import RECURRENT_FAMILY, RecurrentState, RecurrentStochasticPolicy
 from saac.registry import Variants
+from saac.resume import RolloutResumableMixin
 
 
 class SequenceBuffer:
@@ -133,7 +134,7 @@ def _rows(state: RecurrentState, rows: slice | torch.Tensor) -> RecurrentState:
     return RecurrentState(state.h[rows], state.c[rows], state.z[rows])
 
 
-class RecurrentA2C(OwnPolicyAlgorithm):
+class RecurrentA2C(RolloutResumableMixin, OwnPolicyAlgorithm):
     """Synchronous batched A2C with an LSTM, the paper's A3C-LSTM training (section 3).
 
     ``n_envs`` environments step together for ``n_steps`` (t_max) steps; the update runs
@@ -230,6 +231,14 @@ class RecurrentA2C(OwnPolicyAlgorithm):
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_last_state"]
+
+    # --- the training state (saac.resume): the recurrent state the next rollout starts from
+    def _extra_training_state(self) -> dict[str, Any]:
+        return {"last_state": None if self._last_state is None else tuple(x.detach().cpu().numpy() for x in self._last_state)}
+
+    def _set_extra_training_state(self, state: dict[str, Any]) -> None:
+        if state["last_state"] is not None:
+            self._last_state = RecurrentState(*(torch.as_tensor(x, device=self.device) for x in state["last_state"]))
 
     def _async_halves(self, env: VecEnv) -> tuple[list[int], list[int]]:
         """The env's step groups in two halves of about equal env counts (``async_rollout``)."""
@@ -330,7 +339,7 @@ class RecurrentA2C(OwnPolicyAlgorithm):
                 self._last_state,
                 torch.as_tensor(dones, dtype=torch.float32, device=self.device),
             )
-        rollout_buffer.compute_returns_and_advantage(last_values, dones, self.gamma, self.gae_lambda)  # type: ignore[arg-type]
+        rollout_buffer.compute_returns_and_advantage(last_values, dones, self.gamma, self.gae_lambda)
         callback.update_locals(locals())
         callback.on_rollout_end()
         return True
@@ -348,7 +357,7 @@ class RecurrentA2C(OwnPolicyAlgorithm):
                 env, callback, rollout_buffer, step, acts, cast(np.ndarray, new_obs), rewards, dones, infos
             )
             # stopped or not, the envs took the step: a next learn goes on from it (SB3 would keep the step's inputs)
-            self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, step.state  # type: ignore[assignment]
+            self._last_obs, self._last_episode_starts, self._last_state = new_obs, dones, step.state
             if not recorded:
                 return False
         return True
