@@ -7,11 +7,9 @@ that train them: ``A2C`` / ``PPO`` with noise replay, ``RecurrentA2C`` (the A3C-
 (SA-DQN, NN-DQN); ``saac.eval`` for inference and ``saac.bench`` for the paper's protocol.
 """
 
-from __future__ import annotations
+import importlib.metadata as _metadata
 
-import importlib.metadata
-
-import torch  # noqa: F401  (libtorch must be loaded before the extension links against it)
+import torch as _torch  # noqa: F401  (libtorch must be loaded before the extension links against it)
 
 from saac import _core, envs
 from saac.algos import A2C, ACER, DDPG, DQN, PPO, QRDQN, TD3, NoiseRolloutBuffer, RecurrentA2C
@@ -49,7 +47,7 @@ CAR_RACING_ACTIONS = _core.ActionTable.car_racing().values
 """The default CarRacing table, rows [steer, gas, brake]; names in ``CAR_RACING_ACTION_NAMES``."""
 CAR_RACING_ACTION_NAMES: list[str] = _core.ActionTable.car_racing_names()
 
-__version__ = importlib.metadata.version("saac")  # the wheel's, i.e. Cargo.toml's [workspace.package] version
+__version__ = _metadata.version("saac")  # the wheel's, i.e. Cargo.toml's [workspace.package] version
 
 __all__ = [
     "A2C",
