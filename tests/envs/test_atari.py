@@ -216,12 +216,14 @@ def test_bad_actions_and_stepping_after_the_end():
     with pytest.raises(ResetNeeded):
         env.step(0)
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="Discrete"):
+    n = int(env.action_space.n)
+    allowed = rf"^action must be an integer in \[0, {n - 1}\] \({n} actions: NOOP, FIRE, UP, .*DOWNLEFTFIRE\), got"
+    with pytest.raises(ValueError, match=allowed + f" {n}$"):
         env.step(env.action_space.n)
-    with pytest.raises(ValueError, match="Discrete"):
+    with pytest.raises(ValueError, match=allowed + " -1$"):
         env.step(-1)
     for bad in (1.5, "0", None, True, np.array([1, 2])):
-        with pytest.raises(TypeError, match="Discrete"):
+        with pytest.raises(TypeError, match=allowed):
             env.step(bad)
     env.step(np.int64(1))
     env.step(np.array(2))

@@ -165,9 +165,9 @@ def test_bad_settings_raise_naming_the_parameter(kwargs, name):
 def test_bad_actions_raise():
     env = gym.make("saac/MinAtar-Breakout-v0").unwrapped
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="action space"):
+    with pytest.raises(ValueError, match=r"^action must be an integer in \[0, 2\] \(3 actions: NOOP, LEFT, RIGHT\), got 3$"):
         env.step(3)
-    with pytest.raises(TypeError, match="action"):
+    with pytest.raises(TypeError, match=r"^action must be an integer in \[0, 2\] .*got 0\.5 of type float"):
         env.step(0.5)
 
 

@@ -246,18 +246,51 @@ def test_bad_vec_env_settings_raise_naming_the_parameter(kwargs, match):
 def test_bad_actions_raise_naming_the_argument_and_step_nothing():
     venv = MinAtarVecEnv("Breakout", 2, seed=0)
     obs = venv.reset()
-    with pytest.raises(ValueError, match=r"actions.*0\.\.3"):
+    with pytest.raises(ValueError, match=r"actions\[1\] must be an integer in \[0, 2\]"):
         venv.step(np.array([0, 3]))
-    with pytest.raises(ValueError, match=r"actions.*0\.\.3"):
+    with pytest.raises(ValueError, match=r"actions\[0\] must be an integer in \[0, 2\]"):
         venv.step(np.array([-1, 0]))
     with pytest.raises(ValueError, match=r"actions.*shape"):
         venv.step(np.array([0, 1, 2]))
-    with pytest.raises(ValueError, match="actions"):
+    with pytest.raises(ValueError, match=r"actions\[0\] must be an integer in \[0, 2\].*got 0\.5"):
         venv.step(np.array([0.5, 1.0]))
     np.testing.assert_array_equal(venv._core.observe(), obs)  # nothing stepped
+    venv.step(np.array([1.0, 2.0]))  # whole floats are actions
     with pytest.raises(ValueError, match="game"):
         _core.MinAtarCore("Pong", 0.1, True, 0)
     with pytest.raises(ValueError, match="action"):
         _core.MinAtarCore("Breakout", 0.1, True, 0).act(6)
     with pytest.raises(OverflowError):
         _core.MinAtarCore("Breakout", 0.1, True, -1)
+
+
+@pytest.mark.parametrize("game", ["Breakout", "Seaquest"])
+def test_single_and_vec_envs_give_one_action_error(game):
+    # one message for MinAtarEnv and MinAtarVecEnv, inclusive bounds and the actions' names, checked in
+    # Python before the native call (SB3's own int64 actions included); nothing is stepped
+    n = GAMES[game].n_actions
+    names = ", ".join(saac.envs.minatar.action_meanings(game))
+    allowed = f"must be an integer in [0, {n - 1}] ({n} actions: {names}), got {n}"
+    env = MinAtarEnv(game)
+    env.reset(seed=0)
+    with pytest.raises(ValueError) as single:
+        env.step(n)
+    assert str(single.value) == f"action {allowed}"
+    assert len(env.get_action_meanings()) == env.action_space.n == n
+    venv = MinAtarVecEnv(game, 3, seed=0)
+    obs = venv.reset()
+    for actions in (np.array([0, 0, n], dtype=np.int64), [0, 0, n], np.array([0.0, 0.0, n])):
+        with pytest.raises(ValueError) as vec:
+            venv.step(actions)
+        assert str(vec.value) == f"actions[2] {allowed}"
+    np.testing.assert_array_equal(venv._core.observe(), obs)
+    assert venv.env_method("get_action_meanings", indices=0) == [env.get_action_meanings()]
+
+
+def test_minatar_action_names_are_minatars_minimal_sets():
+    # MinAtar's own action map is n, l, u, r, d, f; its -v1 minimal sets index into it
+    for game in GAMES:
+        ref = minatar.Environment(GAMES[game].module)
+        letters = [ref.env.action_map[a] for a in ref.minimal_action_set()]
+        words = {"n": "NOOP", "l": "LEFT", "u": "UP", "r": "RIGHT", "d": "DOWN", "f": "FIRE"}
+        assert saac.envs.minatar.action_meanings(game) == [words[x] for x in letters], game

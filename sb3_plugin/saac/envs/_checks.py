@@ -5,6 +5,7 @@ and the values it allows."""
 from __future__ import annotations
 
 import numbers
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -106,16 +107,25 @@ def channel_first_float(space: gym.Space) -> gym.spaces.Box:
     return space
 
 
-def discrete_action(action: Any, space: gym.spaces.Discrete) -> int:
-    """An integer action inside ``space``; ``TypeError`` for non-integers, ``ValueError`` outside."""
+def action_range(space: gym.spaces.Discrete, names: Sequence[str] | None = None) -> str:
+    """What a ``space`` action may be, in the words of every action error: ``"an integer in
+    [0, 2] (3 actions: NOOP, LEFT, RIGHT)"`` (inclusive bounds; the names when given)."""
+    start, n = int(space.start), int(space.n)
+    listed = f": {', '.join(names)}" if names is not None and len(names) == n else ""
+    return f"an integer in [{start}, {start + n - 1}] ({n} action{'s' if n != 1 else ''}{listed})"
+
+
+def discrete_action(action: Any, space: gym.spaces.Discrete, names: Sequence[str] | None = None, param: str = "action") -> int:
+    """An integer action inside ``space``; ``TypeError`` for non-integers, ``ValueError`` outside,
+    both saying ``"<param> must be <action_range(space, names)>, got ..."``."""
     if isinstance(action, np.ndarray) and action.shape in ((), (1,)) and np.issubdtype(action.dtype, np.integer):
         action = action.reshape(()).item()
     if isinstance(action, (bool, np.bool_)) or not isinstance(action, (numbers.Integral, np.integer)):
-        raise TypeError(f"action must be an integer in the action space {space}, got {action!r} of type {type(action).__name__}")
+        raise TypeError(f"{param} must be {action_range(space, names)}, got {action!r} of type {type(action).__name__}")
     a = int(action)
     start = int(space.start)
     if not start <= a < start + int(space.n):
-        raise ValueError(f"action {a} is outside the action space {space} (allowed: {start}..{start + int(space.n) - 1})")
+        raise ValueError(f"{param} must be {action_range(space, names)}, got {a}")
     return a
 
 

@@ -100,6 +100,7 @@ class SaacAtariEnv(gym.Env[np.ndarray, np.int64]):
         self._load(ale_seed)
         action_set = self.ale.getLegalActionSet() if full_action_space else self.ale.getMinimalActionSet()
         self._actions = list(action_set)
+        self._meanings = [a.name for a in self._actions]
         channels = _checks.channels(self.color)
         frames = _core.FramePreprocessor(SCREEN_SHAPE, self.crop, self.size, self.color, self.normalize, mean, std)
         self._core = _core.AtariCore(self.ale, self._actions, self.frame_skip, self.max_pool, frames, seed=skip_seed)
@@ -128,7 +129,8 @@ class SaacAtariEnv(gym.Env[np.ndarray, np.int64]):
 
     @property
     def action_meanings(self) -> list[str]:
-        return [a.name for a in self._actions]
+        """ALE's names of the actions, in the order of ``action_space`` (``["NOOP", "FIRE", ...]``)."""
+        return list(self._meanings)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed, options=options)
@@ -145,7 +147,7 @@ class SaacAtariEnv(gym.Env[np.ndarray, np.int64]):
     def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         if self._needs_reset:
             raise ResetNeeded("step() called before reset() or after the episode ended; call reset() first")
-        a = _checks.discrete_action(action, self.action_space)
+        a = _checks.discrete_action(action, self.action_space, self._meanings)
         obs, reward, _, skip, frames = self._core.step(a)
         terminated = bool(self.ale.game_over(with_truncation=False))
         truncated = bool(self.ale.game_truncated()) and not terminated

@@ -64,6 +64,16 @@ def env_ids() -> list[str]:
     return [f"saac/MinAtar-{g}-v0" for g in GAMES]
 
 
+ACTION_NAMES = ("NOOP", "LEFT", "UP", "RIGHT", "DOWN", "FIRE")
+"""MinAtar's full action set (its ``n, l, u, r, d, f``) in ALE's words; a game's action ``i`` is
+``ACTION_NAMES[GAMES[game].minimal_action_set[i]]``."""
+
+
+def action_meanings(game: str) -> list[str]:
+    """The names of ``game``'s actions, in the order of its ``Discrete`` action space."""
+    return [ACTION_NAMES[a] for a in GAMES[validation.choice("game", game, tuple(GAMES))].minimal_action_set]
+
+
 BACKENDS = ("native", "minatar")
 """``native``: saac's Rust core; ``minatar``: the ``minatar`` package (the reference)."""
 
@@ -180,8 +190,12 @@ class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
         self._env.reset()
         return self._obs(), {}
 
+    def get_action_meanings(self) -> list[str]:
+        """The names of the actions, in the order of ``action_space`` (as ALE's ``get_action_meanings``)."""
+        return action_meanings(self.game)
+
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = _checks.discrete_action(action, self._discrete)
+        a = _checks.discrete_action(action, self._discrete, self.get_action_meanings())
         reward, terminal = self._env.act(self.actions[a])
         return self._obs(), float(reward), bool(terminal), False, {}
 
@@ -192,12 +206,14 @@ class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
 
 
 __all__ = [
+    "ACTION_NAMES",
     "BACKENDS",
     "CELL_PIXELS",
     "GAMES",
     "MAX_EPISODE_STEPS",
     "MinAtarEnv",
     "MinAtarGame",
+    "action_meanings",
     "env_ids",
     "minatar_environment",
     "minatar_seed",

@@ -15,7 +15,8 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from saac import _core, validation
-from saac.envs.minatar import GAMES, MAX_EPISODE_STEPS, MinAtarEnv, minatar_seed, render_state
+from saac.envs import _checks
+from saac.envs.minatar import GAMES, MAX_EPISODE_STEPS, MinAtarEnv, action_meanings, minatar_seed, render_state
 
 
 class _EnvView:
@@ -33,6 +34,9 @@ class _EnvView:
         self.action_space = venv.action_space
         self.actions = list(venv._minimal_action_set)
         self.metadata = MinAtarEnv.metadata
+
+    def get_action_meanings(self) -> list[str]:
+        return action_meanings(self.game)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
@@ -97,6 +101,7 @@ class MinAtarVecEnv(VecEnv):
         observation_space = spaces.Box(0.0, 1.0, (info.channels, 10, 10), np.float32)
         action_space = spaces.Discrete(info.n_actions)
         self._minimal_action_set = info.minimal_action_set
+        self._action_range = _checks.action_range(action_space, action_meanings(self.game))
         # placeholders until reset(): each env is seeded afresh there
         self._core = _core.MinAtarVecCore(
             self.game, [minatar_seed(None) for _ in range(n)], self.sticky_action_prob, self.difficulty_ramping,
@@ -129,14 +134,23 @@ class MinAtarVecEnv(VecEnv):
 
     def step_async(self, actions: np.ndarray) -> None:
         if isinstance(actions, np.ndarray) and actions.dtype == np.int64 and actions.shape == (self.num_envs,):
-            self._actions = actions  # SB3's own actions: read (and range-checked) by the core in step_wait
-            return
-        a = np.asarray(actions)
-        if a.shape not in ((self.num_envs,), (self.num_envs, 1)):
-            raise ValueError(f"invalid actions: shape {a.shape}; allowed: ({self.num_envs},), one action per env")
-        if not np.issubdtype(a.dtype, np.integer) and not np.all(np.mod(a, 1) == 0):
-            raise ValueError(f"invalid actions: {a!r}; allowed: integers in [0, {self.action_space.n})")  # type: ignore[attr-defined]
-        self._actions = np.ascontiguousarray(a.reshape(self.num_envs), dtype=np.int64)
+            a = actions  # SB3's own actions: only the range to check
+        else:
+            a = np.asarray(actions)
+            if a.shape not in ((self.num_envs,), (self.num_envs, 1)):
+                raise ValueError(f"invalid actions: shape {a.shape}; allowed: ({self.num_envs},), one action per env")
+            a = a.reshape(self.num_envs)
+            if not np.issubdtype(a.dtype, np.integer):
+                whole = np.isfinite(a) & (np.mod(a, 1) == 0) if np.issubdtype(a.dtype, np.number) else np.zeros(a.shape, bool)
+                if not whole.all():
+                    i = int(np.flatnonzero(~whole)[0])
+                    raise ValueError(f"actions[{i}] must be {self._action_range}, got {a[i].item()!r}")
+            a = np.ascontiguousarray(a, dtype=np.int64)
+        n = self.action_space.n  # type: ignore[attr-defined]
+        if a.min() < 0 or a.max() >= n:  # checked here, before the native call, in the words of MinAtarEnv's error
+            i = int(np.flatnonzero((a < 0) | (a >= n))[0])
+            raise ValueError(f"actions[{i}] must be {self._action_range}, got {int(a[i])}")
+        self._actions = a
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, terminated, truncated, ended, final_obs, returns, lengths = self._core.step(self._actions)

@@ -218,7 +218,7 @@ impl<R: GameRng> Environment<R> {
     /// One step with `action` from the full set (0..6): (reward, terminal).
     pub fn act(&mut self, action: usize) -> Result<(i32, bool)> {
         if action >= N_ACTIONS {
-            return Err(CoreError::invalid("action", action, "0..6 (MinAtar's full action set)"));
+            return Err(CoreError::invalid("action", action, "an integer in [0, 5] (MinAtar's full set of 6 actions)"));
         }
         Ok(self.act_unchecked(action))
     }

@@ -110,7 +110,7 @@ impl VecEnvironment {
             self.check(what, got, n)?;
         }
         if let Some(&bad) = actions.iter().find(|&&a| a < 0 || a as usize >= minimal.len()) {
-            return Err(CoreError::invalid("actions", bad, format!("0..{} ({}'s minimal action set)", minimal.len(), self.kind.name())));
+            return Err(CoreError::invalid("actions", bad, format!("an integer in [0, {}] ({}'s {} actions)", minimal.len() - 1, self.kind.name(), minimal.len())));
         }
         let obs = out.obs.chunks_exact_mut(len);
         let finals = out.final_obs.chunks_exact_mut(len);
@@ -187,7 +187,7 @@ mod tests {
         let mut v = VecEnvironment::new(GameKind::Freeway, 2, 0.1, true, None, &[0, 1]).unwrap();
         let (mut obs, mut rew, mut term, mut trunc, mut fin, mut ret, mut lens) = buffers(2, GameKind::Freeway.obs_len());
         let e = v.step(&[0, 3], StepBuffers { obs: &mut obs, rewards: &mut rew, terminated: &mut term, truncated: &mut trunc, final_obs: &mut fin, episode_return: &mut ret, episode_length: &mut lens }).unwrap_err();
-        assert!(e.to_string().contains("actions") && e.to_string().contains("0..3"), "{e}");
+        assert!(e.to_string().contains("actions") && e.to_string().contains("[0, 2]"), "{e}");
         assert!(v.step(&[0], StepBuffers { obs: &mut obs, rewards: &mut rew, terminated: &mut term, truncated: &mut trunc, final_obs: &mut fin, episode_return: &mut ret, episode_length: &mut lens }).is_err());
         assert!(VecEnvironment::new(GameKind::Freeway, 0, 0.1, true, None, &[]).is_err());
     }
