@@ -4,8 +4,9 @@ and the values it allows."""
 
 from __future__ import annotations
 
+import inspect
 import numbers
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -151,3 +152,17 @@ def gray_stats(mean: Any, std: Any) -> tuple[list[float], list[float]]:
     from saac.envs.games import LUMA
 
     return [float(np.dot(LUMA, mean))], [float(np.dot(LUMA, std))]
+
+
+def reject_keywords(owner: Callable[..., Any], given: Mapping[str, Any], hints: Mapping[str, str]) -> None:
+    """A ``TypeError`` for keywords ``owner`` does not take, as Python's own but with a hint where
+    the name is another library's spelling (``hints``: name -> what to use instead) and with the
+    keywords ``owner`` does take; nothing when ``given`` is empty."""
+    if not given:
+        return
+    name = getattr(owner, "__name__", type(owner).__name__)
+    params = inspect.signature(owner).parameters.values()
+    accepted = ", ".join(p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))
+    notes = [f"{k!r} ({hints[k]})" if k in hints else repr(k) for k in given]
+    what = f"an unexpected keyword argument {notes[0]}" if len(notes) == 1 else f"unexpected keyword arguments {', '.join(notes)}"
+    raise TypeError(f"{name} got {what}. {name} takes: {accepted}.")

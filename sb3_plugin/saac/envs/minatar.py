@@ -74,6 +74,19 @@ def action_meanings(game: str) -> list[str]:
     return [ACTION_NAMES[a] for a in GAMES[validation.choice("game", game, tuple(GAMES))].minimal_action_set]
 
 
+_NO_SKIP = "not offered: MinAtar steps one frame per action"
+KEYWORD_HINTS: dict[str, str] = {
+    "sticky_prob": "saac's Atari envs' name; MinAtar's is sticky_action_prob, a probability in [0, 1]",
+    "repeat_action_probability": "ALE's name; MinAtar's is sticky_action_prob, a probability in [0, 1]",
+    "frame_skip": _NO_SKIP,
+    "frameskip": _NO_SKIP,
+    "full_action_space": "not offered: MinAtar's envs use the game's minimal action set (MinAtar's -v1 ids)",
+    "difficulty": "ALE's name; MinAtar's setting is difficulty_ramping, a bool",
+    "obs_type": "not offered: MinAtar's frames are (C, 10, 10) float32 channels in {0, 1}",
+    "color": "not offered: MinAtar's frames are (C, 10, 10) float32 channels in {0, 1}",
+}
+"""Other envs' keywords (saac's Atari envs', ALE's) and what the MinAtar envs take instead, for the error they raise."""
+
 BACKENDS = ("native", "minatar")
 """``native``: saac's Rust core; ``minatar``: the ``minatar`` package (the reference)."""
 
@@ -142,6 +155,9 @@ class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
     :param backend: ``"native"`` (saac's Rust core, the default) or ``"minatar"`` (the package);
         both give the same frames, rewards and ends for the same seed and actions.
 
+    Other envs' keywords (``sticky_prob``, ``repeat_action_probability``, ``frame_skip``, ...) raise
+    a ``TypeError`` that names the equivalent here, if any (``KEYWORD_HINTS``).
+
     ``reset(seed=s)`` starts a fresh MinAtar ``Environment`` seeded with ``minatar_seed(s)``, so
     one seed gives the same frames whatever came before; ``reset()`` continues its stream (the
     sticky action carries over episodes, as in MinAtar). Rewards are MinAtar's (unclipped).
@@ -156,7 +172,9 @@ class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
         difficulty_ramping: bool = True,
         render_mode: str | None = None,
         backend: str = "native",
+        **unknown: Any,
     ) -> None:
+        _checks.reject_keywords(type(self), unknown, KEYWORD_HINTS)
         self.game = validation.choice("game", game, tuple(GAMES))
         self.backend = validation.choice("backend", backend, BACKENDS)
         self.sticky_action_prob = validation.probability("sticky_action_prob", sticky_action_prob)
@@ -210,6 +228,7 @@ __all__ = [
     "BACKENDS",
     "CELL_PIXELS",
     "GAMES",
+    "KEYWORD_HINTS",
     "MAX_EPISODE_STEPS",
     "MinAtarEnv",
     "MinAtarGame",

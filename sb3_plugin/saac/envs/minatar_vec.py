@@ -16,7 +16,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvO
 
 from saac import _core, validation
 from saac.envs import _checks
-from saac.envs.minatar import GAMES, MAX_EPISODE_STEPS, MinAtarEnv, action_meanings, minatar_seed, render_state
+from saac.envs.minatar import GAMES, KEYWORD_HINTS, MAX_EPISODE_STEPS, MinAtarEnv, action_meanings, minatar_seed, render_state
 
 
 class _EnvView:
@@ -69,6 +69,8 @@ class MinAtarVecEnv(VecEnv):
     :param sticky_action_prob: probability that the previous action repeats (MinAtar: 0.1).
     :param difficulty_ramping: MinAtar's speed-up as an episode goes on.
     :param render_mode: None or ``"rgb_array"`` (``get_images`` / ``render``).
+
+    Other envs' keywords raise a ``TypeError`` naming the equivalent, as ``MinAtarEnv``'s.
     """
 
     def __init__(
@@ -80,7 +82,9 @@ class MinAtarVecEnv(VecEnv):
         sticky_action_prob: float = 0.1,
         difficulty_ramping: bool = True,
         render_mode: str | None = None,
+        **unknown: Any,
     ) -> None:
+        _checks.reject_keywords(type(self), unknown, KEYWORD_HINTS)
         self.game = validation.choice("game", game_of(game), tuple(GAMES))
         if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
             raise ValueError(f"invalid n_envs: {n_envs!r}; allowed: an int >= 1")
