@@ -3,6 +3,8 @@ step, and ``saac.MinAtarVecEnv`` against SB3's ``DummyVecEnv`` of the same ids."
 
 from __future__ import annotations
 
+import traceback
+
 import gymnasium as gym
 import minatar
 import numpy as np
@@ -266,8 +268,8 @@ def test_bad_actions_raise_naming_the_argument_and_step_nothing():
 
 @pytest.mark.parametrize("game", ["Breakout", "Seaquest"])
 def test_single_and_vec_envs_give_one_action_error(game):
-    # one message for MinAtarEnv and MinAtarVecEnv, inclusive bounds and the actions' names, checked in
-    # Python before the native call (SB3's own int64 actions included); nothing is stepped
+    # one message for MinAtarEnv and MinAtarVecEnv, inclusive bounds and the actions' names, for SB3's
+    # own int64 actions too (those the core checks, before it steps anything); nothing is stepped
     n = GAMES[game].n_actions
     names = ", ".join(saac.envs.minatar.action_meanings(game))
     allowed = f"must be an integer in [0, {n - 1}] ({n} actions: {names}), got {n}"
@@ -283,6 +285,9 @@ def test_single_and_vec_envs_give_one_action_error(game):
         with pytest.raises(ValueError) as vec:
             venv.step(actions)
         assert str(vec.value) == f"actions[2] {allowed}"
+        assert "invalid actions" not in "".join(traceback.format_exception(vec.value))  # not the core's words, not even chained
+    with pytest.raises(ValueError, match=r"^actions\[2\] must be"):
+        venv.step_async([0, 0, n])  # actions that need converting are checked at once
     np.testing.assert_array_equal(venv._core.observe(), obs)
     assert venv.env_method("get_action_meanings", indices=0) == [env.get_action_meanings()]
 

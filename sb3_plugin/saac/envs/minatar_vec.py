@@ -138,26 +138,38 @@ class MinAtarVecEnv(VecEnv):
 
     def step_async(self, actions: np.ndarray) -> None:
         if isinstance(actions, np.ndarray) and actions.dtype == np.int64 and actions.shape == (self.num_envs,):
-            a = actions  # SB3's own actions: only the range to check
-        else:
-            a = np.asarray(actions)
-            if a.shape not in ((self.num_envs,), (self.num_envs, 1)):
-                raise ValueError(f"invalid actions: shape {a.shape}; allowed: ({self.num_envs},), one action per env")
-            a = a.reshape(self.num_envs)
-            if not np.issubdtype(a.dtype, np.integer):
-                whole = np.isfinite(a) & (np.mod(a, 1) == 0) if np.issubdtype(a.dtype, np.number) else np.zeros(a.shape, bool)
-                if not whole.all():
-                    i = int(np.flatnonzero(~whole)[0])
-                    raise ValueError(f"actions[{i}] must be {self._action_range}, got {a[i].item()!r}")
-            a = np.ascontiguousarray(a, dtype=np.int64)
-        n = self.action_space.n  # type: ignore[attr-defined]
-        if a.min() < 0 or a.max() >= n:  # checked here, before the native call, in the words of MinAtarEnv's error
-            i = int(np.flatnonzero((a < 0) | (a >= n))[0])
-            raise ValueError(f"actions[{i}] must be {self._action_range}, got {int(a[i])}")
+            # SB3's own actions, the hot path: the core checks their range before it steps anything,
+            # and step_wait puts its error in MinAtarEnv's words
+            self._actions = actions
+            return
+        a = np.asarray(actions)
+        if a.shape not in ((self.num_envs,), (self.num_envs, 1)):
+            raise ValueError(f"invalid actions: shape {a.shape}; allowed: ({self.num_envs},), one action per env")
+        a = a.reshape(self.num_envs)
+        if not np.issubdtype(a.dtype, np.integer):
+            whole = np.isfinite(a) & (np.mod(a, 1) == 0) if np.issubdtype(a.dtype, np.number) else np.zeros(a.shape, bool)
+            if not whole.all():
+                i = int(np.flatnonzero(~whole)[0])
+                raise ValueError(f"actions[{i}] must be {self._action_range}, got {a[i].item()!r}")
+        a = np.ascontiguousarray(a, dtype=np.int64)
+        message = self._range_error(a)
+        if message is not None:
+            raise ValueError(message)
         self._actions = a
 
+    def _range_error(self, actions: np.ndarray) -> str | None:
+        """MinAtarEnv's action error for the first action outside the action space, or None."""
+        bad = np.flatnonzero((actions < 0) | (actions >= self.action_space.n))  # type: ignore[attr-defined]
+        return None if len(bad) == 0 else f"actions[{bad[0]}] must be {self._action_range}, got {int(actions[bad[0]])}"
+
     def step_wait(self) -> VecEnvStepReturn:
-        obs, rewards, terminated, truncated, ended, final_obs, returns, lengths = self._core.step(self._actions)
+        try:
+            obs, rewards, terminated, truncated, ended, final_obs, returns, lengths = self._core.step(self._actions)
+        except ValueError:
+            message = self._range_error(self._actions)  # the core stepped nothing
+            if message is None:
+                raise
+            raise ValueError(message) from None
         self._last_obs = obs
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if len(ended):
