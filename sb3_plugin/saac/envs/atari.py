@@ -57,9 +57,10 @@ class SaacAtariEnv(gym.Env[np.ndarray, np.int64]):
     ``(x - m) / (s + 1e-8)``), or ``none``. Observations are float32 channel-first; with
     ``obs_dtype="uint8"`` they are the resized pixels before scaling, channel-last uint8
     ``(h, w, C)`` images in [0, 255] (what SB3's ``CnnPolicy`` and ``make_atari_env`` take):
-    each the crop's area average rounded to the nearest integer, halves up, which is
-    ``cv2.resize(crop, size, interpolation=cv2.INTER_AREA)`` on the uint8 screen for the
-    paper's 2x2 blocks; ``frame / 255`` is the ``normalize="none"`` float frame to within 0.5/255.
+    each the crop's area average rounded to the nearest integer. Where the crop is a multiple of
+    ``size`` (the 160-row crops at 80x80: 2x2 blocks, halves rounded up) that is exactly
+    ``cv2.resize(crop, size, interpolation=cv2.INTER_AREA)`` on the uint8 screen, elsewhere within
+    one level of it; ``frame / 255`` is the ``normalize="none"`` float frame to within 0.5/255.
 
     All randomness comes from ``reset(seed=...)``: one seed split gives the frame-skip RNG's
     seed and ALE's. A seeded reset also clears the running normaliser, so a seed reproduces
