@@ -64,6 +64,29 @@ def env_ids() -> list[str]:
     return [f"saac/MinAtar-{g}-v0" for g in GAMES]
 
 
+ACTION_NAMES = ("NOOP", "LEFT", "UP", "RIGHT", "DOWN", "FIRE")
+"""MinAtar's full action set (its ``n, l, u, r, d, f``) in ALE's words; a game's action ``i`` is
+``ACTION_NAMES[GAMES[game].minimal_action_set[i]]``."""
+
+
+def action_meanings(game: str) -> list[str]:
+    """The names of ``game``'s actions, in the order of its ``Discrete`` action space."""
+    return [ACTION_NAMES[a] for a in GAMES[validation.choice("game", game, tuple(GAMES))].minimal_action_set]
+
+
+_NO_SKIP = "not offered: MinAtar steps one frame per action"
+KEYWORD_HINTS: dict[str, str] = {
+    "sticky_prob": "saac's Atari envs' name; MinAtar's is sticky_action_prob, a probability in [0, 1]",
+    "repeat_action_probability": "ALE's name; MinAtar's is sticky_action_prob, a probability in [0, 1]",
+    "frame_skip": _NO_SKIP,
+    "frameskip": _NO_SKIP,
+    "full_action_space": "not offered: MinAtar's envs use the game's minimal action set (MinAtar's -v1 ids)",
+    "difficulty": "ALE's name; MinAtar's setting is difficulty_ramping, a bool",
+    "obs_type": "not offered: MinAtar's frames are (C, 10, 10) float32 channels in {0, 1}",
+    "color": "not offered: MinAtar's frames are (C, 10, 10) float32 channels in {0, 1}",
+}
+"""Other envs' keywords (saac's Atari envs', ALE's) and what the MinAtar envs take instead, for the error they raise."""
+
 BACKENDS = ("native", "minatar")
 """``native``: saac's Rust core; ``minatar``: the ``minatar`` package (the reference)."""
 
@@ -132,6 +155,9 @@ class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
     :param backend: ``"native"`` (saac's Rust core, the default) or ``"minatar"`` (the package);
         both give the same frames, rewards and ends for the same seed and actions.
 
+    Other envs' keywords (``sticky_prob``, ``repeat_action_probability``, ``frame_skip``, ...) raise
+    a ``TypeError`` that names the equivalent here, if any (``KEYWORD_HINTS``).
+
     ``reset(seed=s)`` starts a fresh MinAtar ``Environment`` seeded with ``minatar_seed(s)``, so
     one seed gives the same frames whatever came before; ``reset()`` continues its stream (the
     sticky action carries over episodes, as in MinAtar). Rewards are MinAtar's (unclipped).
@@ -146,7 +172,9 @@ class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
         difficulty_ramping: bool = True,
         render_mode: str | None = None,
         backend: str = "native",
+        **unknown: Any,
     ) -> None:
+        _checks.reject_keywords(type(self), unknown, KEYWORD_HINTS)
         self.game = validation.choice("game", game, tuple(GAMES))
         self.backend = validation.choice("backend", backend, BACKENDS)
         self.sticky_action_prob = validation.probability("sticky_action_prob", sticky_action_prob)
@@ -180,8 +208,12 @@ class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
         self._env.reset()
         return self._obs(), {}
 
+    def get_action_meanings(self) -> list[str]:
+        """The names of the actions, in the order of ``action_space`` (as ALE's ``get_action_meanings``)."""
+        return action_meanings(self.game)
+
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = _checks.discrete_action(action, self._discrete)
+        a = _checks.discrete_action(action, self._discrete, self.get_action_meanings())
         reward, terminal = self._env.act(self.actions[a])
         return self._obs(), float(reward), bool(terminal), False, {}
 
@@ -192,12 +224,15 @@ class MinAtarEnv(gym.Env[np.ndarray, np.int64]):
 
 
 __all__ = [
+    "ACTION_NAMES",
     "BACKENDS",
     "CELL_PIXELS",
     "GAMES",
+    "KEYWORD_HINTS",
     "MAX_EPISODE_STEPS",
     "MinAtarEnv",
     "MinAtarGame",
+    "action_meanings",
     "env_ids",
     "minatar_environment",
     "minatar_seed",
