@@ -105,7 +105,7 @@ def test_iqm_its_ci_and_the_probability_of_improvement_are_rliables_on_the_norma
     # SA3C beats A3C-LSTM in every run on both envs
     assert float(got["SA3C"]["p_improvement"]) == 1.0
     assert rep.aggregate.startswith("IQM of normalised scores over 3 run(s) x 2 env(s)")
-    assert "| SA3C | 0, 1, 2 | " in rep.aggregate and "P(X > A3C-LSTM)" in rep.aggregate
+    assert "| SA3C | 3 (runs 0, 1, 2) | " in rep.aggregate and "P(X > A3C-LSTM)" in rep.aggregate
     assert "Normalisation: given bounds" in rep.aggregate and "| CartPole-v1 | 10 | 500 | given |" in rep.aggregate
     assert not (tmp_path / RANDOM_SCORES).exists()  # given bounds: no random policy is played
 
@@ -176,7 +176,7 @@ def test_models_enter_with_the_common_number_of_runs_and_the_report_says_which(t
     rep = report(tmp_path, plots=False, score_bounds=BOUNDS, reps=REPS)
     got = {r["model"]: r for r in rows(tmp_path / "report" / "aggregate.csv")}
     assert {m: r["runs"] for m, r in got.items()} == {"SA3C": "0;1", "A3C-LSTM": "0;1", "NN-A3C": "0;1"}
-    assert "Runs left out to equalise the count: SA3C: 2; A3C-LSTM: 2." in rep.aggregate
+    assert "Runs left out to equalise the count: SA3C: 1 (run 2); A3C-LSTM: 1 (run 2)." in rep.aggregate
     x = {m: v[:2] for m, v in normalised().items()}
     np.random.seed(0)
     _, cis = library.get_interval_estimates(x, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=REPS)

@@ -19,6 +19,7 @@ from filelock import FileLock, Timeout
 
 import saac
 from saac.bench import ConfigMismatch, RunOptions, from_preset, report, run
+from saac.bench.protocol import DRIVER_LOCK
 from saac.bench.runner import read_json, run_dir
 from saac.eval.seeds import SeedPlan
 
@@ -99,7 +100,10 @@ def test_status_names_the_runs_done_training_and_not_started_and_the_time_left(t
     st = folder_status(tmp_path, parallel=2)
     assert st.cells[cfg.envs[0], "A3C-LSTM"] == {"done": [0], "training": [1], "not started": [2, 3]}
     assert st.frames_left == 60 + 80 + 80 and st.walls == [read_json(path.parent.parent / "run0" / "state.json")["wall_s"]]
-    assert f"{tmp_path}: 1 of 4 run(s) done" in st.text and "| saac-test/SeedLog-v0 | A3C-LSTM | 0 | 1 | 2,3 |" in st.text
+    assert (
+        f"{tmp_path}: 1 of 4 run(s) done" in st.text
+        and "| saac-test/SeedLog-v0 | A3C-LSTM | 1 (run 0) | 1 (run 1) | 2 (runs 2, 3) |" in st.text
+    )
     assert f"about {(0.75 + 2) * st.walls[0] / 2 / 3600:.1f} h at 2 run(s) at once" in st.text
     assert main(["status", str(tmp_path)]) == 0 and "1 of 4 run(s) done" in capsys.readouterr().out
     assert main(["status", str(tmp_path / "nothing")]) == 2 and "no config.json" in capsys.readouterr().err
@@ -334,16 +338,39 @@ def test_a_crashed_run_lets_the_others_finish_and_resumes_next_call(tmp_path):
     assert {s["model"]: s.get("skipped", False) for s in out} == {"SA3C": True, "A3C-LSTM": False}
 
 
-def test_two_calls_at_once_share_the_work_and_train_each_run_once(tmp_path):
-    args = ["run", "--results", str(tmp_path), "--models", "A3C-LSTM", "--runs", "2", "--frames", str(16 * 20 * 150),
-            "--val-every", "5", "--lstm-hidden-size", "16", "--head-dim", "16", "--net-arch", "16", "--test-seeds", "2",
-            "--executor", "inline", "--no-progress"]  # fmt: skip
-    procs = [subprocess.Popen([sys.executable, "-m", "saac.bench", *args], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for _ in range(2)]  # fmt: skip
-    outs = [p.communicate(timeout=600) for p in procs]
-    assert all(p.returncode == 0 for p in procs), [o[1][-2000:] for o in outs]
-    for r in range(2):
-        state = read_json(run_dir(tmp_path, "saac/CueRecall-v0", "A3C-LSTM", r) / "state.json")
-        updates = [h["update"] for h in state["history"]]
-        assert state["status"] == "done" and state["resumes"] == 0 and updates == list(range(0, 151, 5))
-    assert sum("another call is working on it" in o[0] for o in outs) >= 1
+def _wait_for_lock(results: Path, proc: subprocess.Popen, timeout: float = 120.0) -> None:
+    """Until ``proc`` holds the folder's driver lock (its pid written into the lock file)."""
+    deadline = time.monotonic() + timeout
+    while not ((results / DRIVER_LOCK).exists() and (results / DRIVER_LOCK).read_text().strip() == str(proc.pid)):
+        assert proc.poll() is None and time.monotonic() < deadline, "the call never held the folder's lock"
+        time.sleep(0.1)
+
+
+def test_a_second_call_on_a_folder_in_use_is_refused_naming_it_and_the_pid_and_a_killed_call_leaves_no_lock(tmp_path):
+    args = [sys.executable, "-m", "saac.bench", "run", "--results", str(tmp_path), "--models", "A3C-LSTM", "--runs", "1",
+            "--frames", str(16 * 20 * 3000), "--val-every", "5", "--lstm-hidden-size", "16", "--head-dim", "16", "--net-arch",
+            "16", "--executor", "inline", "--no-progress"]  # fmt: skip
+    procs = []
+    try:
+        first = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        procs.append(first)
+        _wait_for_lock(tmp_path, first)
+        config = (tmp_path / "config.json").read_bytes()
+        second = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=120)
+        assert first.poll() is None, "the first call must still be working for this to test anything"
+        assert second.returncode == 1, second.stderr[-2000:]
+        assert second.stderr.strip().splitlines()[-1] == (
+            f"error: results folder {str(tmp_path)!r} is in use by another saac.bench run (pid {first.pid}); wait for it "
+            "to end (a later call resumes and adds runs), or give another results folder"
+        )
+        assert "worked on" not in second.stdout and (tmp_path / "config.json").read_bytes() == config  # it touched nothing
+        os.killpg(first.pid, signal.SIGKILL)  # no clean-up runs: only the OS drops the lock
+        first.wait(timeout=60)
+        third = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        procs.append(third)
+        _wait_for_lock(tmp_path, third)  # the killed call left no stale lock
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(timeout=60)

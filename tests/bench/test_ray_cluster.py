@@ -1,6 +1,7 @@
-"""``saac.bench run --address`` beyond one process: a real Ray head (``ray start --head``) on
-loopback, a tiny protocol run through it and reported, and an address where no head runs
-failing fast through the CLI's ``error:`` path.
+"""``saac.bench run`` and Ray beyond one process: a real Ray head (``ray start --head``) on
+loopback, a tiny protocol run through it with ``--address`` and reported, an address where no
+head runs failing fast through the CLI's ``error:`` path, and the embedded local Ray of a plain
+``run`` listening on the loopback address only.
 
 The head is this test's own: started with ``--block`` in a new session, with a temporary dir of
 its own, and stopped by killing that session's process group (``ray stop`` would stop every
@@ -10,6 +11,7 @@ raylet's workers inherit too; the teardown checks that none is left.
 
 from __future__ import annotations
 
+import ipaddress
 import os
 import shutil
 import signal
@@ -139,3 +141,82 @@ def test_addresses_are_read_as_host_and_port():
     assert _head_endpoint("[::1]:6379") == ("::1", 6379)
     with pytest.raises(ValueError, match="host:port"):
         _head_endpoint("head-without-port")
+
+
+def listening(pids: list[int]) -> list[tuple[str, int, int]]:
+    """``(address, port, pid)`` of every TCP socket in the LISTEN state that ``pids`` hold, read
+    from ``/proc`` (their fds' socket inodes matched in ``/proc/net/tcp`` and ``tcp6``)."""
+    inodes: dict[int, int] = {}
+    for pid in pids:
+        try:
+            for fd in Path(f"/proc/{pid}/fd").iterdir():
+                link = os.readlink(fd)
+                if link.startswith("socket:["):
+                    inodes[int(link[len("socket:[") : -1])] = pid
+        except OSError:  # gone meanwhile
+            continue
+    found = []
+    for table in ("tcp", "tcp6"):
+        for line in Path(f"/proc/net/{table}").read_text().splitlines()[1:]:
+            fields = line.split()
+            (ip_hex, port_hex), state, inode = fields[1].split(":"), fields[3], int(fields[9])
+            if state != "0A" or inode not in inodes:  # 0A: LISTEN
+                continue
+            raw = bytes.fromhex(ip_hex)  # 32-bit words in host (little-endian) order
+            raw = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))
+            found.append((str(ipaddress.ip_address(raw)), int(port_hex, 16), inodes[inode]))
+    return found
+
+
+def is_loopback(address: str) -> bool:
+    ip = ipaddress.ip_address(address)
+    mapped = getattr(ip, "ipv4_mapped", None)  # ::ffff:127.0.0.1, an IPv6 socket's loopback IPv4
+    return ip.is_loopback or (mapped is not None and mapped.is_loopback)
+
+
+def cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace").strip()
+    except OSError:
+        return ""
+
+
+def test_a_plain_run_starts_a_local_ray_that_listens_on_loopback_only(tmp_path):
+    marker = f"local-{tmp_path.name}"
+    env = {**os.environ, MARKER: marker, "OMP_NUM_THREADS": "1"}
+    env.pop("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", None)  # the run's own settings, not the test's
+    env.pop("RAY_ADDRESS", None)
+    argv = [sys.executable, "-m", "saac.bench", "run", *TINY, "--frames", str(16 * 20 * 40), "--results", str(tmp_path / "r"),
+            "--num-cpus", "1"]  # fmt: skip
+    with open(tmp_path / "run.log", "wb") as log:
+        proc = subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    seen: set[tuple[str, int, int]] = set()
+    names: dict[int, set[str]] = {}  # the process titles each pid had (a Ray worker's changes as it takes a task)
+    worker_since = None
+    try:
+        deadline = time.monotonic() + 300
+        while proc.poll() is None and time.monotonic() < deadline:
+            pids = marked_pids(marker)
+            for pid in pids:
+                names.setdefault(pid, set()).add(cmdline(pid))
+            seen |= set(listening(pids))
+            if worker_since is None and any(n.startswith("ray::execute_run") for n in set().union(*names.values())):
+                worker_since = time.monotonic()
+            if worker_since is not None and time.monotonic() - worker_since > 2.0:
+                break  # the run's worker is at work: every Ray process of the run is up
+            time.sleep(0.2)
+        assert worker_since is not None, f"no run's worker seen:\n{(tmp_path / 'run.log').read_text()[-3000:]}"
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=60)
+        deadline = time.monotonic() + 15
+        while (left := marked_pids(marker)) and time.monotonic() < deadline:
+            time.sleep(0.5)
+        for pid in left:  # a process that left the group: end it too, then fail
+            os.kill(pid, signal.SIGKILL)
+    assert not left, f"the run left Ray processes behind: {left}"
+    servers = " ".join(" ".join(names[pid]) for _, _, pid in seen)
+    assert all(name in servers for name in ("gcs_server", "raylet", "ray::execute_run")), seen  # the listeners were seen
+    outside = {sock: sorted(n[:60] for n in names[sock[2]]) for sock in seen if not is_loopback(sock[0])}
+    assert not outside, f"listening beyond the loopback address: {outside}"

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from saac import validation
-from saac.bench.config import PRESETS, ProtocolConfig, from_preset, preset_table, validate
+from saac.bench.config import PRESETS, ProtocolConfig, from_preset, preset_list, preset_table, validate
 from saac.bench.models import MODELS
 from saac.bench.protocol import RunOptions, run
 from saac.bench.provenance import OtherCodeWarning
@@ -81,10 +81,11 @@ def parser() -> argparse.ArgumentParser:
         sub.add_parser("demo", help="the short protocol with 2 runs per model (`run --preset demo`), then its report"), "demo"
     )
     sub.add_parser("models", help="list the model names")
-    pre = sub.add_parser("presets", help="every preset's settings, each with its source (paper text, paper code, ours)")
+    pre = sub.add_parser("presets", help="the presets, one line each; with names, each named preset's settings and their sources")
     pre.add_argument(
-        "names", nargs="*", metavar="preset", help=f"presets to show, of {', '.join(sorted(PRESETS))} (default: all)"
-    )
+        "names", nargs="*", metavar="preset",
+        help=f"presets whose every setting to show, with its source (paper text, paper code, ours), of {', '.join(sorted(PRESETS))} (default: list them all)",
+    )  # fmt: skip
     return top
 
 
@@ -150,7 +151,14 @@ def _main(ns: argparse.Namespace) -> int:
                 print(f"{name:<10} saac.{spec.algo:<13} {noise}")
             return 0
         if ns.command == "presets":
-            for name in ns.names or sorted(PRESETS):
+            if not ns.names:
+                rows = preset_list()
+                width = max(len(name) for name, *_ in rows)
+                for name, family, summary, envs in rows:
+                    print(f"{name:<{width}}  {family:<4}  {summary}; envs: {', '.join(envs)}")
+                print(f"\nEvery setting of one, with its source: python -m saac.bench presets {rows[0][0]}")
+                return 0
+            for name in ns.names:
                 validation.choice("preset", name, sorted(PRESETS))
                 print(f"preset {name!r}")
                 for setting, value, source in preset_table(name):

@@ -4,9 +4,12 @@ showing the frames done and the latest validation scores."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
+import os
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,7 +20,7 @@ from saac import validation
 from saac.bench.config import ProtocolConfig, validate
 from saac.bench.provenance import OtherCodeWarning, code_identity, describe, same_code
 from saac.bench.runner import execute_run, read_json, run_dir, write_atomic, write_json
-from saac.eval.aggregate import RANDOM_SCORES
+from saac.eval.aggregate import RANDOM_SCORES, counted_runs
 
 EXECUTORS = ("ray", "inline")
 VEC_ENVS = ("dummy", "subproc", "grouped")
@@ -181,13 +184,14 @@ def folder_status(results: str | Path, parallel: int = 1) -> FolderStatus:
     n = sum(len(c["done"]) for c in cells.values())
     lines = [f"{results}: {n} of {len(keys)} run(s) done", "", "| env | model | done | training | not started |",
              "|---|---|---|---|---|"]  # fmt: skip
-    ids = lambda xs: ",".join(map(str, xs)) or "—"  # noqa: E731
     env_rank = {e: i for i, e in enumerate(cfg.envs)}
     model_rank = {m: i for i, m in enumerate(cfg.models)}
     order = sorted(cells, key=lambda k: (env_rank.get(k[0], len(env_rank)), k[0], model_rank.get(k[1], len(model_rank)), k[1]))
     for env_id, model in order:
         c = cells[env_id, model]
-        lines.append(f"| {env_id} | {model} | {ids(c['done'])} | {ids(c['training'])} | {ids(c['not started'])} |")
+        lines.append(
+            f"| {env_id} | {model} | {counted_runs(c['done'])} | {counted_runs(c['training'])} | {counted_runs(c['not started'])} |"
+        )
     lines.append("")
     if walls:
         median = sorted(walls)[len(walls) // 2]
@@ -301,7 +305,9 @@ class _Progress:
 def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = None) -> list[dict[str, Any]]:
     """Trains, validates and tests every (env, model, run) of ``cfg`` into ``results``; runs
     already done are skipped, interrupted ones resume from their last checkpoint. Returns one
-    summary per run; raises ``RuntimeError`` after the others finish if a run failed."""
+    summary per run; raises ``RuntimeError`` after the others finish if a run failed, and
+    :class:`FolderBusy` at once if another ``run`` is working on ``results``. The embedded local
+    Ray (no ``address``) listens on 127.0.0.1 only."""
     opts = options or RunOptions()
     validation.choice("executor", opts.executor, EXECUTORS)
     validation.choice("vec_env", opts.vec_env, VEC_ENVS)
@@ -309,6 +315,47 @@ def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = N
     validation.number("gpus_per_run", opts.gpus_per_run, low=0.0)
     validate(cfg)
     results = Path(results)
+    with driver_lock(results):
+        return _drive(cfg, results, opts)
+
+
+DRIVER_LOCK = ".driver.lock"
+"""The file in a results folder that the ``run`` working on it holds locked (``flock``) and
+writes its pid into."""
+
+
+class FolderBusy(RuntimeError):
+    """Another ``run`` (another process) is working on the results folder."""
+
+
+@contextlib.contextmanager
+def driver_lock(results: Path) -> Iterator[None]:
+    """Holds ``<results>/.driver.lock`` for one ``run`` call: a second call on the folder while
+    this one runs raises :class:`FolderBusy`, naming the folder and this process's pid. The lock is
+    an ``flock``: the OS drops it when the process ends, however it ends, so a killed run leaves
+    no stale lock behind."""
+    import fcntl
+
+    results.mkdir(parents=True, exist_ok=True)
+    fd = os.open(results / DRIVER_LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            pid = os.pread(fd, 32, 0).decode(errors="replace").strip() or "not written yet"
+            raise FolderBusy(
+                f"results folder {str(results)!r} is in use by another saac.bench run (pid {pid}); wait for it to end "
+                "(a later call resumes and adds runs), or give another results folder"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _drive(cfg: ProtocolConfig, results: Path, opts: RunOptions) -> list[dict[str, Any]]:
+    """:func:`run`'s work, under the folder's driver lock."""
     claim_results(cfg, results)
 
     # Run-major order: every (env, model) gets its run r before any gets run r + 1, so a study
@@ -398,19 +445,63 @@ def _join_ray(address: str, init: dict[str, Any]) -> None:
         raise RayUnreachable(f"could not join the Ray cluster at {address!r} ({e}); {hint}") from None
 
 
+LOOPBACK = "127.0.0.1"
+"""The address every server of the embedded local Ray listens on."""
+_RAY_CLUSTER_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+"""Ray's switch (read when ``ray`` is imported, and by the processes it starts) that, at ``0``,
+keeps a node on the loopback address; otherwise Ray swaps 127.0.0.1 for the machine's own address."""
+
+
+@contextlib.contextmanager
+def _loopback_ray() -> Iterator[None]:
+    """While in it, a Ray started here keeps to 127.0.0.1: the switch is set in the environment
+    (the Ray processes started inherit it) and in ``ray``'s constants if already imported; both
+    are restored on leaving, so that a later ``--address`` join is as before."""
+    import ray._private.ray_constants as constants
+
+    before_env, before = os.environ.get(_RAY_CLUSTER_ENV), getattr(constants, "ENABLE_RAY_CLUSTER", None)
+    os.environ[_RAY_CLUSTER_ENV] = "0"
+    if before is not None:
+        constants.ENABLE_RAY_CLUSTER = False
+    try:
+        yield
+    finally:
+        if before_env is None:
+            os.environ.pop(_RAY_CLUSTER_ENV, None)
+        else:
+            os.environ[_RAY_CLUSTER_ENV] = before_env
+        if before is not None:
+            constants.ENABLE_RAY_CLUSTER = before
+
+
 def _run_on_ray(
     cfg_dict: dict[str, Any], todo: list, kwargs: dict[str, Any], opts: RunOptions, progress: _Progress, failures: list[str]
 ) -> list[dict[str, Any]]:
     import ray
 
-    started = False
-    if not ray.is_initialized():
-        init: dict[str, Any] = dict(include_dashboard=False, log_to_driver=False, configure_logging=True, logging_level="warning")
-        if opts.address:
-            _join_ray(opts.address, init)
-        else:
-            ray.init(num_cpus=opts.num_cpus, **init)
-        started = True
+    with contextlib.ExitStack() as stack:
+        started = False
+        if not ray.is_initialized():
+            init: dict[str, Any] = dict(
+                include_dashboard=False, log_to_driver=False, configure_logging=True, logging_level="warning"
+            )
+            if opts.address:
+                _join_ray(opts.address, init)
+            else:  # an embedded local Ray: every server of it on the loopback address, none reachable from outside
+                stack.enter_context(_loopback_ray())
+                ray.init(num_cpus=opts.num_cpus, _node_ip_address=LOOPBACK, **init)
+            started = True
+        return _ray_tasks(cfg_dict, todo, kwargs, opts, progress, failures, started)
+
+
+def _ray_tasks(
+    cfg_dict: dict[str, Any], todo: list, kwargs: dict[str, Any], opts: RunOptions, progress: _Progress, failures: list[str],
+    started: bool,
+) -> list[dict[str, Any]]:  # fmt: skip
+    """Every run of ``todo`` as a Ray task on the Ray this process is connected to, shut down at
+    the end when this call ``started`` it."""
+    import ray
+
     try:
         task = ray.remote(execute_run).options(num_cpus=opts.cpus_per_run, num_gpus=opts.gpus_per_run, max_retries=0)
         refs = {task.remote(cfg_dict, e, m, r, str(d), **kwargs): (e, m, r) for e, m, r, d in todo}
@@ -437,10 +528,13 @@ def _run_on_ray(
 __all__ = [
     "CONFIG_ADVICE",
     "ConfigMismatch",
+    "DRIVER_LOCK",
+    "FolderBusy",
     "FolderStatus",
     "RayUnreachable",
     "RunOptions",
     "claim_results",
+    "driver_lock",
     "folder_status",
     "load_config",
     "read_config",

@@ -343,8 +343,15 @@ def _num(x: float) -> str:
     return f"{x:.12g}" if math.isfinite(x) else ""
 
 
-def _runs(ids: Sequence[int]) -> str:
-    return ", ".join(str(r) for r in ids)
+def counted_runs(ids: Sequence[int]) -> str:
+    """How many runs and which: ``"2 (runs 0, 1)"``, ``"1 (run 0)"``, ``"0"`` (a lone id would
+    read as a count)."""
+    if not ids:
+        return "0"
+    return f"{len(ids)} ({'run' if len(ids) == 1 else 'runs'} {', '.join(str(r) for r in ids)})"
+
+
+_runs = counted_runs
 
 
 @dataclass
@@ -535,6 +542,7 @@ __all__ = [
     "aggregate",
     "aggregate_report",
     "choose_baseline",
+    "counted_runs",
     "given_bounds",
     "improvement_func",
     "iqm_func",

@@ -36,6 +36,13 @@ from saac.bench.models import variant_of as variant_of
 PRESET_REGISTRY: dict[str, Preset] = {p.name: p for p in (*A3C_PRESETS, *DDPG_PRESETS, *ACER_PRESETS, *DQN_PRESETS)}
 """Every preset by name, the A3C family's first, then the DDPG, ACER and DQN families'."""
 
+PRESET_FAMILIES: dict[str, str] = {
+    p.name: family
+    for family, presets in (("A3C", A3C_PRESETS), ("DDPG", DDPG_PRESETS), ("ACER", ACER_PRESETS), ("DQN", DQN_PRESETS))
+    for p in presets
+}
+"""Every preset's family of models (A3C, DDPG, ACER or DQN), by name."""
+
 PRESETS: dict[str, dict[str, Any]] = {name: p.values for name, p in PRESET_REGISTRY.items()}
 """Named starting points (each :class:`Preset`'s ``values``); flags given on the command line
 override them. Why each preset has the settings it has: its ``doc``, beside its values in its
@@ -65,6 +72,12 @@ def preset_table(preset: str) -> list[tuple[str, Any, str]]:
     return rows
 
 
+def preset_list() -> list[tuple[str, str, str, list[str]]]:
+    """``(name, family, summary, envs)`` of every preset, one short row each (``python -m
+    saac.bench presets``; ``preset_table`` has a preset's every setting)."""
+    return [(name, PRESET_FAMILIES[name], p.summary, from_preset(name).envs) for name, p in PRESET_REGISTRY.items()]
+
+
 def from_preset(preset: str = "short", **overrides: Any) -> ProtocolConfig:
     """The config of ``preset`` with ``overrides`` (``ProtocolConfig`` fields) over its settings."""
     validation.choice("preset", preset, sorted(PRESETS))
@@ -73,7 +86,31 @@ def from_preset(preset: str = "short", **overrides: Any) -> ProtocolConfig:
         raise ValueError(
             f"unknown protocol settings {sorted(unknown)}; known: {[f.name for f in dataclasses.fields(ProtocolConfig)]}"
         )
-    return ProtocolConfig(**{**PRESETS[preset], **overrides})
+    values = {**PRESETS[preset], **overrides}
+    if "envs" in overrides and "env_kwargs" not in overrides:
+        values["env_kwargs"] = _preset_env_kwargs(preset, list(overrides["envs"]))
+    return ProtocolConfig(**values)
+
+
+def _preset_env_kwargs(preset: str, envs: list[str]) -> dict[str, Any]:
+    """The ``env_kwargs`` that ``preset`` gives ``envs`` (envs given over the preset's own): its
+    keywords when every env is one of its own, none when none is (they are its envs' keywords,
+    not the others'); a mix of both is refused, naming where each setting came from, since
+    ``env_kwargs`` apply to every env of a config."""
+    own = ProtocolConfig(**PRESETS[preset])
+    if not own.env_kwargs:
+        return {}
+    others = [e for e in envs if e not in own.envs]
+    if not others:
+        return dict(own.env_kwargs)
+    mine = [e for e in envs if e in own.envs]
+    if not mine:
+        return {}
+    raise ValueError(
+        f"env_kwargs {own.env_kwargs!r} come from preset {preset!r}, for its envs {mine!r}; the envs {others!r} were given "
+        f"(envs, --envs) and are not the preset's. env_kwargs apply to every env: give env_kwargs for all of them "
+        f"(env_kwargs, --env-kwargs JSON), or run the preset's envs and the others in separate results folders"
+    )
 
 
 __all__ = [
@@ -82,11 +119,13 @@ __all__ = [
     "SOURCES",
     "TRUNKS",
     "ProtocolConfig",
+    "preset_list",
     "preset_table",
     "check_env",
     "from_preset",
     "policy_kwargs_of",
     "validate",
+    "PRESET_FAMILIES",
     "PRESET_REGISTRY",
     "Preset",
     # the studies' constants, defined beside their presets

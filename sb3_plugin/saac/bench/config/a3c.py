@@ -35,18 +35,21 @@ _OURS = "ours (the paper is silent)"
 
 SHORT = Preset(
     "short",
+    summary="a short protocol on a memory task with the MLP trunk (the defaults)",
     doc="""The defaults (``ProtocolConfig``'s): a short protocol on a memory task with the MLP trunk.""",
     values={},
 )
 
 DEMO = Preset(
     "demo",
+    summary="short with 2 runs per model (what `demo` runs, then reports)",
     doc="""The ``short`` protocol with 2 runs per model (``python -m saac.bench demo``).""",
     values=dict(runs=2),
 )
 
 PAPER = Preset(
     "paper",
+    summary="the paper's Atari settings: 64 envs x 20 steps, 150k updates, LSTM 512",
     doc="""The paper's Atari settings (64 envs x 20 steps, 150k updates, LSTM 512), from its public
     A3C-LSTM code (``saac.defaults.paper_a3c``), on one of Table 2's games.""",
     values=dict(
@@ -89,6 +92,7 @@ PAPER = Preset(
 
 MINATAR = Preset(
     "minatar",
+    summary="the A3C family on three MinAtar games with MinAtar's trunk, 5M frames",
     doc="""The ``minatar`` preset: the A3C family on three MinAtar games (``saac/MinAtar-<Game>-v0``) with
     MinAtar's network as the trunk (``trunk="minatar"``: 16 3x3 filters, a 128 layer; no ``net_arch``
     on top), LSTM and head widths 128 to match it, MinAtar's discount 0.99 and its paper's budget of
@@ -122,6 +126,7 @@ MINATAR = Preset(
 
 MINATAR_STUDY = Preset(
     "minatar-study",
+    summary="the A3C family on MinAtar's five games at s = 4, 2M frames, 5 runs",
     doc="""The A3C family on MinAtar's five games at the paper's s = 4: the ``minatar`` preset's batch
     (``MINATAR_STUDY_ENVS``: 16 native envs x t_max 5 at lr 1e-3), ``MINATAR_STUDY_FRAMES`` (2M)
     frames per run, 5 runs, validation every ~100k frames.""",

@@ -46,6 +46,7 @@ as ``acer-minatar``'s, so that the two studies' curves are read at the same fram
 
 ACER = Preset(
     "acer",
+    summary="Table 4's right half: ACER, SACER and NN-ACER on CarRacing, its indicator bar kept",
     doc="""The ``acer`` preset: Table 4's right half, ACER, SACER and NN-ACER on ``saac/CarRacing-v0`` (the
     discrete action table) with its indicator bar kept (``cut_bar=False``: the paper's observations
     include "a black bar containing other driving information", section 5.1), stopped once the
@@ -96,6 +97,7 @@ ACER = Preset(
 
 ACER_MINATAR = Preset(
     "acer-minatar",
+    summary="the ACER family on two MinAtar games beside the A3C study, 2M frames",
     doc="""The ``acer-minatar`` preset: the ACER family on MinAtar beside the A3C study (issue 20, part 4):
     ACER, SACER (s = 4, stored-noise replay with the exact importance weights) and NN-ACER on the two
     games of ``STUDY_GAMES`` at the A3C study's 2M frames, 5 runs, MinAtar's trunk (conv + 128) and a
@@ -142,6 +144,7 @@ ACER_MINATAR = Preset(
 
 ACER_MINATAR_T5 = Preset(
     "acer-minatar-t5",
+    summary="acer-minatar with segments of 5 steps (the A3C study's t_max)",
     doc="""The ``acer-minatar-t5`` preset: ``acer-minatar`` with segments of 5 steps (the A3C study's t_max)
     instead of ACER's 20, four times the updates per frame (each on-policy update followed by its
     Poisson(4) replayed ones), validation at the same frames. At 20 the family barely learned Asterix

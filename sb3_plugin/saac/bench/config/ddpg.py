@@ -22,6 +22,7 @@ EXPLORE_LEARNING_STARTS = 1_000
 
 DDPG = Preset(
     "ddpg",
+    summary="Table 4's left half: DDPG, SDDPG and PN-DDPG with Lillicrap et al.'s settings",
     doc="""The ``ddpg`` preset: Table 4's left half, DDPG, SDDPG and PN-DDPG on ``saac/BipedalWalker-v0``.
     The baseline "follows exactly as in [20]": every model has Lillicrap et al.'s settings
     (``ddpg_defaults="lillicrap"``, ``saac.paper.LILLICRAP_DDPG``: actor lr 1e-4, critic lr 1e-3,
@@ -71,6 +72,7 @@ DDPG = Preset(
 
 DDPG_EXPLORE = Preset(
     "ddpg-explore",
+    summary="the DDPG family and TD3 where exploration decides, a budget per env",
     doc="""The ``ddpg-explore`` preset: the DDPG family where exploration decides and a run fits these
     CPUs (issue 20, part 3): DDPG, SDDPG (s = 4), PN-DDPG, TD3 and SA-TD3 on
     ``MountainCarContinuous-v0`` (a sparse goal: an agent that does not explore learns to stand

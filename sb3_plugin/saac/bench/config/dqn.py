@@ -9,6 +9,7 @@ from saac.defaults import MINATAR_DQN
 
 DQN = Preset(
     "dqn",
+    summary="DQN, SA-DQN, NN-DQN and two exploration controls on two MinAtar games, MinAtar's DQN",
     doc="""The ``dqn`` preset: DQN (epsilon-greedy), SA-DQN (s = 4) and NN-DQN (NoisyNet-DQN) on MinAtar's
     Breakout and SpaceInvaders with MinAtar's DQN (``examples/dqn.py``, ``saac.algos.dqn.settings.
     MINATAR_DQN``): its network (a 16-filter 3x3 conv, ``trunk="minatar_conv"``, and a 128 layer,

@@ -26,6 +26,7 @@ class Preset:
     :param sources: where each setting comes from, by field: the paper's text, its public code,
         another paper, an env's spec, or ours where they are silent (``python -m saac.bench
         presets`` prints them).
+    :param summary: what it runs, in one short line (``python -m saac.bench presets`` lists them).
     :param doc: its rationale: what it runs, why these settings, and the numbers behind the
         choices that are ours (indented as a docstring; kept without the indentation).
     """
@@ -34,6 +35,7 @@ class Preset:
     values: dict[str, Any]
     sources: dict[str, str] = field(default_factory=dict)
     doc: str = ""
+    summary: str = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "doc", inspect.cleandoc(self.doc))
