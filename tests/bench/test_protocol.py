@@ -339,9 +339,11 @@ def test_a_crashed_run_lets_the_others_finish_and_resumes_next_call(tmp_path):
 
 
 def _wait_for_lock(results: Path, proc: subprocess.Popen, timeout: float = 120.0) -> None:
-    """Until ``proc`` holds the folder's driver lock (its pid written into the lock file)."""
+    """Until ``proc`` holds the folder's driver lock (its pid written into the lock file) and has
+    written the folder's ``config.json``."""
     deadline = time.monotonic() + timeout
-    while not ((results / DRIVER_LOCK).exists() and (results / DRIVER_LOCK).read_text().strip() == str(proc.pid)):
+    lock = results / DRIVER_LOCK
+    while not (lock.exists() and lock.read_text().strip() == str(proc.pid) and (results / "config.json").exists()):
         assert proc.poll() is None and time.monotonic() < deadline, "the call never held the folder's lock"
         time.sleep(0.1)
 

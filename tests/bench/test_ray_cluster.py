@@ -25,7 +25,7 @@ from pathlib import Path
 
 import pytest
 
-from saac.bench.protocol import _head_endpoint
+from saac.bench.protocol import _head_endpoint, _loopback_ray
 from saac.bench.runner import read_json, run_dir
 
 # Each test starts a Ray instance: under pytest-xdist they share one worker (make test, --dist loadgroup).
@@ -220,3 +220,13 @@ def test_a_plain_run_starts_a_local_ray_that_listens_on_loopback_only(tmp_path):
     assert all(name in servers for name in ("gcs_server", "raylet", "ray::execute_run")), seen  # the listeners were seen
     outside = {sock: sorted(n[:60] for n in names[sock[2]]) for sock in seen if not is_loopback(sock[0])}
     assert not outside, f"listening beyond the loopback address: {outside}"
+
+
+def test_the_loopback_switch_of_a_local_ray_is_undone_after_it_so_a_later_join_is_as_before():
+    import ray._private.ray_constants as constants
+
+    name = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+    before = (os.environ.get(name), constants.ENABLE_RAY_CLUSTER)
+    with _loopback_ray():
+        assert os.environ[name] == "0" and constants.ENABLE_RAY_CLUSTER is False
+    assert (os.environ.get(name), constants.ENABLE_RAY_CLUSTER) == before
