@@ -45,9 +45,28 @@ def test_every_variant_is_chosen_by_its_name_in_any_case(algo):
                 assert getattr(model.policy, key) == value
 
 
-def test_the_bench_models_are_the_registry_names():
-    assert list(MODELS) == [v.name for variants in FAMILIES.values() for v in variants]
-    assert all(MODELS[v.name].stochastic_activation == v.stochastic_activation for vs in FAMILIES.values() for v in vs)
+BENCH_MODELS = {
+    "RecurrentA2C": (["A3C-LSTM", "SA3C", "FSA3C", "HPA3C", "NN-A3C", "Dropout-A3C"], ["SA3C", "FSA3C", "HPA3C", "Dropout-A3C"]),
+    "A2C": (["A2C", "SA-A2C", "FSA-A2C", "HP-A2C", "NN-A2C", "Dropout-A2C"], ["SA-A2C", "FSA-A2C", "HP-A2C", "Dropout-A2C"]),
+    "DDPG": (["DDPG", "SDDPG", "PN-DDPG"], ["SDDPG"]),
+    "TD3": (["TD3", "SA-TD3", "PN-TD3"], ["SA-TD3"]),
+    "ACER": (["ACER", "SACER", "NN-ACER"], ["SACER"]),
+    "DQN": (["DQN", "SA-DQN", "NN-DQN", "Greedy-DQN", "Eps10k-DQN"], ["SA-DQN"]),
+    "QRDQN": (["QRDQN", "SA-QRDQN", "NN-QRDQN"], ["SA-QRDQN"]),
+}
+"""The protocol's models, written out: each family's names in order and the ones tested under every
+inference scheme (noise in the activations: Gaussian or dropout)."""
+
+
+@pytest.mark.parametrize("algo", list(BENCH_MODELS))
+def test_the_bench_models_are_each_familys_variants_trained_by_its_algorithm(algo):
+    names, stochastic = BENCH_MODELS[algo]
+    assert list(getattr(saac, algo).VARIANTS) == names == [v.name for v in FAMILIES[algo]]
+    for name in names:
+        spec = MODELS[name]
+        assert (spec.algo, spec.policy) == (algo, name)
+        assert spec.stochastic_activation == (name in stochastic)
+    assert list(MODELS) == [n for names, _ in BENCH_MODELS.values() for n in names]
 
 
 @pytest.mark.parametrize(
