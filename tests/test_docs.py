@@ -134,6 +134,29 @@ def test_a_page_runs_top_to_bottom_in_one_namespace_capped_and_skipping_marked_b
     assert out.returncode != 0 and f'File "{page}", line 9' in out.stderr, out.stderr[-3000:]  # the page's own line
 
 
+def test_the_live_tensorboard_page_names_every_probed_algorithm_and_its_probe_every_default():
+    import saac
+    from saac.callbacks import LiveProbeMixin
+
+    probed = [c for c in (getattr(saac, n) for n in saac.__all__) if isinstance(c, type) and issubclass(c, LiveProbeMixin)]
+    page = (ROOT / "docs/live-tensorboard.md").read_text()
+    intro, defaults = page.split("\n\n", 2)[1], page.split("Defaults of `probe_every`:", 1)[1].split("\n\n", 1)[0]
+    claimed = {name: int(n) for n, names in re.findall(r"(\d+) for ((?:`\w+`(?:,\s+|\s+and\s+)?)+)", defaults)
+               for name in re.findall(r"`(\w+)`", names)}  # fmt: skip
+    assert len(probed) >= 8
+    for cls in probed:
+        assert f"`saac.{cls.__name__}`" in intro, f"the page's opening list lacks saac.{cls.__name__}"
+        assert claimed.get(cls.__name__) == cls.probe_every_default, (cls.__name__, claimed)
+
+
+def test_pages_name_no_internal_issue_numbers():
+    """Titles and links say what a study or change is; another project's thread (owner/repo#N) may be cited."""
+    internal = re.compile(r"\bissues?\s+#?\d+|(?<![\w/.-])#\d+\b", re.I)
+    found = [f"{p.relative_to(ROOT)}:{text.count(chr(10), 0, m.start()) + 1}: {m[0]}"
+             for p in pages() for text in [p.read_text()] for m in internal.finditer(text)]  # fmt: skip
+    assert not found, found
+
+
 def test_every_python_fence_is_found_and_not_run_blocks_say_why():
     fenced = sum(len(python_blocks(p.read_text())) for p in pages())
     opened = sum(len(re.findall(r"^[ \t]*```python", p.read_text(), re.M)) for p in pages())
