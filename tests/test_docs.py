@@ -157,6 +157,22 @@ def test_pages_name_no_internal_issue_numbers():
     assert not found, found
 
 
+def test_the_cluster_pages_ray_commands_use_flags_the_installed_ray_has():
+    """Shell blocks are not run, but the cluster page's `ray ...` lines must name real options."""
+    import shutil
+
+    ray_cli = shutil.which("ray", path=str(Path(sys.executable).parent)) or shutil.which("ray")
+    assert ray_cli, "the ray CLI (saac[bench]) is not installed"
+    page = (ROOT / "docs/cluster.md").read_text()
+    commands = [ln.split("#", 1)[0].split() for m in FENCE.finditer(page) if m["info"].strip() in ("sh", "bash")
+                for ln in m["body"].splitlines() if ln.startswith("ray ")]  # fmt: skip
+    assert {c[1] for c in commands} >= {"start", "get-auth-token"}
+    for sub in {c[1] for c in commands}:
+        usage = subprocess.run([ray_cli, sub, "--help"], capture_output=True, text=True, timeout=120).stdout
+        for flag in {w.split("=", 1)[0] for c in commands if c[1] == sub for w in c if w.startswith("--")}:
+            assert re.search(rf"^\s+{re.escape(flag)}\b", usage, re.M), f"`ray {sub}` has no {flag}"
+
+
 def test_every_python_fence_is_found_and_not_run_blocks_say_why():
     fenced = sum(len(python_blocks(p.read_text())) for p in pages())
     opened = sum(len(re.findall(r"^[ \t]*```python", p.read_text(), re.M)) for p in pages())

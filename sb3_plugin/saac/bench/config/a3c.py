@@ -24,7 +24,7 @@ the frames/s, less per second too."""
 MINATAR_STUDY_VAL_EVERY = MINATAR_VAL_FRAMES // (MINATAR_STUDY_ENVS * MINATAR_STUDY_T_MAX)
 """Validation every ~100k frames."""
 MINATAR_STUDY_FRAMES = 2_000_000
-"""Frames per run of the MinAtar studies (issue 20: at least 2M)."""
+"""Frames per run of the MinAtar studies (at least 2M)."""
 STUDY_GAMES = ("saac/MinAtar-Breakout-v0", "saac/MinAtar-Asterix-v0")
 """The two MinAtar games the noise sweep and the ACER family run on: those where the A3C-LSTM
 check (docs/results/minatar_s4_2m) learned clearly within 2M frames (test 21.1 and 25.0 against
