@@ -98,7 +98,7 @@ def test_freeways_table_2_column_is_computed_from_the_one_sample_scores(tmp_path
     """Two envs in a hand-made folder; Freeway's SA3C cells come from its 'sample' scores, the other
     env's from 'vote5', the baseline's from 'map' everywhere."""
     envs = ["saac/Freeway-v0", "saac/CueRecall-v0"]
-    cfg = from_preset("demo", models=["A3C-LSTM", "SA3C"], envs=envs, runs=2, test_seeds=3, schemes=["map", "sample", "vote5"],
+    cfg = from_preset("demo", models=["A3C-LSTM", "SA3C"], envs=envs, env_kwargs={}, runs=2, test_seeds=3, schemes=["map", "sample", "vote5"],
                       table_scheme="vote5", env_table_scheme={"saac/Freeway-v0": "sample"})  # fmt: skip
     claim_results(cfg, tmp_path)
     tests = {  # per env, model, run: every scheme's scores, each scheme with distinct values

@@ -98,7 +98,7 @@ ACER = Preset(
 ACER_MINATAR = Preset(
     "acer-minatar",
     summary="the ACER family on two MinAtar games beside the A3C study, 2M frames",
-    doc="""The ``acer-minatar`` preset: the ACER family on MinAtar beside the A3C study (issue 20, part 4):
+    doc="""The ``acer-minatar`` preset: the ACER family on MinAtar beside the A3C study:
     ACER, SACER (s = 4, stored-noise replay with the exact importance weights) and NN-ACER on the two
     games of ``STUDY_GAMES`` at the A3C study's 2M frames, 5 runs, MinAtar's trunk (conv + 128) and a
     shared layer of 128 (``cat[x, z]``: the A3C study's head width), feed-forward as Wang et al.'s
@@ -126,10 +126,10 @@ ACER_MINATAR = Preset(
         vote_states=0,
     ),
     sources={
-        "models": "issue 20, part 4 (the paper's ACER family: ACER, SACER, NoisyNet-ACER)",
-        "envs": "issue 20, part 4 (two MinAtar games: STUDY_GAMES, where A3C-LSTM learned within 2M frames)",
-        "runs": "issue 20 (5 runs, for power)",
-        "frames": "issue 20, part 4 (the A3C study's frames)",
+        "models": "ours (the paper's ACER family: ACER, SACER, NoisyNet-ACER)",
+        "envs": "ours (two MinAtar games: STUDY_GAMES, where A3C-LSTM learned within 2M frames)",
+        "runs": "ours (5 runs, for power)",
+        "frames": "ours (the A3C study's frames)",
         **dict.fromkeys(
             ["learning_rate", "n_steps", "gamma", "ent_coef", "max_grad_norm", "replay_ratio", "n_envs"],
             "ACER's common defaults (Wang et al. 2017; the acer preset's)",
@@ -138,7 +138,7 @@ ACER_MINATAR = Preset(
         "trunk": "MinAtar's network (Young & Tian 2019: 16 3x3 filters, a 128 layer), as the A3C study",
         "head_dim": "ours (the A3C study's head width 128)",
         "neg_log_var": "paper code (s = 4 in its published runs)",
-        "replay_noise": "ours (the stored activation noise: exact importance weights, issue 19)",
+        "replay_noise": "ours (the stored activation noise: exact importance weights)",
     },
 )
 

@@ -74,7 +74,7 @@ DDPG_EXPLORE = Preset(
     "ddpg-explore",
     summary="the DDPG family and TD3 where exploration decides, a budget per env",
     doc="""The ``ddpg-explore`` preset: the DDPG family where exploration decides and a run fits these
-    CPUs (issue 20, part 3): DDPG, SDDPG (s = 4), PN-DDPG, TD3 and SA-TD3 on
+    CPUs: DDPG, SDDPG (s = 4), PN-DDPG, TD3 and SA-TD3 on
     ``MountainCarContinuous-v0`` (a sparse goal: an agent that does not explore learns to stand
     still, parameter noise's showcase in Plappert et al. 2018) and ``LunarLanderContinuous-v3``, 5
     runs, 50k env steps per run on MountainCar and 150k on LunarLander (``env_frames``), solved at
@@ -101,9 +101,9 @@ DDPG_EXPLORE = Preset(
         model_policy_kwargs={"SDDPG": {"final_layer_init": None}, "SA-TD3": {"final_layer_init": None}},
     ),
     sources={
-        "models": "issue 20, part 3 (the paper's DDPG family with SB3's TD3 beside it: DDPG, SDDPG, PN-DDPG, TD3, SA-TD3)",
-        "envs": "issue 20, part 3 (a sparse-reward env where exploration decides, and one that fits the CPUs)",
-        "runs": "issue 20 (5 runs, for power)",
+        "models": "ours (the paper's DDPG family with SB3's TD3 beside it: DDPG, SDDPG, PN-DDPG, TD3, SA-TD3)",
+        "envs": "ours (a sparse-reward env where exploration decides, and one that fits the CPUs)",
+        "runs": "ours (5 runs, for power)",
         "env_frames": "ours (what fits about 2 hours of the 2-core machine; the preset's docstring has the numbers)",
         "frames": "ours (the largest of env_frames; each env runs its own)",
         "env_solve_at": "env's spec (Gymnasium's reward_threshold: 90 for MountainCarContinuous-v0, 200 for "
