@@ -286,8 +286,9 @@ class ProtocolRun:
         )  # fmt: skip
         if self.spec.recurrent:
             return self.algo_class()(
-                self.spec.policy, env, vf_coef=c.vf_coef, max_grad_norm=c.max_grad_norm, clip_reward=c.clip_reward, **common
-            )
+                self.spec.policy, env, vf_coef=c.vf_coef, max_grad_norm=c.max_grad_norm, clip_reward=c.clip_reward,
+                loss_norm=c.loss_norm, **common,
+            )  # fmt: skip
         if self.spec.acer_family:  # its replay buffer (transitions) fills from learning_starts on
             common.pop("gae_lambda")
             decay = {"constant": None, "linear": c.total_frames}  # a linear decay to 0 over the whole budget
@@ -332,7 +333,8 @@ class ProtocolRun:
     # --- training -----------------------------------------------------------------------------
     def validate(self, model: Any, updates: int) -> None:
         c = self.cfg
-        scores = play(model, self.eval_env, self.seeds.validation, c.val_episodes, "map", c.max_eval_steps)
+        scheme = c.val_scheme if self.spec.stochastic_activation else "map"  # the others act the same under every scheme
+        scores = play(model, self.eval_env, self.seeds.validation, c.val_episodes, scheme, c.max_eval_steps)
         row: dict[str, Any] = {"update": updates, "frames": int(model.num_timesteps), "val_mean": float(np.mean(scores)),
                "val_std": float(np.std(scores)), "wall_s": round(self._wall0 + time.monotonic() - self._t0, 2)}  # fmt: skip
         if self.spec.value_based:  # how often the behaviour action leaves the greedy one (the randomness untouched)

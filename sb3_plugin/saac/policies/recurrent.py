@@ -30,6 +30,11 @@ from saac.policies.feedforward import NoisePerUpdate
 from saac.policies.layers import default_extractor, lstm_cell, mlp, net_arch_list
 from saac.registry import Variant, Variants
 
+LSTM_INITS = ("xavier", "torch")
+"""The LSTM's initialisations: ``"xavier"`` (Glorot-uniform weights, zero biases, saac's default)
+or ``"torch"`` (``nn.LSTMCell``'s own uniform(-1/sqrt(h), 1/sqrt(h)), which the paper's code kept:
+its ``init_weights`` never matches ``LSTMCell``)."""
+
 ADAM_DEFAULTS: dict[str, Any] = {"eps": PAPER_A3C.adam_eps, "foreach": True}
 """The recurrent family's optimizer settings when ``optimizer_kwargs`` is not given: the paper's
 Adam eps, and torch's multi-tensor (foreach) Adam, which on CPU gives the single-tensor update's
@@ -212,6 +217,10 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
     :param n_votes: samples for ``"vote"``; trunk and LSTM run once.
     :param net_arch: MLP trunk widths for vector observations (default ``[128]``).
     :param factorised, sigma0: NN-A3C's NoisyNet noise (independent, 0.017 by default).
+    :param lstm_init: ``"xavier"`` (default) or ``"torch"``, the paper code's (``LSTM_INITS``).
+    :param prob_clamp: None (default: the exact log-softmax), or ``c`` in (0, 0.5): the update's
+        log-probability and entropy read the action probabilities clamped to ``[c, 1 - c]``, as the
+        paper code did with ``c = 1e-6`` (Discrete actions only).
     """
 
     def __init__(
@@ -239,7 +248,18 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
         optimizer_class: type[torch.optim.Optimizer] = torch.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
         use_sde: bool = False,
+        lstm_init: str = "xavier",
+        prob_clamp: float | None = None,
     ) -> None:
+        validation.choice("lstm_init", lstm_init, LSTM_INITS)
+        if prob_clamp is not None:
+            prob_clamp = validation.number("prob_clamp", prob_clamp, low=0.0, low_open=True, high=0.5)
+            if not prob_clamp < 0.5 or not isinstance(action_space, spaces.Discrete):
+                raise ValueError(
+                    f"prob_clamp must be None or a number in (0, 0.5) with a Discrete action space, got {prob_clamp!r} "
+                    f"with {action_space}"
+                )
+        self.lstm_init, self.prob_clamp = lstm_init, prob_clamp
         _check_settings(variant, inference, kl_coef, crelu, dropout_rate, factorised, sigma0, n_votes)
         validation.integer("lstm_hidden_size", lstm_hidden_size, low=2)
         validation.integer("head_dim", head_dim, low=2)
@@ -276,7 +296,9 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
         value heads, built (and initialised) in that order."""
         self.features_extractor = self.make_features_extractor()
         self.trunk, width = mlp(self.features_extractor.features_dim, self.net_arch, self.activation_fn)
-        self.lstm = lstm_cell(width, self.lstm_hidden_size)
+        self.lstm = (
+            lstm_cell(width, self.lstm_hidden_size) if self.lstm_init == "xavier" else nn.LSTMCell(width, self.lstm_hidden_size)
+        )
         self.head, self.z_dim = self._head_layer()
         out = self.head.out_features
         self.action_dist = unchecked(make_proba_distribution(action_space))  # SB3's values, without torch's per-call checks
@@ -317,7 +339,7 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
             neg_log_var=self.neg_log_var, crelu=self.crelu, kl_coef=self.kl_coef, dropout_rate=self.dropout_rate,
             inference=self.inference,
             n_votes=self.n_votes, net_arch=self.net_arch, activation_fn=self.activation_fn,
-            factorised=self.factorised, sigma0=self.sigma0,
+            factorised=self.factorised, sigma0=self.sigma0, lstm_init=self.lstm_init, prob_clamp=self.prob_clamp,
         )  # fmt: skip
         return data
 
@@ -387,10 +409,16 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
             state = self.recur(feats[t], state, episode_starts[t])
             out = self.head_step(state, eps=None if eps is None else eps[t])
             state = out.state
-            dist = self.distribution(out.latent)
             values.append(self.value_net(out.latent).flatten())
-            log_probs.append(dist.log_prob(actions[t]))
-            entropies.append(dist.entropy())
+            if self.prob_clamp is None:
+                dist = self.distribution(out.latent)
+                log_probs.append(dist.log_prob(actions[t]))
+                entropies.append(dist.entropy())
+            else:  # the paper code's: log and entropy of the probabilities clamped to [c, 1 - c]
+                probs = torch.softmax(self.action_net(out.latent), dim=-1).clamp(self.prob_clamp, 1.0 - self.prob_clamp)
+                logs = probs.log()
+                log_probs.append(logs.gather(-1, actions[t].long().reshape(-1, 1)).squeeze(-1))
+                entropies.append(-(probs * logs).sum(-1))
             if out.kl is not None:
                 kls.append(out.kl)
         kl = torch.stack(kls) if kls else None

@@ -133,6 +133,23 @@ def _rows(state: RecurrentState, rows: slice | torch.Tensor) -> RecurrentState:
     return RecurrentState(state.h[rows], state.c[rows], state.z[rows])
 
 
+LOSS_NORMS = ("rollout", "episode")
+"""How ``RecurrentA2C`` divides the rollout's summed loss: ``"rollout"`` (default) by ``T``, the
+rollout's length, for every env; ``"episode"``, the paper code's, each env's steps by the length
+of its piece of an episode in this rollout (an episode that ends at step k of the rollout is
+divided by k, the steps after its reset by their own count)."""
+
+
+def episode_weights(episode_starts: torch.Tensor) -> torch.Tensor:
+    """``1 / n`` per step for ``loss_norm="episode"``: the rollout ``(T, N)`` cut at the episode
+    starts after its first step, ``n`` the length of the piece a step is in."""
+    cuts = episode_starts.clone()
+    cuts[0] = 0
+    piece = torch.cumsum(cuts, dim=0).long()  # (T, N): which piece of its env's rollout a step is in
+    lengths = torch.zeros_like(episode_starts).scatter_add_(0, piece, torch.ones_like(episode_starts))
+    return 1.0 / lengths.gather(0, piece)
+
+
 class RecurrentA2C(OwnPolicyAlgorithm):
     """Synchronous batched A2C with an LSTM, the paper's A3C-LSTM training (section 3).
 
@@ -165,6 +182,9 @@ class RecurrentA2C(OwnPolicyAlgorithm):
         ``"NN-A3C"``) or a ``RecurrentStochasticPolicy`` subclass.
     :param clip_reward: clip rewards to ``[-clip_reward, clip_reward]`` for the update (the paper: 1
         on Atari), or None.
+    :param loss_norm: ``"rollout"`` (default: each env's summed loss divided by ``n_steps``) or
+        ``"episode"`` (the paper code's: an episode's piece of the rollout divided by its own
+        length; ``LOSS_NORMS``).
     :param async_rollout: step half of the envs while the network computes the other half's
         actions (EnvPool's async mode): the env must step in groups
         (``saac.envs.vec.GroupSteppingVecEnv``, e.g. ``saac.GroupedSubprocVecEnv`` with
@@ -202,6 +222,7 @@ class RecurrentA2C(OwnPolicyAlgorithm):
         max_grad_norm: float = PAPER_A3C.max_grad_norm,
         clip_reward: float | None = None,
         async_rollout: bool = False,
+        loss_norm: str = "rollout",
         _init_setup_model: bool = True,
         **settings: Unpack[LoopSettings],
     ) -> None:
@@ -212,6 +233,7 @@ class RecurrentA2C(OwnPolicyAlgorithm):
             supported_action_spaces=(spaces.Discrete, spaces.Box), **settings,
         )  # fmt: skip
         self.clip_reward = clip_reward
+        self.loss_norm = validation.choice("loss_norm", loss_norm, LOSS_NORMS)
         self.async_rollout = validation.boolean("async_rollout", async_rollout)
         if self.async_rollout and self.env is not None:
             self._async_halves(self.env)  # refuse an env that cannot step in groups now, not at learn()
@@ -425,14 +447,23 @@ class RecurrentA2C(OwnPolicyAlgorithm):
             buf.tensor("obs"), actions, buf.tensor("episode_starts"), buf.initial_state, eps
         )
         advantages, returns = buf.tensor("advantages"), buf.tensor("returns")
-        # the paper code's (policy + 5 * value) / T: summed over envs and steps, divided by T
-        t_len = float(buf.n_steps)
-        policy_loss = -(advantages * log_probs).sum() / t_len
-        value_loss = 0.5 * (returns - values).pow(2).sum() / t_len
-        entropy_loss = -entropy.sum() / t_len
-        loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
-        if kl is not None:
-            loss = loss + self.policy.kl_coef * kl.sum() / t_len
+        if self.loss_norm == "rollout":
+            # the paper code's (policy + 5 * value) / T: summed over envs and steps, divided by T
+            t_len = float(buf.n_steps)
+            policy_loss = -(advantages * log_probs).sum() / t_len
+            value_loss = 0.5 * (returns - values).pow(2).sum() / t_len
+            entropy_loss = -entropy.sum() / t_len
+            loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+            if kl is not None:
+                loss = loss + self.policy.kl_coef * kl.sum() / t_len
+        else:  # "episode": each piece of an episode divided by its own length
+            w = episode_weights(buf.tensor("episode_starts")).to(values.dtype)
+            policy_loss = -(w * advantages * log_probs).sum()
+            value_loss = 0.5 * (w * (returns - values).pow(2)).sum()
+            entropy_loss = -(w * entropy).sum()
+            loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+            if kl is not None:
+                loss = loss + self.policy.kl_coef * (w * kl).sum()
         parts = {"policy_loss": policy_loss.item(), "value_loss": value_loss.item(), "entropy_loss": entropy_loss.item()}
         if not math.isfinite(loss.item()):  # the whole loss, so that HPA3C's KL term is covered too
             # torch's Categorical checks no logits here (saac's policies build it unchecked): say it before a step spreads it
@@ -458,4 +489,4 @@ class RecurrentA2C(OwnPolicyAlgorithm):
         return super().learn(total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar)
 
 
-__all__ = ["RecurrentA2C", "SequenceBuffer"]
+__all__ = ["LOSS_NORMS", "RecurrentA2C", "SequenceBuffer", "episode_weights"]

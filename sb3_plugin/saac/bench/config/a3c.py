@@ -1,5 +1,5 @@
 """The A3C family's presets: ``short`` and ``demo`` (a memory task, the MLP trunk), ``paper``
-(the paper's Atari settings), ``minatar`` and ``minatar-study`` (MinAtar with MinAtar's trunk),
+(the paper's Atari settings), ``paper-code`` (``paper`` as the paper's public code ran it), ``minatar`` and ``minatar-study`` (MinAtar with MinAtar's trunk),
 and the constants of the MinAtar studies the other families share."""
 
 from __future__ import annotations
@@ -87,6 +87,42 @@ PAPER = Preset(
     },
 )  # fmt: skip
 
+PAPER_CODE_HPA3C_NEG_LOG_VAR = 6.0
+"""HPA3C's prior s in the paper code's runs: its README's HPA3C command sets no ``--sig``, so the
+prior kept the code's default s = 6 (the other commands set 4)."""
+PAPER_CODE_PROB_CLAMP = 1e-6
+"""The paper code's clamp of the action probabilities before the log and the entropy."""
+
+PAPER_CODE = Preset(
+    "paper-code",
+    doc="""The ``paper`` preset run as the paper's public A3C-LSTM code ran it, less its two aliasing
+    bugs (the bootstrap value that aliases the running return, the saved advantages that alias
+    each other; docs/paper-code.md): the LSTM keeps torch's init, the update clamps the
+    probabilities to [1e-6, 1 - 1e-6], an episode that ends mid-rollout is divided by its own
+    step count, validation and test act greedily on one sampled activation, HPA3C's prior has
+    s = 6, and FSA3C is left out (their ``--model_type fsa3c`` built the SA3C model, so the
+    paper's FSA3C runs were SA3C runs: SA3C's runs stand for them).""",
+    values=dict(
+        PAPER.values,
+        models=["A3C-LSTM", "SA3C", "HPA3C", "NN-A3C"], lstm_init="torch", prob_clamp=PAPER_CODE_PROB_CLAMP,
+        loss_norm="episode", val_scheme="sample", table_scheme="sample",
+        model_policy_kwargs={"HPA3C": {"crelu": True, "neg_log_var": PAPER_CODE_HPA3C_NEG_LOG_VAR}},
+    ),
+    sources={
+        **PAPER.sources,
+        "models": "paper code (main_atari.py: --model_type fsa3c builds the SA3C model, so FSA3C's runs were SA3C's; "
+        "the others as the paper's section 5)",
+        "lstm_init": "paper code (its init_weights never matches LSTMCell: torch's own init)",
+        "prob_clamp": "paper code (the agent clamps the probabilities to [1e-6, 1 - 1e-6] for the log and the entropy)",
+        "loss_norm": "paper code (an env whose episode ends stops for the rollout; its loss is divided by its own step count)",
+        "val_scheme": "paper code (validation acts greedily on one sampled activation: the model stays stochastic)",
+        "table_scheme": "paper code (its test acts greedily on one sampled activation; the paper text's Table 2: vote over 5)",
+        "model_policy_kwargs": "paper text (section 5.2: HPA3C with concatenated ReLU); paper code (the README's HPA3C "
+        "command sets no --sig: the prior's s = 6)",
+        "neg_log_var": "paper code (s = 4 in its published SA3C runs): SA3C's; HPA3C's prior s = 6 (model_policy_kwargs)",
+    },
+)  # fmt: skip
+
 MINATAR = Preset(
     "minatar",
     doc="""The ``minatar`` preset: the A3C family on three MinAtar games (``saac/MinAtar-<Game>-v0``) with
@@ -154,7 +190,7 @@ MINATAR_STUDY = Preset(
     },
 )  # fmt: skip
 
-A3C_PRESETS = (SHORT, DEMO, PAPER, MINATAR, MINATAR_STUDY)
+A3C_PRESETS = (SHORT, DEMO, PAPER, PAPER_CODE, MINATAR, MINATAR_STUDY)
 """The A3C family's presets."""
 
 __all__ = [
@@ -173,6 +209,9 @@ __all__ = [
     "MINATAR_VAL_FRAMES",
     "MINATAR_WIDTH",
     "PAPER",
+    "PAPER_CODE",
+    "PAPER_CODE_HPA3C_NEG_LOG_VAR",
+    "PAPER_CODE_PROB_CLAMP",
     "SHORT",
     "STUDY_GAMES",
 ]

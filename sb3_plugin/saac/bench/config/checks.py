@@ -10,11 +10,13 @@ import gymnasium as gym
 from gymnasium import spaces
 
 from saac import validation
+from saac.algos.recurrent_a2c.recurrent_a2c import LOSS_NORMS
 from saac.bench.config.schema import ProtocolConfig
 from saac.bench.config.wiring import TRUNKS, _check_policy
 from saac.bench.models import MODELS, model_spec
 from saac.defaults import DDPG_DEFAULTS, DQN_DEFAULTS
 from saac.eval.episodes import parse_scheme
+from saac.policies.recurrent import LSTM_INITS
 
 
 def check_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
@@ -178,6 +180,10 @@ def _check_learning(cfg: ProtocolConfig) -> None:
     validation.number("max_grad_norm", cfg.max_grad_norm, low=0.0, low_open=True)
     if cfg.clip_reward is not None:
         validation.number("clip_reward", cfg.clip_reward, low=0.0, low_open=True)
+    validation.choice("lstm_init", cfg.lstm_init, LSTM_INITS)
+    validation.choice("loss_norm", cfg.loss_norm, LOSS_NORMS)
+    if cfg.prob_clamp is not None and not (0 < validation.number("prob_clamp", cfg.prob_clamp, low=0.0, low_open=True) < 0.5):
+        raise ValueError(f"prob_clamp must be none or a number in (0, 0.5), got {cfg.prob_clamp!r}")
     if cfg.neg_log_var is not None:
         validation.number("neg_log_var", cfg.neg_log_var)
 
@@ -186,6 +192,10 @@ def _check_schemes(cfg: ProtocolConfig) -> None:
     """Every scheme parses, and Table 2's is one of them."""
     for s in cfg.schemes:
         parse_scheme(s)
+    try:
+        parse_scheme(cfg.val_scheme)
+    except ValueError as e:
+        raise ValueError(f"val_scheme: {e}") from None
     if cfg.table_scheme not in cfg.schemes:
         raise ValueError(f"table_scheme must be one of schemes {cfg.schemes}, got {cfg.table_scheme!r}")
 

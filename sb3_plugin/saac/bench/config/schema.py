@@ -72,10 +72,18 @@ class ProtocolConfig:
     """-log variance of the activation noise; none for the policy's default (6)."""
     model_policy_kwargs: dict[str, dict[str, Any]] = field(default_factory=dict)
     """per-model policy settings over the common ones, {model: {setting: value}} (JSON), e.g. {"HPA3C": {"crelu": true}}."""
+    lstm_init: str = "xavier"
+    """the A3C family's LSTM initialisation: 'xavier' (Glorot-uniform, zero biases) or 'torch' (LSTMCell's own, the paper code's)."""
+    prob_clamp: float | None = None
+    """the A3C family's update reads log and entropy of the action probabilities clamped to [c, 1 - c] (the paper code's c = 1e-6); none for the exact log-softmax."""
+    loss_norm: str = "rollout"
+    """the A3C family's loss divisor: 'rollout' (every env's steps by t_max) or 'episode' (the paper code's: each piece of an episode in a rollout by its own length)."""
     val_every: int = 10
     """validate every this many updates (protocol step 2; the paper: 100)."""
     val_episodes: int = 32
-    """greedy (MAP) episodes per validation, all from the validation seed (the paper: 1)."""
+    """greedy episodes per validation, all from the validation seed (the paper: 1)."""
+    val_scheme: str = "map"
+    """the inference scheme of the stochastic-activation models' validation episodes: 'map', or 'sample' (greedy on one sampled activation, the paper code's)."""
     test_seeds: int = 10
     """test seeds, none of them used in training or validation (protocol step 3)."""
     test_episodes: int = 10

@@ -24,6 +24,10 @@ def policy_kwargs_of(cfg: ProtocolConfig, spec: ModelSpec, env_id: str) -> dict[
         kw["neg_log_var"] = cfg.neg_log_var
     if spec.recurrent:
         kw.update(lstm_hidden_size=cfg.lstm_hidden_size, head_dim=cfg.head_dim)
+        if cfg.lstm_init != "xavier":  # given only when not the policy's default: the defaults' kwargs stay as they were
+            kw["lstm_init"] = cfg.lstm_init
+        if cfg.prob_clamp is not None:
+            kw["prob_clamp"] = cfg.prob_clamp
     elif not spec.ddpg_family and not spec.value_based:  # the DDPG actor's and the Q-network's SA layer: net_arch[-1]
         kw.update(latent_dim=cfg.head_dim)
     if cfg.net_arch is not None:
