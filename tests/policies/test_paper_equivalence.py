@@ -386,3 +386,46 @@ class _Spaces(gym.Env):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         return np.zeros(self.observation_space.shape, np.float32), 0.0, True, False, {}
+
+
+def test_prob_clamp_reads_the_clamped_probabilities_in_the_update() -> None:
+    """With one logit far ahead, the exact log-probability of another action is about -50; the
+    paper code's clamp makes it log(1e-6) and the entropy that of the clamped probabilities."""
+    env = DummyVecEnv([lambda: Walk(50)])
+    kw: dict[str, Any] = dict(lstm_hidden_size=LSTM, head_dim=HEAD, net_arch=[TRUNK])
+    exact = RecurrentA2C("SA3C", env, n_steps=2, policy_kwargs=kw, seed=0).policy
+    clamped = RecurrentA2C("SA3C", env, n_steps=2, policy_kwargs={**kw, "prob_clamp": 1e-6}, seed=0).policy
+    clamped.load_state_dict(exact.state_dict())
+    for p in (exact, clamped):
+        with torch.no_grad():
+            p.action_net.weight.zero_()
+            p.action_net.bias.copy_(torch.tensor([50.0, 0.0, 0.0]))
+    obs, starts = torch.zeros(2, 1, OBS), torch.tensor([[1.0], [0.0]])
+    actions, eps = torch.tensor([[1], [0]]), torch.zeros(2, 1, HEAD // 2)
+    _, logp_exact, ent_exact, _ = exact.evaluate_sequence(obs, actions, starts, exact.initial_state(1), eps)
+    _, logp, ent, _ = clamped.evaluate_sequence(obs, actions, starts, clamped.initial_state(1), eps)
+    assert logp_exact[0, 0].item() == pytest.approx(-50.0, abs=1e-3)
+    assert logp[0, 0].item() == pytest.approx(math.log(1e-6), rel=1e-6)
+    assert logp[1, 0].item() == pytest.approx(math.log(1 - 1e-6), abs=1e-7)  # float32: 1 - 1e-6 rounds
+    p = torch.tensor([1 - 1e-6, 1e-6, 1e-6], dtype=torch.float64)
+    assert ent[0, 0].item() == pytest.approx(-(p * p.log()).sum().item(), rel=1e-3)  # float32 probabilities
+    assert ent_exact[0, 0].item() < 1e-15 < ent[0, 0].item()
+
+
+def test_lstm_init_torch_keeps_lstmcells_own_init() -> None:
+    """``lstm_init="torch"``: weights and biases uniform in +-1/sqrt(h), biases not zero (the
+    paper code's); the default's Glorot init has zero biases."""
+    env = DummyVecEnv([lambda: Walk(50)])
+    kw: dict[str, Any] = dict(lstm_hidden_size=64, head_dim=HEAD, net_arch=[TRUNK])
+    theirs = RecurrentA2C("SA3C", env, policy_kwargs={**kw, "lstm_init": "torch"}, seed=0).policy.lstm
+    ours = RecurrentA2C("SA3C", env, policy_kwargs=kw, seed=0).policy.lstm
+    bound = 1 / math.sqrt(64)
+    for name, p in theirs.named_parameters():
+        assert p.abs().max().item() <= bound and p.abs().max().item() > 0.9 * bound, name
+    assert ours.bias_ih.abs().max().item() == 0.0 and ours.weight_hh.abs().max().item() > bound
+    with pytest.raises(ValueError, match="lstm_init must be one of"):
+        RecurrentA2C("SA3C", env, policy_kwargs={**kw, "lstm_init": "glorot"})
+    with pytest.raises(ValueError, match="prob_clamp"):
+        RecurrentA2C("SA3C", env, policy_kwargs={**kw, "prob_clamp": 0.5})
+    with pytest.raises(ValueError, match="loss_norm must be one of"):
+        RecurrentA2C("SA3C", env, loss_norm="env")
