@@ -54,6 +54,7 @@ nav:
       - DDPG family: algorithms/ddpg.md
       - ACER family: algorithms/acer.md
       - DQN family: algorithms/dqn.md
+      - saac beside the paper's code: paper-code.md
   - Stochastic weights and activations: stochastic-weights.md
   - Live TensorBoard: live-tensorboard.md
   - The protocol tool: protocol.md
