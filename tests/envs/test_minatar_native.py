@@ -10,12 +10,12 @@ import pytest
 import torch
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 import saac
 from saac import _core
-from saac.envs.minatar import GAMES, MinAtarEnv, minatar_seed
-from saac.envs.minatar_vec import MinAtarVecEnv
+from saac.envs.minatar import GAMES, MinAtarEnv, minatar_environment, minatar_seed
+from saac.envs.minatar_vec import MinAtarVecEnv, native_minatar
 
 CHANNEL_NAMES = {
     "Asterix": ["player", "enemy", "trail", "gold"],
@@ -217,14 +217,90 @@ def test_every_listing_of_a_games_minimal_action_set_is_the_packages(game):
     assert MinAtarVecEnv(game, 2).get_attr("actions") == [minimal, minimal] == [MinAtarEnv(game).actions] * 2
 
 
+def follow_singles(venv: VecEnv, singles: list[MinAtarEnv], first: np.ndarray, actions: np.ndarray) -> None:
+    """Steps ``venv`` and ``singles`` (already reset, ``first`` the vec env's observations) with
+    ``actions`` (steps x envs) and requires the same observations, rewards and ends; an env whose
+    episode ends goes on with ``reset()`` (its own stream), as the vec env's auto-reset."""
+    np.testing.assert_array_equal(first, np.stack([e._obs() for e in singles]))
+    for t, a in enumerate(actions):
+        obs, rewards, dones, infos = venv.step(a)
+        for i, env in enumerate(singles):
+            o, r, term, _, _ = env.step(int(a[i]))
+            assert (rewards[i], dones[i]) == (r, term), f"step {t} env {i}"
+            np.testing.assert_array_equal(infos[i]["terminal_observation"] if term else obs[i], o, err_msg=f"step {t} env {i}")
+            if term:
+                np.testing.assert_array_equal(obs[i], env.reset()[0], err_msg=f"step {t} env {i}: the reset")
+
+
+def trajectory(venv: VecEnv, steps: int = 100) -> np.ndarray:
+    """Observations of ``steps`` steps of ``venv`` from its reset under fixed actions (all 'up' for Asterix)."""
+    return np.stack([venv.reset(), *(venv.step(np.full(venv.num_envs, 2))[0] for _ in range(steps))])
+
+
 def test_vec_env_reset_seeds_match_single_envs_and_seed_none_draws_fresh_entropy():
-    venv = MinAtarVecEnv("Asterix", 2)
+    # seed(10) after play starts each env afresh, its sticky action (the previous action) included: env i as
+    # MinAtarEnv.reset(seed=10 + i). At sticky 0.9 the old last action ('l') would repeat in the first steps
+    p, left = 0.9, 1
+    venv = MinAtarVecEnv("Asterix", 2, seed=0, sticky_action_prob=p)
+    venv.reset()
+    for _ in range(20):
+        venv.step(np.full(2, left))
     venv.seed(10)
-    obs = venv.reset()
-    single = MinAtarEnv("Asterix")
-    for i in range(2):
-        np.testing.assert_array_equal(obs[i], single.reset(seed=10 + i)[0])
-    assert _core.MinAtarCore("Asterix", 0.1, True, minatar_seed(10)).channels == 4
+    first = venv.reset()
+    singles = [MinAtarEnv("Asterix", sticky_action_prob=p) for _ in range(2)]
+    for i, env in enumerate(singles):
+        env.reset(seed=10 + i)
+    actions = np.random.default_rng(0).integers(5, size=(50, 2))
+    actions[:5] = 0  # no-ops first: a kept 'l' would move the player
+    follow_singles(venv, singles, first, actions)
+    # the check sees a kept last action: the package's game seeded so but with 'l' as its last action goes elsewhere
+    kept = minatar_environment("Asterix", p, True, seed=10)
+    kept.last_action = left
+    kept.reset()
+    fresh = MinAtarEnv("Asterix", sticky_action_prob=p)
+    fresh.reset(seed=10)
+    differs = False
+    for a in actions[:, 0]:
+        kept.act(GAMES["Asterix"].minimal_action_set[a])
+        differs |= not np.array_equal(fresh.step(int(a))[0], kept.state().transpose(2, 0, 1))
+    assert differs
+    # no seed: fresh entropy for every env and every vec env (minatar_seed(None) draws, SB3's seed(None) too)
+    assert minatar_seed(None) != minatar_seed(None)
+    a, b = trajectory(MinAtarVecEnv("Asterix", 2)), trajectory(MinAtarVecEnv("Asterix", 2))
+    assert not np.array_equal(a[:, 0], a[:, 1]) and not np.array_equal(a, b)
+    c, d = MinAtarVecEnv("Asterix", 2, seed=1), MinAtarVecEnv("Asterix", 2, seed=1)
+    assert np.array_equal(trajectory(c), trajectory(d))  # the same seed: the same games
+    seeds = c.seed(None), d.seed(None)
+    assert all(isinstance(s, int) for s in seeds[0]) and seeds[0] != seeds[1]
+    assert not np.array_equal(trajectory(c), trajectory(d))
+    e, f = MinAtarEnv("Asterix"), MinAtarEnv("Asterix")
+    assert not np.array_equal(
+        [e.reset()[0], *(e.step(2)[0] for _ in range(100))], [f.reset()[0], *(f.step(2)[0] for _ in range(100))]
+    )
+
+
+def test_the_zoos_swap_to_the_native_vec_env_keeps_the_seeds_settings_and_trajectories():
+    # rl-zoo3 builds make_vec_env(id, n_envs, seed) and hands it to the vec_env_wrapper (native_minatar): the
+    # swapped env plays the games DummyVecEnv would have, step limit and sticky actions included
+    def built() -> VecEnv:
+        kwargs = {"max_episode_steps": 25, "sticky_action_prob": 0.3}
+        return make_vec_env("saac/MinAtar-Breakout-v0", n_envs=3, seed=7, env_kwargs=kwargs)
+
+    dummy, swapped = built(), native_minatar(built())
+    assert isinstance(dummy, DummyVecEnv) and isinstance(swapped, MinAtarVecEnv)
+    assert (swapped.max_episode_steps, swapped.sticky_action_prob) == (25, 0.3)
+    np.testing.assert_array_equal(swapped.reset(), dummy.reset())
+    rng, cut = np.random.default_rng(2), 0
+    for t in range(200):
+        actions = rng.integers(3, size=3)
+        o1, r1, d1, i1 = swapped.step(actions)
+        o2, r2, d2, i2 = dummy.step(actions)
+        np.testing.assert_array_equal(o1, o2, err_msg=f"step {t}")
+        assert r1.tolist() == r2.tolist() and d1.tolist() == d2.tolist(), f"step {t}"
+        cut += sum(info.get("TimeLimit.truncated", False) for info in i1)
+        assert [i.get("TimeLimit.truncated", False) for i in i1] == [i.get("TimeLimit.truncated", False) for i in i2]
+    assert cut > 0  # the step limit came along
+    assert native_minatar(make_vec_env("CartPole-v1", n_envs=2)).__class__ is DummyVecEnv  # others unchanged
 
 
 @pytest.mark.parametrize(
