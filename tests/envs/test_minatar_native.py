@@ -3,6 +3,8 @@ step, and ``saac.MinAtarVecEnv`` against SB3's ``DummyVecEnv`` of the same ids."
 
 from __future__ import annotations
 
+import copy
+
 import gymnasium as gym
 import minatar
 import numpy as np
@@ -102,6 +104,119 @@ def test_native_game_follows_the_package_step_for_step_over_10k_steps(game):
         assert max(scores) >= 10  # crossings re-draw the cars' speeds
 
 
+def survives(env: minatar.Environment, actions: list[int], depth: int) -> bool:
+    """Whether some ``depth`` actions keep the package's ``env`` alive (copies carry its generator:
+    the search sees the spawns and sticky draws to come)."""
+    if depth == 0:
+        return True
+    for a in actions:
+        e = copy.deepcopy(env)
+        if not e.act(a)[1] and survives(e, actions, depth - 1):
+            return True
+    return False
+
+
+def hits(env: minatar.Environment, plan: tuple[int, ...], tail: int = 8) -> int:
+    """SpaceInvaders: the aliens ``plan`` then ``tail`` no-ops kill; -1 for a death in the first 3 steps."""
+    e, total = copy.deepcopy(env), 0
+    for i, a in enumerate([*plan, *[0] * tail]):
+        r, terminal = e.act(a)
+        total += r
+        if terminal:
+            return -1 if i < 3 else total
+    return total
+
+
+def planned_action(game: str, env: minatar.Environment, actions: list[int], rng: np.random.Generator) -> int:
+    """A player that looks ahead in copies of the package's game, so that episodes outlast the
+    difficulty ramp: Asterix plays at random but never into a death it can see 3 steps ahead;
+    SpaceInvaders takes the move after which a shot kills most (the scripted player's on ties);
+    Seaquest plays at random (its ramp comes with surfacing, which random play reaches)."""
+    preferred = scripted_action(game, env.state(), actions, rng)
+    if game == "Seaquest":
+        return preferred
+    if game == "SpaceInvaders":
+        return max([preferred, *(a for a in actions if a != preferred)], key=lambda a: hits(env, (a, 5)))
+    for a in [preferred, *(a for a in actions if a != preferred)]:
+        e = copy.deepcopy(env)
+        if not e.act(a)[1] and survives(e, actions, 2):
+            return a
+    return preferred
+
+
+def step_both(game: str, t: int, ref: minatar.Environment, native: _core.MinAtarCore, a: int) -> bool:
+    """Step ``t``: action ``a`` in the package's game and in the native one, failing at the first
+    difference (frame, reward, terminal, ramp level); whether the episode ended."""
+    r_ref, term_ref = ref.act(a)
+    r_nat, term_nat = native.act(a)
+    theirs, ours = ref.state().transpose(2, 0, 1).astype(np.float32), native.state()
+    if not np.array_equal(ours, theirs):
+        pytest.fail(first_difference(t, game, ours, theirs))
+    assert (r_nat, term_nat) == (int(r_ref), bool(term_ref)), f"{game} step {t}: reward/terminal"
+    assert native.difficulty_ramp() == ref.env.difficulty_ramp(), f"{game} step {t}: difficulty ramp"
+    return term_nat
+
+
+def package_and_native(game: str, ramping: bool, seed: int = 11) -> tuple[minatar.Environment, _core.MinAtarCore]:
+    """The package's game and the native one, seeded alike and reset."""
+    ref = minatar.Environment(GAMES[game].module, sticky_action_prob=0.1, difficulty_ramping=ramping)
+    ref.seed(seed)
+    ref.reset()
+    native = _core.MinAtarCore(game, 0.1, ramping, seed)
+    native.reset()
+    return ref, native
+
+
+@pytest.mark.parametrize("game", ["Asterix", "SpaceInvaders"])
+def test_the_difficulty_ramp_reaches_its_floor_and_stops_there_as_in_the_package(game):
+    # Asterix: 9 levels, one every 102 steps, until enemies move and spawn every step (intervals 1, 1); then
+    # 110 steps more, past the next level's time. SpaceInvaders: a level per cleared wave until the aliens
+    # move every 6 steps (after 6 waves); then a 7th wave cleared. Each step as the package's
+    ref, native = package_and_native(game, True)
+    actions, rng = [int(a) for a in ref.minimal_action_set()], np.random.default_rng(0)
+    at_floor = waves = 0
+    for t in range(4_000):
+        aliens = ref.state()[:, :, 1].sum()
+        if step_both(game, t, ref, native, planned_action(game, ref, actions, rng)):
+            ref.reset(), native.reset()
+            at_floor = waves = 0
+        g = ref.env
+        if game == "Asterix":
+            at_floor += (g.move_speed, g.spawn_speed) == (1, 1)
+            if at_floor >= 110:
+                break
+        else:
+            waves += ref.state()[:, :, 1].sum() > aliens  # the aliens came back: a wave cleared
+            if waves >= 7:
+                break
+    else:
+        pytest.fail(f"{game}: the floor of the difficulty ramp was not played through (at floor {at_floor}, waves {waves})")
+    if game == "Asterix":
+        assert (native.difficulty_ramp(), g.move_speed, g.spawn_speed) == (9, 1, 1)
+    else:
+        assert (native.difficulty_ramp(), g.enemy_move_interval) == (6, 6)
+
+
+@pytest.mark.parametrize(("game", "steps"), [("Asterix", 400), ("Seaquest", 1_000), ("SpaceInvaders", 500)])
+def test_without_difficulty_ramping_the_games_stay_at_level_0_as_in_the_package(game, steps):
+    ref, native = package_and_native(game, False)
+    ramping = minatar.Environment(GAMES[game].module, sticky_action_prob=0.1, difficulty_ramping=True)
+    ramping.seed(11)
+    ramping.reset()  # a twin that ramps: the same game until its first level, which the play must reach
+    actions, rng, twin_ramped = [int(a) for a in ref.minimal_action_set()], np.random.default_rng(0), None
+    for t in range(steps):
+        a = planned_action(game, ref, actions, rng)
+        if twin_ramped is None:
+            ramping.act(a)
+            twin_ramped = t if ramping.env.difficulty_ramp() else None
+        if step_both(game, t, ref, native, a):
+            ref.reset(), native.reset()
+            if twin_ramped is None:
+                ramping.reset()
+        assert native.difficulty_ramp() == 0
+    assert twin_ramped is not None and twin_ramped < steps - 100, f"{game}: no ramp was due (twin {twin_ramped})"
+
+
 @pytest.mark.parametrize("game", ["Breakout", "Seaquest"])
 def test_native_and_package_backends_of_the_gym_id_agree(game):
     a = gym.make(f"saac/MinAtar-{game}-v0")
@@ -199,6 +314,7 @@ def test_vec_env_attributes_methods_images_and_wrapper_answers():
     obs = venv.reset()
     assert venv.get_attr("game") == ["Seaquest"] * 3 and venv.get_attr("render_mode", indices=[1]) == ["rgb_array"]
     assert venv.get_attr("actions", 0) == [[0, 1, 2, 3, 4, 5]]
+    assert MinAtarVecEnv("Breakout", 2).get_attr("actions", 1) == [[0, 1, 3]]  # n, l, r: not the full set
     images = venv.get_images()
     assert len(images) == 3 and images[0].shape == (160, 160, 3)
     np.testing.assert_array_equal(images[2][8::16, 8::16].any(axis=2), obs[2].any(axis=0))
@@ -209,9 +325,15 @@ def test_vec_env_attributes_methods_images_and_wrapper_answers():
     assert MinAtarVecEnv("Breakout", 2).get_images() == [None, None]
 
 
+MINIMAL_ACTION_SETS = {"Asterix": [0, 1, 2, 3, 4], "Breakout": [0, 1, 3], "Freeway": [0, 2, 4], "Seaquest": [0, 1, 2, 3, 4, 5],
+                       "SpaceInvaders": [0, 1, 3, 5]}  # fmt: skip
+"""MinAtar 1.0.15's minimal action sets (indices into n, l, u, r, d, f): only Seaquest's is all six."""
+
+
 @pytest.mark.parametrize("game", list(GAMES))
 def test_every_listing_of_a_games_minimal_action_set_is_the_packages(game):
     minimal = [int(a) for a in minatar.Environment(GAMES[game].module).minimal_action_set()]
+    assert minimal == MINIMAL_ACTION_SETS[game]
     assert list(GAMES[game].minimal_action_set) == minimal and GAMES[game].n_actions == len(minimal)
     assert _core.MinAtarCore(game, 0.1, True, 0).minimal_action_set == minimal
     assert MinAtarVecEnv(game, 2).get_attr("actions") == [minimal, minimal] == [MinAtarEnv(game).actions] * 2
