@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 import torch
+from sb3_contrib import QRDQN as SB3QRDQN
 from stable_baselines3 import DQN as SB3DQN
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
@@ -237,12 +238,40 @@ def test_callbacks_and_the_progress_bar_run_as_in_sb3():
     assert cb.steps == 150 and model.num_timesteps == 150  # the callback stopped training
 
 
-def test_saac_dqn_twin_trains_as_sb3_dqn_on_the_same_network_shapes():
-    sb3_model = SB3DQN("MlpPolicy", "CartPole-v1", seed=0, learning_starts=50, policy_kwargs=SMALL, **FAST)
-    twin = saac.DQN("DQN", "CartPole-v1", seed=0, learning_starts=50, policy_kwargs=SMALL, **FAST)
-    shapes = sorted(p.shape for p in sb3_model.q_net.parameters())
-    assert shapes == sorted(p.shape for p in twin.q_net.parameters())
-    assert (twin.exploration_initial_eps, twin.exploration_final_eps, twin.exploration_fraction) == (1.0, 0.05, 0.1)
+@pytest.mark.parametrize(
+    "ours,variant,theirs,net,extra",
+    [(saac.DQN, "DQN", SB3DQN, "q_net", {}), (saac.QRDQN, "QRDQN", SB3QRDQN, "quantile_net", {"n_quantiles": 5})],
+)
+def test_the_twins_train_bit_for_bit_as_sb3s_dqn_and_sb3_contribs_qrdqn_from_the_same_weights(ours, variant, theirs, net, extra):
+    # the same weights (online and target) and seeds: the same rollouts, replay samples, losses, gradient steps
+    # and target copies, so after 1,000 steps (200 random, 400 updates, 10 target copies) the same networks
+    kw = dict(seed=0, learning_starts=200, train_freq=4, gradient_steps=2, target_update_interval=100,
+              exploration_fraction=0.5, policy_kwargs={**SMALL, **extra}, **FAST)  # fmt: skip
+    sb3_model, twin = theirs("MlpPolicy", "CartPole-v1", **kw), ours(variant, "CartPole-v1", **kw)
+    defaults = ours(variant, "CartPole-v1", policy_kwargs=extra), theirs("MlpPolicy", "CartPole-v1", policy_kwargs=extra)
+    for setting in ("exploration_initial_eps", "exploration_final_eps", "exploration_fraction", "target_update_interval",
+                    "learning_starts", "batch_size", "gamma", "max_grad_norm", "tau"):  # fmt: skip
+        assert getattr(defaults[0], setting) == getattr(defaults[1], setting), setting
+    nets = (net, f"{net}_target")
+    with torch.no_grad():
+        for name in nets:
+            mine, sb3s = list(getattr(twin, name).parameters()), list(getattr(sb3_model, name).parameters())
+            assert [p.shape for p in mine] == [p.shape for p in sb3s]
+            for p, q in zip(mine, sb3s):
+                p.copy_(q)
+    start = [p.detach().clone() for p in getattr(twin, net).parameters()]
+    for model in (sb3_model, twin):
+        model.set_random_seed(0)  # numpy's global generator too: each learn() from the same state
+        model.learn(1_000)
+    assert twin._n_updates == sb3_model._n_updates == 400
+    np.testing.assert_array_equal(twin.replay_buffer.observations, sb3_model.replay_buffer.observations)
+    np.testing.assert_array_equal(twin.replay_buffer.actions, sb3_model.replay_buffer.actions)
+    for name in nets:
+        for (key, p), q in zip(getattr(twin, name).named_parameters(), getattr(sb3_model, name).parameters()):
+            assert torch.equal(p, q), (name, key)
+    trained, target = list(getattr(twin, net).parameters()), list(getattr(twin, nets[1]).parameters())
+    assert not any(torch.equal(p, q) for p, q in zip(trained, start))  # it trained
+    assert not all(torch.equal(p, q) for p, q in zip(trained, target))  # the target lags: copies, not a tie
 
 
 def q_scalars(log_dir) -> dict[str, list[float]]:
