@@ -219,16 +219,28 @@ def test_vote_is_the_majority_of_the_sampled_greedy_actions(algo, variant):
     assert (counts.min(-1).values > 0).any()  # the draws disagree somewhere: the vote decides there
 
 
-@pytest.mark.parametrize("variant", ["SA-DQN", "NN-DQN"])
-def test_sample_inference_acts_on_one_draw_and_map_on_none(variant):
-    kw = dict(sigma=2.0) if variant == "SA-DQN" else dict(sigma0=2.0)
+@pytest.mark.parametrize("algo,variant", [*SA_VARIANTS, *NN_VARIANTS])
+def test_sample_inference_acts_on_one_draw_and_map_on_none(algo, variant):
+    kw = dict(sigma=2.0) if variant.startswith("SA") else dict(sigma0=2.0)
     obs = cartpole_obs(64)
-    actions = {}
-    for scheme in ("map", "sample"):
-        model = saac.DQN(variant, "CartPole-v1", seed=0, policy_kwargs=dict(SMALL, inference=scheme, **kw))
-        actions[scheme] = np.stack([model.predict(obs, deterministic=True)[0] for _ in range(10)])
-    assert (actions["map"] == actions["map"][0]).all()
-    assert not (actions["sample"] == actions["sample"][0]).all()
+    models = {
+        scheme: algo(variant, "CartPole-v1", seed=0, policy_kwargs=dict(SMALL, inference=scheme, **kw))
+        for scheme in ("map", "sample")
+    }
+    sample, map_ = models["sample"], models["map"]
+    with torch.no_grad():
+        online = map_.policy.online
+        map_actions = online.action_values(online.q_values(torch.as_tensor(obs), sample=False)).argmax(-1).numpy()
+    acted = []
+    for seed in range(5):
+        torch.manual_seed(seed)
+        acted.append(sample.predict(obs, deterministic=True)[0])
+        torch.manual_seed(seed)
+        one_draw = sample.policy.sample_q_values(torch.as_tensor(obs), 1)[0]  # the same draw of the noise
+        assert np.array_equal(acted[-1], one_draw.argmax(-1).numpy()), seed
+        assert np.array_equal(map_.predict(obs, deterministic=True)[0], map_actions)  # no draw: the mean
+    assert not all(np.array_equal(a, acted[0]) for a in acted)  # fresh draws act differently
+    assert any((a != map_actions).any() for a in acted)
 
 
 def test_the_dqn_twin_has_no_noise_and_zero_value_variance():
