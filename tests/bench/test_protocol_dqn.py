@@ -14,7 +14,7 @@ import torch
 import saac
 from saac.algos.dqn.settings import MINATAR_DQN
 from saac.bench import RunOptions, from_preset, report, run
-from saac.bench.config import SOURCES, preset_table, validate
+from saac.bench.config import preset_table, validate
 from saac.bench.runner import ProtocolRun, read_json, run_dir
 from saac.policies.minatar import MinAtarConvTrunk
 
@@ -22,6 +22,28 @@ INLINE = RunOptions(executor="inline", progress=False)
 GAMES = ["saac/MinAtar-Breakout-v0", "saac/MinAtar-SpaceInvaders-v0"]
 TINY = dict(runs=1, frames=600, learning_starts=100, buffer_size=1_000, val_every=300, val_episodes=1, test_seeds=2,
             test_episodes=1, max_eval_steps=60, variance_checkpoints=2, variance_steps=20, vote_states=2)  # fmt: skip
+
+
+SOURCE_OF = {
+    "frames": (5_000_000, "MinAtar (examples/dqn.py: NUM_FRAMES 5M)"),
+    "n_envs": (1, "MinAtar (examples/dqn.py: one env)"),
+    "n_steps": (1, "MinAtar (examples/dqn.py: TRAINING_FREQ 1"),
+    "gradient_steps": (1, "MinAtar (examples/dqn.py: one minibatch"),
+    "learning_rate": (2.5e-4, "MinAtar (examples/dqn.py: STEP_SIZE 2.5e-4)"),
+    "gamma": (0.99, "MinAtar (examples/dqn.py: GAMMA 0.99)"),
+    "buffer_size": (100_000, "MinAtar (examples/dqn.py: REPLAY_BUFFER_SIZE 100k)"),
+    "batch_size": (32, "MinAtar (examples/dqn.py: BATCH_SIZE 32)"),
+    "learning_starts": (5_000, "MinAtar (examples/dqn.py: REPLAY_START_SIZE 5000"),
+    "dqn_defaults": ("minatar", "MinAtar (examples/dqn.py): centered RMSprop alpha 0.95, momentum 0.95, eps 0.01"),
+    "trunk": ("minatar_conv", "MinAtar (examples/dqn.py: one 16-filter 3x3 conv"),
+    "net_arch": ([128], "MinAtar (examples/dqn.py: one 128-unit hidden layer"),
+    "neg_log_var": (4.0, "paper code (s = 4"),
+    "envs": (GAMES, "ours: two MinAtar games with published DQN curves"),
+    "env_kwargs": ({}, "each game's minimal action set"),
+    "table_scheme": ("map", "ours: the greedy MAP policy"),
+}
+"""What the ``dqn`` preset's table must say: each setting's value and the words of its source
+(MinAtar's ``examples/dqn.py`` constant for the numbers taken from it)."""
 
 
 def test_the_dqn_preset_is_minatars_dqn_with_each_settings_source(tmp_path):
@@ -37,11 +59,11 @@ def test_the_dqn_preset_is_minatars_dqn_with_each_settings_source(tmp_path):
         0.99,
     )
     assert (cfg.trunk, cfg.net_arch, cfg.neg_log_var, cfg.dqn_defaults) == ("minatar_conv", [128], 4.0, "minatar")
-    for name in ("frames", "learning_rate", "buffer_size", "batch_size", "learning_starts", "gamma", "dqn_defaults", "trunk",
-                 "net_arch", "neg_log_var", "envs", "env_kwargs", "table_scheme"):  # fmt: skip
-        assert rows[name][1] == SOURCES["dqn"][name], name
-    assert "MinAtar (examples/dqn.py" in rows["dqn_defaults"][1] and "full set" not in rows["envs"][1]
-    assert "minimal action set" in rows["env_kwargs"][1]
+    # each setting's row: its value and a source that says where that value comes from (not "ours" by default)
+    for name, (value, says) in SOURCE_OF.items():
+        assert rows[name][0] == value, name
+        assert says in rows[name][1], (name, rows[name][1])
+    assert "full set" not in rows["envs"][1]
     # the models the protocol builds: MinAtar's network and optimiser, s = 4, DQN's epsilon schedule
     env = saac.MinAtarVecEnv(GAMES[0], 1, seed=0)
     built = {name: ProtocolRun(cfg, GAMES[0], name, 0, tmp_path / name).new_model(env) for name in cfg.models}
@@ -98,3 +120,36 @@ def test_a_dqn_model_on_a_box_env_fails_before_training():
         validate(cfg)
     with pytest.raises(ValueError, match=r"dqn_defaults must be one of \('sb3', 'minatar'\)"):
         validate(from_preset("dqn", dqn_defaults="nature"))
+
+
+def test_the_qrdqn_models_run_the_protocol_on_minatar_and_aggregate(tmp_path):
+    # the QR-DQN twins of the family (saac.QRDQN) under the dqn preset's settings, on one game
+    models, env_id = ["QRDQN", "SA-QRDQN", "NN-QRDQN"], GAMES[0]
+    few = {name: {"n_quantiles": 10} for name in models}  # sb3-contrib's 200 would take most of the test's time
+    cfg = from_preset("dqn", **{**TINY, "models": models, "envs": [env_id], "model_policy_kwargs": few})
+    env = saac.MinAtarVecEnv(env_id, 1, seed=0)
+    built = {name: ProtocolRun(cfg, env_id, name, 0, tmp_path / "built" / name).new_model(env) for name in models}
+    for name, model in built.items():
+        assert type(model) is saac.QRDQN and model.variant_name == name
+        assert isinstance(model.policy.optimizer, torch.optim.RMSprop) and model.policy.optimizer.param_groups[0]["centered"]
+        assert isinstance(model.quantile_net.features_extractor, MinAtarConvTrunk)
+        assert (model.target_update_interval, model.learning_starts, model.batch_size, model.n_quantiles) == (1_000, 100, 32, 10)
+    assert built["SA-QRDQN"].quantile_net.sa.sigma == pytest.approx(math.exp(-2.0))
+    assert built["NN-QRDQN"].quantile_net.noisy_layers() and not built["QRDQN"].quantile_net.noisy_layers()
+    assert (built["QRDQN"].exploration_initial_eps, built["QRDQN"].exploration_steps) == (1.0, MINATAR_DQN.exploration_steps)
+    assert built["SA-QRDQN"].exploration_initial_eps == built["NN-QRDQN"].exploration_initial_eps == 0.0
+    env.close()
+    out = run(cfg, tmp_path / "runs", INLINE)
+    assert len(out) == 3 and all(o["status"] == "done" for o in out)
+    for name in models:
+        d = run_dir(tmp_path / "runs", env_id, name, 0)
+        state = read_json(d / "state.json")
+        assert state["frames"] == 600 and [h["update"] for h in state["history"]] == [0, 300, 600]
+        assert sorted(state["tests"]) == (["map", "sample", "vote5"] if name == "SA-QRDQN" else ["map"])
+        trained = saac.QRDQN.load(d / state["best"]["checkpoint"])
+        assert trained.variant_name == name and trained.policy.quantile_net.head.out_features == 3 * trained.n_quantiles
+    probes = sorted((run_dir(tmp_path / "runs", env_id, "SA-QRDQN", 0) / "probes").glob("variance_*.npz"))
+    values = np.load(probes[-1])["values"]  # max_a Q (the quantiles' mean) over 5 sampled activations
+    assert len(probes) == 2 and values.shape[1] == 5 and np.isfinite(values).all() and (values.var(axis=1) > 0).any()
+    rep = report(tmp_path / "runs", reps=50)
+    assert f"| {env_id} |" in rep.table2 and "P(X > QRDQN)" in rep.aggregate
