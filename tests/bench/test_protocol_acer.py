@@ -9,7 +9,7 @@ import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from saac.bench import RunOptions, from_preset, report, run
-from saac.bench.config import SOURCES, preset_table, validate
+from saac.bench.config import preset_table, validate
 from saac.bench.runner import ProtocolRun, read_json, run_dir
 from tests.bench.thresholds import crossing, untrained_score
 
@@ -24,8 +24,12 @@ def test_the_acer_preset_has_an_lstm_16_envs_the_indicator_bar_and_exact_replaye
     cfg = from_preset("acer")
     rows = {name: (value, source) for name, value, source in preset_table("acer")}
     assert rows["n_envs"][0] == 16 and cfg.total_frames == 10_000 * 16 * 20  # 10K iterations = 3.2M frames
-    for name in ("n_envs", "env_kwargs", "model_policy_kwargs", "replay_noise", "lr_schedule", "learning_starts"):
-        assert rows[name][1] == SOURCES["acer"][name]
+    says = {"n_envs": "Wang et al. 2017: 16 actor-learner threads", "env_kwargs": "cut_bar=False keeps CarRacing's indicator bar",
+            "model_policy_kwargs": "an LSTMCell of 512", "replay_noise": "ours (the exact importance weight",
+            "lr_schedule": "reference code (OpenAI baselines' ACER: lrschedule='linear'",
+            "learning_starts": "reference code (baselines' ACER: replay_start=10000"}  # fmt: skip
+    for name, words in says.items():  # each setting's own source, in words that name its value
+        assert words in rows[name][1], (name, rows[name][1])
     # solved: the mean of the validation's own 10 greedy episodes reaches 900 (Table 4)
     assert (cfg.val_episodes, cfg.solve_episodes, cfg.solve_at) == (10, 10, 900.0)
     assert rows["replay_noise"][0] == "stored" and rows["lr_schedule"][0] == "linear"
@@ -52,8 +56,11 @@ def test_the_acer_minatar_preset_runs_the_acer_family_on_the_study_games_with_mi
     assert (cfg.models, cfg.runs, cfg.neg_log_var, cfg.replay_noise) == (["ACER", "SACER", "NN-ACER"], 5, 4.0, "stored")
     assert abs(cfg.val_every * cfg.n_envs * cfg.n_steps - 100_000) < cfg.n_envs * cfg.n_steps  # every ~100k frames
     rows = {name: (value, source) for name, value, source in preset_table("acer-minatar")}
-    for name in ("models", "envs", "frames", "trunk", "replay_ratio", "lr_schedule", "neg_log_var"):
-        assert rows[name][1] == SOURCES["acer-minatar"][name]
+    says = {"models": "the paper's ACER family: ACER, SACER, NoisyNet-ACER", "envs": "two MinAtar games",
+            "frames": "the A3C study's frames", "trunk": "MinAtar's network (Young & Tian 2019: 16 3x3 filters, a 128 layer)",
+            "replay_ratio": "ACER's common defaults", "lr_schedule": "lrschedule='linear'", "neg_log_var": "paper code (s = 4"}  # fmt: skip
+    for name, words in says.items():
+        assert words in rows[name][1], (name, rows[name][1])
     tiny = from_preset("acer-minatar", envs=[STUDY_GAMES[0]], runs=1, updates=3, learning_starts=320, buffer_size=1_000,
                        val_every=1, val_episodes=1, test_seeds=2, test_episodes=1, max_eval_steps=40)  # fmt: skip
     out = run(tiny, tmp_path, INLINE)

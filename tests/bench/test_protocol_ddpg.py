@@ -73,8 +73,13 @@ def test_the_ddpg_explore_preset_gives_each_env_its_own_budget_and_solve_thresho
     assert cfg.env_solve_at == EXPLORE_SOLVE_AT == {mc: 90.0, ll: 200.0} and cfg.solve_episodes == 100
     assert {e: cfg.for_env(e).total_frames for e in cfg.envs} == EXPLORE_FRAMES == {mc: 50_000, ll: 150_000}
     assert {e: cfg.for_env(e).solve_at for e in cfg.envs} == {e: float(gym_threshold(e)) for e in cfg.envs}
-    for name in ("models", "envs", "env_frames", "env_solve_at", "solve_episodes", "ddpg_defaults", "net_arch"):
-        assert dict((n, src) for n, _, src in preset_table("ddpg-explore"))[name] == SOURCES["ddpg-explore"][name]
+    sources = {n: src for n, _, src in preset_table("ddpg-explore")}
+    says = {"models": "DDPG, SDDPG, PN-DDPG, TD3, SA-TD3", "envs": "a sparse-reward env where exploration decides",
+            "env_frames": "ours (", "env_solve_at": "reward_threshold: 90 for MountainCarContinuous-v0, 200 for LunarLanderContinuous-v3",
+            "solve_episodes": "'average over 100 consecutive episodes'", "ddpg_defaults": "'follows exactly as in [20]'",
+            "net_arch": "Plappert et al. 2018: 64, 64"}  # fmt: skip
+    for name, words in says.items():  # each setting's own source, in words that name its value
+        assert words in sources[name], (name, sources[name])
     # tiny: MountainCar solves at once (a threshold nothing misses), LunarLander never; each its own budget
     tiny = from_preset("ddpg-explore", runs=1, env_frames={mc: 200, ll: 300}, env_solve_at={mc: -1e9, ll: 1e9},
                        learning_starts=100, buffer_size=1_000, batch_size=16, net_arch=[16, 16], val_every=1,
