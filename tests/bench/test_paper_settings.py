@@ -13,7 +13,7 @@ import pytest
 
 from saac.bench import from_preset, report
 from saac.bench.__main__ import _protocol, main, parser
-from saac.bench.config import PRESETS, SOURCES, TRUNKS, policy_kwargs_of, preset_table, validate
+from saac.bench.config import PRESETS, TRUNKS, policy_kwargs_of, preset_table, validate
 from saac.bench.models import model_spec, variant_of
 from saac.bench.protocol import claim_results
 from saac.bench.runner import run_dir, write_json
@@ -165,7 +165,7 @@ def test_presets_prints_every_setting_with_its_source(capsys):
     assert "preset 'paper'" in out and "preset 'minatar'" in out and "preset 'short'" not in out
     rows = preset_table("paper")
     by_name = {name: (value, source) for name, value, source in rows}
-    assert by_name["neg_log_var"] == (4.0, SOURCES["paper"]["neg_log_var"])
+    assert by_name["neg_log_var"][0] == 4.0 and by_name["neg_log_var"][1].startswith("paper code (s = 4 in its published runs")
     assert by_name["model_policy_kwargs"][0] == {"HPA3C": {"crelu": True}}
     assert "appendix we do not have" in by_name["env_trunk"][1]
     assert by_name["learning_rate"] == (5e-4, "paper code (its public A3C-LSTM code)")
