@@ -8,6 +8,7 @@ import pytest
 import stable_baselines3 as sb3
 import torch
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.envs import FakeImageEnv
 from stable_baselines3.common.torch_layers import NatureCNN
 
 import saac
@@ -192,7 +193,28 @@ def test_hp_policy_logs_its_weighted_kl_and_replays_its_noise():
     torch.testing.assert_close(ratio, torch.ones_like(ratio), rtol=0, atol=1e-5)
 
 
-def test_saac_algorithms_accept_every_sb3_policy():
-    model = saac.PPO("MlpPolicy", cartpole(), seed=0, n_steps=16, batch_size=32)
-    model.learn(64)
-    assert model.rollout_buffer.noise is None
+def seeded_image_env() -> gym.Env:
+    """SB3's fake image env, its frames (draws of its space) seeded: the same frames in every instance."""
+    env = FakeImageEnv(screen_height=40, screen_width=40, n_channels=1, discrete=True)
+    env.observation_space.seed(0)
+    return env
+
+
+@pytest.mark.parametrize(
+    "ours,theirs,kwargs",
+    [(saac.A2C, sb3.A2C, {"n_steps": 8}), (saac.PPO, sb3.PPO, {"n_steps": 16, "batch_size": 16, "n_epochs": 2})],
+)
+@pytest.mark.parametrize("alias", ["MlpPolicy", "CnnPolicy"])
+def test_saac_algorithms_accept_every_sb3_policy(ours, theirs, kwargs, alias):
+    # SB3's own policy under saac's algorithm: SB3's network, no noise to replay, trained bit for bit as SB3 trains it
+    env = {"MlpPolicy": lambda: make_vec_env("CartPole-v1", n_envs=2, seed=0),
+           "CnnPolicy": lambda: make_vec_env(seeded_image_env, n_envs=2, seed=0)}[alias]  # fmt: skip
+    trained = []
+    for cls in (theirs, ours):
+        model = cls(alias, env(), seed=0, **kwargs)  # seeds the global generators, which its learn() draws from
+        model.learn(64)
+        trained.append(model)
+    sb3_model, model = trained
+    assert type(model.policy) is type(sb3_model.policy) and model.rollout_buffer.noise is None
+    a, b = sb3_model.policy.state_dict(), model.policy.state_dict()
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a), [k for k in a if not torch.equal(a[k], b[k])]
