@@ -217,9 +217,20 @@ def test_a_model_resumed_from_its_checkpoint_and_training_state_trains_on_bit_fo
 
 
 def test_sb3s_own_policy_runs_under_saac_dqn_with_epsilon_greedy():
-    model = saac.DQN(MlpPolicy, "CartPole-v1", seed=0, learning_starts=50, policy_kwargs=SMALL, **FAST)
-    model.learn(100)
-    assert model.epsilon_greedy and model.exploration_rate > 0
+    # SB3's MlpPolicy under saac.DQN: SB3's epsilon-greedy DQN, step for step, 5 target copies included (each model
+    # seeds the generators its learn() uses)
+    trained = []
+    for cls in (SB3DQN, saac.DQN):
+        model = cls(MlpPolicy, "CartPole-v1", seed=0, learning_starts=50, train_freq=2, target_update_interval=50,
+                    policy_kwargs=SMALL, **FAST)  # fmt: skip
+        model.learn(300)
+        trained.append(model)
+    sb3_model, model = trained
+    assert type(model.policy) is MlpPolicy and model.epsilon_greedy
+    assert model.exploration_rate == sb3_model.exploration_rate > 0 and model._n_updates == sb3_model._n_updates > 0
+    np.testing.assert_array_equal(model.replay_buffer.actions, sb3_model.replay_buffer.actions)
+    a, b = sb3_model.policy.state_dict(), model.policy.state_dict()
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
 
 
 def test_callbacks_and_the_progress_bar_run_as_in_sb3():
