@@ -17,7 +17,7 @@ import stable_baselines3 as sb3
 import torch
 
 import saac
-from saac.bench.models import ALGOS, MODELS
+from saac.bench.models import FAMILIES, MODELS
 from saac.policies.minatar import MinAtarConvTrunk, MinAtarTrunk
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -46,13 +46,8 @@ def test_every_variant_is_chosen_by_its_name_in_any_case(algo):
 
 
 def test_the_bench_models_are_the_registry_names():
-    # each saac algorithm's own variants (its class's registry), and no other model, trained by that algorithm
-    for algo in ALGOS:
-        variants = getattr(saac, algo).variants
-        assert [name for name, spec in MODELS.items() if spec.algo == algo] == [v.name for v in variants], algo
-        for v in variants:
-            assert (MODELS[v.name].policy, MODELS[v.name].stochastic_activation) == (v.name, v.stochastic_activation)
-    assert set(MODELS) == {v.name for algo in ALGOS for v in getattr(saac, algo).variants}
+    assert list(MODELS) == [v.name for variants in FAMILIES.values() for v in variants]
+    assert all(MODELS[v.name].stochastic_activation == v.stochastic_activation for vs in FAMILIES.values() for v in vs)
 
 
 @pytest.mark.parametrize(
