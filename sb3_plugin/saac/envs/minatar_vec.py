@@ -4,6 +4,7 @@ into one float32 array and auto-resets; Python owns the spaces, the checks and S
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -15,7 +16,8 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from saac import _core, validation
-from saac.envs.minatar import GAMES, MAX_EPISODE_STEPS, MinAtarEnv, minatar_seed, render_state
+from saac.envs import _checks
+from saac.envs.minatar import GAMES, KEYWORD_HINTS, MAX_EPISODE_STEPS, MinAtarEnv, action_meanings, minatar_seed, render_state
 
 
 class _EnvView:
@@ -33,6 +35,9 @@ class _EnvView:
         self.action_space = venv.action_space
         self.actions = list(venv._minimal_action_set)
         self.metadata = MinAtarEnv.metadata
+
+    def get_action_meanings(self) -> list[str]:
+        return action_meanings(self.game)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
@@ -65,6 +70,8 @@ class MinAtarVecEnv(VecEnv):
     :param sticky_action_prob: probability that the previous action repeats (MinAtar: 0.1).
     :param difficulty_ramping: MinAtar's speed-up as an episode goes on.
     :param render_mode: None or ``"rgb_array"`` (``get_images`` / ``render``).
+
+    Other envs' keywords raise a ``TypeError`` naming the equivalent, as ``MinAtarEnv``'s.
     """
 
     def __init__(
@@ -76,7 +83,9 @@ class MinAtarVecEnv(VecEnv):
         sticky_action_prob: float = 0.1,
         difficulty_ramping: bool = True,
         render_mode: str | None = None,
+        **unknown: Any,
     ) -> None:
+        _checks.reject_keywords(type(self), unknown, KEYWORD_HINTS)
         self.game = validation.choice("game", game_of(game), tuple(GAMES))
         if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
             raise ValueError(f"invalid n_envs: {n_envs!r}; allowed: an int >= 1")
@@ -97,6 +106,7 @@ class MinAtarVecEnv(VecEnv):
         observation_space = spaces.Box(0.0, 1.0, (info.channels, 10, 10), np.float32)
         action_space = spaces.Discrete(info.n_actions)
         self._minimal_action_set = info.minimal_action_set
+        self._action_range = _checks.action_range(action_space, action_meanings(self.game))
         # placeholders until reset(): each env is seeded afresh there
         self._core = _core.MinAtarVecCore(
             self.game, [minatar_seed(None) for _ in range(n)], self.sticky_action_prob, self.difficulty_ramping,
@@ -129,17 +139,38 @@ class MinAtarVecEnv(VecEnv):
 
     def step_async(self, actions: np.ndarray) -> None:
         if isinstance(actions, np.ndarray) and actions.dtype == np.int64 and actions.shape == (self.num_envs,):
-            self._actions = actions  # SB3's own actions: read (and range-checked) by the core in step_wait
+            # SB3's own actions, the hot path: the core checks their range before it steps anything,
+            # and step_wait puts its error in MinAtarEnv's words
+            self._actions = actions
             return
         a = np.asarray(actions)
         if a.shape not in ((self.num_envs,), (self.num_envs, 1)):
             raise ValueError(f"invalid actions: shape {a.shape}; allowed: ({self.num_envs},), one action per env")
-        if not np.issubdtype(a.dtype, np.integer) and not np.all(np.mod(a, 1) == 0):
-            raise ValueError(f"invalid actions: {a!r}; allowed: integers in [0, {self.action_space.n})")  # type: ignore[attr-defined]
-        self._actions = np.ascontiguousarray(a.reshape(self.num_envs), dtype=np.int64)
+        a = a.reshape(self.num_envs)
+        if not np.issubdtype(a.dtype, np.integer):
+            whole = np.isfinite(a) & (np.mod(a, 1) == 0) if np.issubdtype(a.dtype, np.number) else np.zeros(a.shape, bool)
+            if not whole.all():
+                i = int(np.flatnonzero(~whole)[0])
+                raise ValueError(f"actions[{i}] must be {self._action_range}, got {a[i].item()!r}")
+        a = np.ascontiguousarray(a, dtype=np.int64)
+        message = self._range_error(a)
+        if message is not None:
+            raise ValueError(message)
+        self._actions = a
+
+    def _range_error(self, actions: np.ndarray) -> str | None:
+        """MinAtarEnv's action error for the first action outside the action space, or None."""
+        bad = np.flatnonzero((actions < 0) | (actions >= self.action_space.n))  # type: ignore[attr-defined]
+        return None if len(bad) == 0 else f"actions[{bad[0]}] must be {self._action_range}, got {int(actions[bad[0]])}"
 
     def step_wait(self) -> VecEnvStepReturn:
-        obs, rewards, terminated, truncated, ended, final_obs, returns, lengths = self._core.step(self._actions)
+        try:
+            obs, rewards, terminated, truncated, ended, final_obs, returns, lengths = self._core.step(self._actions)
+        except ValueError:
+            message = self._range_error(self._actions)  # the core stepped nothing
+            if message is None:
+                raise
+            raise ValueError(message) from None
         self._last_obs = obs
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if len(ended):
@@ -152,6 +183,28 @@ class MinAtarVecEnv(VecEnv):
                     "episode": {"r": r, "l": length, "t": t},
                 }
         return obs, rewards, terminated | truncated, infos
+
+    def save_env_state(self) -> dict[str, Any]:
+        """Everything the envs' future depends on: every game's episode so far (its generator
+        before the episode's reset, the sticky action then and the actions since: the game state,
+        the generator now, the sticky action, the return and length follow by replaying it) and
+        the seeds pending for the next ``reset()``. :meth:`restore_env_state` takes it back; a
+        resumed run saves it with its training state (``saac.resume``)."""
+        return {"core": self._core.get_state(), "seeds": list(self._seeds), "options": copy.deepcopy(self._options)}
+
+    def restore_env_state(self, state: dict[str, Any]) -> np.ndarray:
+        """Restores what :meth:`save_env_state` returned (of a vec env of the same game, size
+        and settings: ValueError otherwise, and nothing changes); every env then continues exactly
+        as the saved one would have. Returns the current observations."""
+        if not isinstance(state, dict) or not {"core", "seeds"} <= state.keys():
+            raise ValueError(f"invalid state: {type(state).__name__}; allowed: a dict from MinAtarVecEnv.save_env_state()")
+        if len(state["seeds"]) != self.num_envs:
+            raise ValueError(f"invalid state: seeds for {len(state['seeds'])} envs; this vec env has {self.num_envs}")
+        self._core.set_state(state["core"])
+        self._seeds = list(state["seeds"])
+        self._options = copy.deepcopy(state.get("options", [{} for _ in range(self.num_envs)]))
+        self._last_obs = self._core.observe()
+        return self._last_obs.copy()
 
     def close(self) -> None:
         pass
