@@ -3,6 +3,7 @@ step, and ``saac.MinAtarVecEnv`` against SB3's ``DummyVecEnv`` of the same ids."
 
 from __future__ import annotations
 
+import copy
 import traceback
 
 import gymnasium as gym
@@ -12,12 +13,12 @@ import pytest
 import torch
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 import saac
 from saac import _core
-from saac.envs.minatar import GAMES, MinAtarEnv, minatar_seed
-from saac.envs.minatar_vec import MinAtarVecEnv
+from saac.envs.minatar import GAMES, MinAtarEnv, minatar_environment, minatar_seed
+from saac.envs.minatar_vec import MinAtarVecEnv, native_minatar
 
 CHANNEL_NAMES = {
     "Asterix": ["player", "enemy", "trail", "gold"],
@@ -102,6 +103,119 @@ def test_native_game_follows_the_package_step_for_step_over_10k_steps(game):
         assert refills >= 1, "Breakout: the bricks never refilled"
     if game == "Freeway":
         assert max(scores) >= 10  # crossings re-draw the cars' speeds
+
+
+def survives(env: minatar.Environment, actions: list[int], depth: int) -> bool:
+    """Whether some ``depth`` actions keep the package's ``env`` alive (copies carry its generator:
+    the search sees the spawns and sticky draws to come)."""
+    if depth == 0:
+        return True
+    for a in actions:
+        e = copy.deepcopy(env)
+        if not e.act(a)[1] and survives(e, actions, depth - 1):
+            return True
+    return False
+
+
+def hits(env: minatar.Environment, plan: tuple[int, ...], tail: int = 8) -> int:
+    """SpaceInvaders: the aliens ``plan`` then ``tail`` no-ops kill; -1 for a death in the first 3 steps."""
+    e, total = copy.deepcopy(env), 0
+    for i, a in enumerate([*plan, *[0] * tail]):
+        r, terminal = e.act(a)
+        total += r
+        if terminal:
+            return -1 if i < 3 else total
+    return total
+
+
+def planned_action(game: str, env: minatar.Environment, actions: list[int], rng: np.random.Generator) -> int:
+    """A player that looks ahead in copies of the package's game, so that episodes outlast the
+    difficulty ramp: Asterix plays at random but never into a death it can see 3 steps ahead;
+    SpaceInvaders takes the move after which a shot kills most (the scripted player's on ties);
+    Seaquest plays at random (its ramp comes with surfacing, which random play reaches)."""
+    preferred = scripted_action(game, env.state(), actions, rng)
+    if game == "Seaquest":
+        return preferred
+    if game == "SpaceInvaders":
+        return max([preferred, *(a for a in actions if a != preferred)], key=lambda a: hits(env, (a, 5)))
+    for a in [preferred, *(a for a in actions if a != preferred)]:
+        e = copy.deepcopy(env)
+        if not e.act(a)[1] and survives(e, actions, 2):
+            return a
+    return preferred
+
+
+def step_both(game: str, t: int, ref: minatar.Environment, native: _core.MinAtarCore, a: int) -> bool:
+    """Step ``t``: action ``a`` in the package's game and in the native one, failing at the first
+    difference (frame, reward, terminal, ramp level); whether the episode ended."""
+    r_ref, term_ref = ref.act(a)
+    r_nat, term_nat = native.act(a)
+    theirs, ours = ref.state().transpose(2, 0, 1).astype(np.float32), native.state()
+    if not np.array_equal(ours, theirs):
+        pytest.fail(first_difference(t, game, ours, theirs))
+    assert (r_nat, term_nat) == (int(r_ref), bool(term_ref)), f"{game} step {t}: reward/terminal"
+    assert native.difficulty_ramp() == ref.env.difficulty_ramp(), f"{game} step {t}: difficulty ramp"
+    return term_nat
+
+
+def package_and_native(game: str, ramping: bool, seed: int = 11) -> tuple[minatar.Environment, _core.MinAtarCore]:
+    """The package's game and the native one, seeded alike and reset."""
+    ref = minatar.Environment(GAMES[game].module, sticky_action_prob=0.1, difficulty_ramping=ramping)
+    ref.seed(seed)
+    ref.reset()
+    native = _core.MinAtarCore(game, 0.1, ramping, seed)
+    native.reset()
+    return ref, native
+
+
+@pytest.mark.parametrize("game", ["Asterix", "SpaceInvaders"])
+def test_the_difficulty_ramp_reaches_its_floor_and_stops_there_as_in_the_package(game):
+    # Asterix: 9 levels, one every 102 steps, until enemies move and spawn every step (intervals 1, 1); then
+    # 110 steps more, past the next level's time. SpaceInvaders: a level per cleared wave until the aliens
+    # move every 6 steps (after 6 waves); then a 7th wave cleared. Each step as the package's
+    ref, native = package_and_native(game, True)
+    actions, rng = [int(a) for a in ref.minimal_action_set()], np.random.default_rng(0)
+    at_floor = waves = 0
+    for t in range(4_000):
+        aliens = ref.state()[:, :, 1].sum()
+        if step_both(game, t, ref, native, planned_action(game, ref, actions, rng)):
+            ref.reset(), native.reset()
+            at_floor = waves = 0
+        g = ref.env
+        if game == "Asterix":
+            at_floor += (g.move_speed, g.spawn_speed) == (1, 1)
+            if at_floor >= 110:
+                break
+        else:
+            waves += ref.state()[:, :, 1].sum() > aliens  # the aliens came back: a wave cleared
+            if waves >= 7:
+                break
+    else:
+        pytest.fail(f"{game}: the floor of the difficulty ramp was not played through (at floor {at_floor}, waves {waves})")
+    if game == "Asterix":
+        assert (native.difficulty_ramp(), g.move_speed, g.spawn_speed) == (9, 1, 1)
+    else:
+        assert (native.difficulty_ramp(), g.enemy_move_interval) == (6, 6)
+
+
+@pytest.mark.parametrize(("game", "steps"), [("Asterix", 400), ("Seaquest", 1_000), ("SpaceInvaders", 500)])
+def test_without_difficulty_ramping_the_games_stay_at_level_0_as_in_the_package(game, steps):
+    ref, native = package_and_native(game, False)
+    ramping = minatar.Environment(GAMES[game].module, sticky_action_prob=0.1, difficulty_ramping=True)
+    ramping.seed(11)
+    ramping.reset()  # a twin that ramps: the same game until its first level, which the play must reach
+    actions, rng, twin_ramped = [int(a) for a in ref.minimal_action_set()], np.random.default_rng(0), None
+    for t in range(steps):
+        a = planned_action(game, ref, actions, rng)
+        if twin_ramped is None:
+            ramping.act(a)
+            twin_ramped = t if ramping.env.difficulty_ramp() else None
+        if step_both(game, t, ref, native, a):
+            ref.reset(), native.reset()
+            if twin_ramped is None:
+                ramping.reset()
+        assert native.difficulty_ramp() == 0
+    assert twin_ramped is not None and twin_ramped < steps - 100, f"{game}: no ramp was due (twin {twin_ramped})"
 
 
 @pytest.mark.parametrize("game", ["Breakout", "Seaquest"])
@@ -201,6 +315,7 @@ def test_vec_env_attributes_methods_images_and_wrapper_answers():
     obs = venv.reset()
     assert venv.get_attr("game") == ["Seaquest"] * 3 and venv.get_attr("render_mode", indices=[1]) == ["rgb_array"]
     assert venv.get_attr("actions", 0) == [[0, 1, 2, 3, 4, 5]]
+    assert MinAtarVecEnv("Breakout", 2).get_attr("actions", 1) == [[0, 1, 3]]  # n, l, r: not the full set
     images = venv.get_images()
     assert len(images) == 3 and images[0].shape == (160, 160, 3)
     np.testing.assert_array_equal(images[2][8::16, 8::16].any(axis=2), obs[2].any(axis=0))
@@ -211,22 +326,104 @@ def test_vec_env_attributes_methods_images_and_wrapper_answers():
     assert MinAtarVecEnv("Breakout", 2).get_images() == [None, None]
 
 
+MINIMAL_ACTION_SETS = {"Asterix": [0, 1, 2, 3, 4], "Breakout": [0, 1, 3], "Freeway": [0, 2, 4], "Seaquest": [0, 1, 2, 3, 4, 5],
+                       "SpaceInvaders": [0, 1, 3, 5]}  # fmt: skip
+"""MinAtar 1.0.15's minimal action sets (indices into n, l, u, r, d, f): only Seaquest's is all six."""
+
+
 @pytest.mark.parametrize("game", list(GAMES))
 def test_every_listing_of_a_games_minimal_action_set_is_the_packages(game):
     minimal = [int(a) for a in minatar.Environment(GAMES[game].module).minimal_action_set()]
+    assert minimal == MINIMAL_ACTION_SETS[game]
     assert list(GAMES[game].minimal_action_set) == minimal and GAMES[game].n_actions == len(minimal)
     assert _core.MinAtarCore(game, 0.1, True, 0).minimal_action_set == minimal
     assert MinAtarVecEnv(game, 2).get_attr("actions") == [minimal, minimal] == [MinAtarEnv(game).actions] * 2
 
 
+def follow_singles(venv: VecEnv, singles: list[MinAtarEnv], first: np.ndarray, actions: np.ndarray) -> None:
+    """Steps ``venv`` and ``singles`` (already reset, ``first`` the vec env's observations) with
+    ``actions`` (steps x envs) and requires the same observations, rewards and ends; an env whose
+    episode ends goes on with ``reset()`` (its own stream), as the vec env's auto-reset."""
+    np.testing.assert_array_equal(first, np.stack([e._obs() for e in singles]))
+    for t, a in enumerate(actions):
+        obs, rewards, dones, infos = venv.step(a)
+        for i, env in enumerate(singles):
+            o, r, term, _, _ = env.step(int(a[i]))
+            assert (rewards[i], dones[i]) == (r, term), f"step {t} env {i}"
+            np.testing.assert_array_equal(infos[i]["terminal_observation"] if term else obs[i], o, err_msg=f"step {t} env {i}")
+            if term:
+                np.testing.assert_array_equal(obs[i], env.reset()[0], err_msg=f"step {t} env {i}: the reset")
+
+
+def trajectory(venv: VecEnv, steps: int = 100) -> np.ndarray:
+    """Observations of ``steps`` steps of ``venv`` from its reset under fixed actions (all 'up' for Asterix)."""
+    return np.stack([venv.reset(), *(venv.step(np.full(venv.num_envs, 2))[0] for _ in range(steps))])
+
+
 def test_vec_env_reset_seeds_match_single_envs_and_seed_none_draws_fresh_entropy():
-    venv = MinAtarVecEnv("Asterix", 2)
+    # seed(10) after play starts each env afresh, its sticky action (the previous action) included: env i as
+    # MinAtarEnv.reset(seed=10 + i). At sticky 0.9 the old last action ('l') would repeat in the first steps
+    p, left = 0.9, 1
+    venv = MinAtarVecEnv("Asterix", 2, seed=0, sticky_action_prob=p)
+    venv.reset()
+    for _ in range(20):
+        venv.step(np.full(2, left))
     venv.seed(10)
-    obs = venv.reset()
-    single = MinAtarEnv("Asterix")
-    for i in range(2):
-        np.testing.assert_array_equal(obs[i], single.reset(seed=10 + i)[0])
-    assert _core.MinAtarCore("Asterix", 0.1, True, minatar_seed(10)).channels == 4
+    first = venv.reset()
+    singles = [MinAtarEnv("Asterix", sticky_action_prob=p) for _ in range(2)]
+    for i, env in enumerate(singles):
+        env.reset(seed=10 + i)
+    actions = np.random.default_rng(0).integers(5, size=(50, 2))
+    actions[:5] = 0  # no-ops first: a kept 'l' would move the player
+    follow_singles(venv, singles, first, actions)
+    # the check sees a kept last action: the package's game seeded so but with 'l' as its last action goes elsewhere
+    kept = minatar_environment("Asterix", p, True, seed=10)
+    kept.last_action = left
+    kept.reset()
+    fresh = MinAtarEnv("Asterix", sticky_action_prob=p)
+    fresh.reset(seed=10)
+    differs = False
+    for a in actions[:, 0]:
+        kept.act(GAMES["Asterix"].minimal_action_set[a])
+        differs |= not np.array_equal(fresh.step(int(a))[0], kept.state().transpose(2, 0, 1))
+    assert differs
+    # no seed: fresh entropy for every env and every vec env (minatar_seed(None) draws, SB3's seed(None) too)
+    assert minatar_seed(None) != minatar_seed(None)
+    a, b = trajectory(MinAtarVecEnv("Asterix", 2)), trajectory(MinAtarVecEnv("Asterix", 2))
+    assert not np.array_equal(a[:, 0], a[:, 1]) and not np.array_equal(a, b)
+    c, d = MinAtarVecEnv("Asterix", 2, seed=1), MinAtarVecEnv("Asterix", 2, seed=1)
+    assert np.array_equal(trajectory(c), trajectory(d))  # the same seed: the same games
+    seeds = c.seed(None), d.seed(None)
+    assert all(isinstance(s, int) for s in seeds[0]) and seeds[0] != seeds[1]
+    assert not np.array_equal(trajectory(c), trajectory(d))
+    e, f = MinAtarEnv("Asterix"), MinAtarEnv("Asterix")
+    assert not np.array_equal(
+        [e.reset()[0], *(e.step(2)[0] for _ in range(100))], [f.reset()[0], *(f.step(2)[0] for _ in range(100))]
+    )
+
+
+def test_the_zoos_swap_to_the_native_vec_env_keeps_the_seeds_settings_and_trajectories():
+    # rl-zoo3 builds make_vec_env(id, n_envs, seed) and hands it to the vec_env_wrapper (native_minatar): the
+    # swapped env plays the games DummyVecEnv would have, step limit and sticky actions included
+    def built() -> VecEnv:
+        kwargs = {"max_episode_steps": 25, "sticky_action_prob": 0.3}
+        return make_vec_env("saac/MinAtar-Breakout-v0", n_envs=3, seed=7, env_kwargs=kwargs)
+
+    dummy, swapped = built(), native_minatar(built())
+    assert isinstance(dummy, DummyVecEnv) and isinstance(swapped, MinAtarVecEnv)
+    assert (swapped.max_episode_steps, swapped.sticky_action_prob) == (25, 0.3)
+    np.testing.assert_array_equal(swapped.reset(), dummy.reset())
+    rng, cut = np.random.default_rng(2), 0
+    for t in range(200):
+        actions = rng.integers(3, size=3)
+        o1, r1, d1, i1 = swapped.step(actions)
+        o2, r2, d2, i2 = dummy.step(actions)
+        np.testing.assert_array_equal(o1, o2, err_msg=f"step {t}")
+        assert r1.tolist() == r2.tolist() and d1.tolist() == d2.tolist(), f"step {t}"
+        cut += sum(info.get("TimeLimit.truncated", False) for info in i1)
+        assert [i.get("TimeLimit.truncated", False) for i in i1] == [i.get("TimeLimit.truncated", False) for i in i2]
+    assert cut > 0  # the step limit came along
+    assert native_minatar(make_vec_env("CartPole-v1", n_envs=2)).__class__ is DummyVecEnv  # others unchanged
 
 
 @pytest.mark.parametrize(
