@@ -27,7 +27,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import torch
-from stable_baselines3.common.buffers import RolloutBuffer
+from gymnasium import spaces
+from stable_baselines3.common.buffers import DictRolloutBuffer, RolloutBuffer
 from stable_baselines3.common.type_aliases import RolloutBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
@@ -137,12 +138,17 @@ class NoiseReplayMixin:
     rollout_buffer: Any
     policy: Any
     logger: Any
+    rollout_buffer_class: type | None
+    observation_space: spaces.Space
 
     @staticmethod
     def _buffer_class(rollout_buffer_class: type | None) -> type:
         return NoiseRolloutBuffer if rollout_buffer_class is None else rollout_buffer_class
 
     def _setup_model(self) -> None:
+        if self.rollout_buffer_class is NoiseRolloutBuffer and isinstance(self.observation_space, spaces.Dict):
+            # Dict observations (SB3's MultiInputPolicy, which replays no noise): SB3's own buffer for them
+            self.rollout_buffer_class = DictRolloutBuffer
         super()._setup_model()  # type: ignore[misc]
         if isinstance(self.rollout_buffer, NoiseRolloutBuffer):
             self.rollout_buffer.attach(self.policy)

@@ -54,7 +54,11 @@ def test_the_seeds_pending_for_the_next_reset_come_along():
 
 def test_a_state_of_another_vec_env_is_refused_naming_the_state():
     state = MinAtarVecEnv("Breakout", 2, seed=0).save_env_state()
-    for other in (MinAtarVecEnv("Asterix", 2), MinAtarVecEnv("Breakout", 3), MinAtarVecEnv("Breakout", 2, sticky_action_prob=0.0)):
+    for other in (
+        MinAtarVecEnv("Asterix", 2),
+        MinAtarVecEnv("Breakout", 3),
+        MinAtarVecEnv("Breakout", 2, sticky_action_prob=0.0),
+    ):
         with pytest.raises(ValueError, match="invalid state"):
             other.restore_env_state(state)
     with pytest.raises(ValueError, match="invalid state"):

@@ -218,3 +218,13 @@ def test_saac_algorithms_accept_every_sb3_policy(ours, theirs, kwargs, alias):
     assert type(model.policy) is type(sb3_model.policy) and model.rollout_buffer.noise is None
     a, b = sb3_model.policy.state_dict(), model.policy.state_dict()
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a), [k for k in a if not torch.equal(a[k], b[k])]
+
+
+@pytest.mark.parametrize("algo", [saac.A2C, saac.PPO])
+def test_sb3s_multi_input_policy_trains_on_dict_observations(algo):
+    from stable_baselines3.common.envs import SimpleMultiObsEnv
+
+    extra = {"n_steps": 16, "batch_size": 16, "n_epochs": 1} if algo is saac.PPO else {"n_steps": 8}
+    model = algo("MultiInputPolicy", SimpleMultiObsEnv(random_start=False), seed=0, **extra)
+    model.learn(32)
+    assert model.num_timesteps == 32 and type(model.rollout_buffer).__name__ == "DictRolloutBuffer"
