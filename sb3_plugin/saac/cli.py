@@ -11,6 +11,7 @@ import json
 import textwrap
 import types
 import typing
+from collections.abc import Callable
 from typing import Any, TypeVar
 
 T = TypeVar("T")
@@ -60,12 +61,15 @@ def _converter(hint: Any, name: str) -> Any:
 
 
 def add_dataclass_arguments(parser: argparse._ActionsContainer, cls: type, defaults: dict[str, Any] | None = None,
-                            suppress: bool = False, aliases: dict[str, list[str]] | None = None) -> None:  # fmt: skip
+                            suppress: bool = False, aliases: dict[str, list[str]] | None = None,
+                            only: Callable[[dataclasses.Field[Any]], bool] | None = None) -> None:  # fmt: skip
     """``--field-name value`` for every field of ``cls`` on ``parser`` (an ``ArgumentParser`` or one
-    of its argument groups), typed by its annotation; the help is the field's docstring. ``suppress`` leaves ungiven flags out of the namespace (for presets)."""
+    of its argument groups), typed by its annotation; the help is the field's docstring. ``suppress`` leaves ungiven flags out of the namespace (for presets); ``only`` picks the fields."""
     hints = typing.get_type_hints(cls)
     docs = field_docs(cls)
     for f in dataclasses.fields(cls):
+        if only is not None and not only(f):
+            continue
         if defaults is not None and f.name in defaults:
             default = defaults[f.name]
         elif f.default is not dataclasses.MISSING:

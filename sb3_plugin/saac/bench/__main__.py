@@ -8,11 +8,13 @@ import json
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from saac import validation
 from saac.bench.config import PRESETS, ProtocolConfig, from_preset, preset_list, preset_table, validate
+from saac.bench.config.schema import FAMILY_NAMES, FAMILY_SETTINGS
 from saac.bench.models import MODELS
 from saac.bench.protocol import RunOptions, run
 from saac.bench.provenance import OtherCodeWarning
@@ -23,14 +25,26 @@ from saac.eval.aggregate import BOOTSTRAP_REPS
 ALIASES = {"envs": ["--env"], "models": ["--model"]}
 
 
+def _read_by(families: tuple[str, ...]) -> Callable[[dataclasses.Field[Any]], bool]:
+    """The fields exactly ``families`` read (one argument group of ``run``'s help)."""
+    return lambda f: f.metadata.get("families") == families
+
+
 def _run_arguments(p: argparse.ArgumentParser, preset: str) -> None:
     p.add_argument(
         "--preset", default=preset, choices=sorted(PRESETS), help=f"starting settings; flags override them (default: {preset})"
     )
     p.add_argument("--results", default=None, help="results folder (default: results/<preset>)")
     add_dataclass_arguments(
-        p.add_argument_group("protocol (stored in the results folder)"), ProtocolConfig, suppress=True, aliases=ALIASES
-    )
+        p.add_argument_group("protocol (stored in the results folder)"), ProtocolConfig, suppress=True, aliases=ALIASES,
+        only=lambda f: "families" not in f.metadata,
+    )  # fmt: skip
+    for families in dict.fromkeys(FAMILY_SETTINGS.values()):  # the algorithm settings, grouped by the families that read them
+        names = ", ".join(FAMILY_NAMES[f] for f in families)
+        add_dataclass_arguments(
+            p.add_argument_group(f"algorithm settings of the {names} models (stored with the folder's runs of those)"),
+            ProtocolConfig, suppress=True, aliases=ALIASES, only=_read_by(families),
+        )  # fmt: skip
     add_dataclass_arguments(p.add_argument_group("execution"), RunOptions)
 
 

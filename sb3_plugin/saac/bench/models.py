@@ -6,6 +6,7 @@ with its QR-DQN twins on ``saac.QRDQN``."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -90,6 +91,24 @@ MODELS: dict[str, ModelSpec] = {
     for v in variants
 }
 """Every model name ``saac.bench`` accepts."""
+
+
+def settings_family(spec: ModelSpec) -> str:
+    """The family whose algorithm settings ``spec`` reads (``saac.bench.config.schema.SETTINGS_FAMILIES``)."""
+    if spec.recurrent:
+        return "a3c"
+    if spec.ddpg_family:
+        return "ddpg"
+    if spec.acer_family:
+        return "acer"
+    if spec.value_based:
+        return "dqn"
+    return "a2c"
+
+
+def settings_families(models: Iterable[str]) -> list[str]:
+    """The families of ``models`` (names of ``MODELS``; an unknown name adds none), sorted."""
+    return sorted({settings_family(MODELS[m]) for m in models if m in MODELS})
 
 
 def model_spec(name: str) -> ModelSpec:

@@ -9,7 +9,7 @@ import dataclasses
 import json
 import os
 import warnings
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,6 +18,8 @@ from filelock import FileLock
 
 from saac import validation
 from saac.bench.config import ProtocolConfig, validate
+from saac.bench.config.schema import FAMILY_SETTINGS
+from saac.bench.models import settings_families
 from saac.bench.provenance import OtherCodeWarning, code_identity, describe, same_code
 from saac.bench.runner import execute_run, read_json, run_dir, write_atomic, write_json
 from saac.eval.aggregate import RANDOM_SCORES, counted_runs
@@ -91,18 +93,32 @@ def _differing(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
     return sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
 
 
+def _folder_models(saved: dict[str, Any]) -> set[str]:
+    return {str(m) for _, m, _ in saved.get("runs", [])}
+
+
+def _identity_of(identity: dict[str, Any], models: Iterable[str]) -> dict[str, Any]:
+    """A stored identity (``_filled``) as ``models`` see it: the protocol's settings and their
+    families' algorithm settings (an A3C folder's DQN settings are not its identity; a folder
+    written when every family's settings were stored reads as if written so)."""
+    filled = _filled(identity)
+    families = set(settings_families(models))
+    return {k: v for k, v in filled.items() if not FAMILY_SETTINGS.get(k) or families & set(FAMILY_SETTINGS[k])}
+
+
 def claim_results(cfg: ProtocolConfig, results: Path) -> None:
     """Writes ``config.json`` on first use; afterwards refuses other settings (the models, envs
     and number of runs may grow)."""
     results.mkdir(parents=True, exist_ok=True)
     with FileLock(str(results / ".config.lock")):
         path = results / "config.json"
-        identity = json.loads(json.dumps(cfg.identity()))  # as JSON would read it back
         code = code_identity()
+        saved = read_config(results) if path.exists() else {}
+        # the settings of the models' families are the folder's identity; a family the folder has no run of brings its own
+        identity = json.loads(json.dumps(cfg.identity(settings_families(set(cfg.models) | _folder_models(saved)))))
         if path.exists():
-            saved = read_config(results)
-            old = _filled(saved.get("identity", {}))
-            diff = _differing(old, identity)
+            old = _identity_of(saved.get("identity", {}), _folder_models(saved))
+            diff = _differing(old, {k: v for k, v in identity.items() if k in old})
             if diff:
                 detail = "; ".join(f"{k}: folder has {old.get(k)!r}, this call {identity.get(k)!r}" for k in diff)
                 raise ConfigMismatch(
@@ -110,6 +126,7 @@ def claim_results(cfg: ProtocolConfig, results: Path) -> None:
                 )
             keys = {tuple(k) for k in saved.get("runs", [])}
             _warn_other_code(results, recorded_codes(saved), code, "call (resuming and adding runs)")
+            saved["identity"] = {**saved.get("identity", {}), **identity}  # a new family's settings join the folder's
         else:
             saved, keys = {"identity": identity}, set()
         keys |= {(e, m, r) for e in cfg.envs for m in cfg.models for r in range(cfg.runs)}
@@ -236,7 +253,8 @@ def export_finished(results: str | Path, dest: str | Path) -> Exported:
         raise ValueError(f"dest ({str(dest)!r}) must be outside the results folder {str(results)!r}")
     if (dest / "config.json").exists():
         theirs = read_config(dest)
-        diff = _differing(_filled(saved.get("identity", {})), _filled(theirs.get("identity", {})))
+        models = _folder_models(saved) | _folder_models(theirs)
+        diff = _differing(_identity_of(saved.get("identity", {}), models), _identity_of(theirs.get("identity", {}), models))
         if diff:
             raise ConfigMismatch(
                 f"dest {str(dest)!r} holds runs of another config (differs in {', '.join(diff)}); export to another folder"

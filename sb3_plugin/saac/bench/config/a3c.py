@@ -98,6 +98,7 @@ PAPER_CODE_PROB_CLAMP = 1e-6
 
 PAPER_CODE = Preset(
     "paper-code",
+    summary="the paper preset as the authors' public code ran it (less its two aliasing bugs)",
     doc="""The ``paper`` preset run as the paper's public A3C-LSTM code ran it, less its two aliasing
     bugs (the bootstrap value that aliases the running return, the saved advantages that alias
     each other; docs/paper-code.md): the LSTM keeps torch's init, the update clamps the

@@ -5,10 +5,26 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 from saac.defaults import PAPER_A3C
+
+SETTINGS_FAMILIES = ("a3c", "a2c", "ddpg", "acer", "dqn")
+"""The families whose algorithm settings :class:`ProtocolConfig` holds beside the protocol's own:
+``a3c`` (``RecurrentA2C``), ``a2c`` (the feed-forward ``A2C`` and ``PPO``), ``ddpg`` (``DDPG``,
+``TD3``), ``acer`` and ``dqn`` (``DQN``, ``QRDQN``)."""
+
+
+FAMILY_NAMES = {"a3c": "A3C-family", "a2c": "A2C/PPO", "ddpg": "DDPG/TD3", "acer": "ACER-family", "dqn": "DQN/QR-DQN"}
+"""Each of ``SETTINGS_FAMILIES`` as the CLI's help names it."""
+
+
+def _used_by(*families: str) -> dict[str, tuple[str, ...]]:
+    """A field's metadata: the families whose models read it (a field without it is the protocol's own)."""
+    assert all(f in SETTINGS_FAMILIES for f in families), families
+    return {"families": families}
 
 
 @dataclass
@@ -48,19 +64,19 @@ class ProtocolConfig:
     """Adam learning rate (the paper: 5e-4)."""
     gamma: float = PAPER_A3C.gamma
     """discount."""
-    gae_lambda: float = PAPER_A3C.gae_lambda
+    gae_lambda: float = field(default=PAPER_A3C.gae_lambda, metadata=_used_by("a3c", "a2c"))
     """GAE tau."""
-    ent_coef: float = PAPER_A3C.ent_coef
+    ent_coef: float = field(default=PAPER_A3C.ent_coef, metadata=_used_by("a3c", "a2c", "acer"))
     """entropy weight."""
-    vf_coef: float = PAPER_A3C.vf_coef
+    vf_coef: float = field(default=PAPER_A3C.vf_coef, metadata=_used_by("a3c"))
     """value weight of the recurrent models, the paper's (policy + 5 value) / T (feed-forward models keep SB3 A2C's)."""
-    max_grad_norm: float = PAPER_A3C.max_grad_norm
+    max_grad_norm: float = field(default=PAPER_A3C.max_grad_norm, metadata=_used_by("a3c", "acer"))
     """gradient-norm clip of the recurrent models (feed-forward models keep SB3 A2C's)."""
-    clip_reward: float | None = None
+    clip_reward: float | None = field(default=None, metadata=_used_by("a3c"))
     """clip training rewards to [-c, c] (the paper: 1 on Atari); none for off."""
-    lstm_hidden_size: int = 64
+    lstm_hidden_size: int = field(default=64, metadata=_used_by("a3c"))
     """LSTM width of the recurrent models (the paper: 512)."""
-    head_dim: int = 64
+    head_dim: int = field(default=64, metadata=_used_by("a3c", "a2c", "acer"))
     """width of cat[x, z] read by the heads (the paper: 1024)."""
     net_arch: list[int] | None = field(default_factory=lambda: [64])
     """MLP trunk widths for vector observations; none for the policy's default."""
@@ -72,11 +88,11 @@ class ProtocolConfig:
     """-log variance of the activation noise; none for the policy's default (6)."""
     model_policy_kwargs: dict[str, dict[str, Any]] = field(default_factory=dict)
     """per-model policy settings over the common ones, {model: {setting: value}} (JSON), e.g. {"HPA3C": {"crelu": true}}."""
-    lstm_init: str = "xavier"
+    lstm_init: str = field(default="xavier", metadata=_used_by("a3c"))
     """the A3C family's LSTM initialisation: 'xavier' (Glorot-uniform, zero biases) or 'torch' (LSTMCell's own, the paper code's)."""
-    prob_clamp: float | None = None
+    prob_clamp: float | None = field(default=None, metadata=_used_by("a3c"))
     """the A3C family's update reads log and entropy of the action probabilities clamped to [c, 1 - c] (the paper code's c = 1e-6); none for the exact log-softmax."""
-    loss_norm: str = "rollout"
+    loss_norm: str = field(default="rollout", metadata=_used_by("a3c"))
     """the A3C family's loss divisor: 'rollout' (every env's steps by t_max) or 'episode' (the paper code's: each piece of an episode in a rollout by its own length)."""
     val_every: int = 10
     """validate every this many updates (protocol step 2; the paper: 100)."""
@@ -118,27 +134,27 @@ class ProtocolConfig:
     """stop a run's training once its validation mean reaches solve_at (then test its best checkpoint)."""
     solve_episodes: int | None = None
     """greedy episodes from the validation seed whose mean must reach solve_at to count as solved: the validation's own when <= val_episodes, else played in full at a validation whose mean reached solve_at; none: val_episodes."""
-    buffer_size: int = 1_000_000
+    buffer_size: int = field(default=1_000_000, metadata=_used_by("ddpg", "dqn", "acer"))
     """replay buffer size of the off-policy (DDPG family) models."""
-    batch_size: int = 256
+    batch_size: int = field(default=256, metadata=_used_by("ddpg", "dqn"))
     """replay batch of the off-policy models."""
-    learning_starts: int = 10_000
+    learning_starts: int = field(default=10_000, metadata=_used_by("ddpg", "dqn", "acer"))
     """env steps of uniform random actions before the off-policy models train."""
-    tau: float = 0.005
+    tau: float = field(default=0.005, metadata=_used_by("ddpg"))
     """target-network soft-update rate of the off-policy models."""
-    critic_learning_rate: float | None = None
+    critic_learning_rate: float | None = field(default=None, metadata=_used_by("ddpg"))
     """the critic's learning rate of the off-policy models (learning_rate is then the actor's); none: the model's default (learning_rate for SB3's settings)."""
-    ddpg_defaults: str = "sb3"
+    ddpg_defaults: str = field(default="sb3", metadata=_used_by("ddpg"))
     """saac.DDPG's defaults for what the protocol does not set: 'sb3' or 'lillicrap' (Lillicrap et al.'s critic, final-layer init, critic L2, OU dt 1)."""
-    dqn_defaults: str = "sb3"
+    dqn_defaults: str = field(default="sb3", metadata=_used_by("dqn"))
     """saac.DQN's / saac.QRDQN's defaults for what the protocol does not set: 'sb3' or 'minatar' (MinAtar's DQN: centered RMSprop, target copied every 1000 steps, epsilon 1 -> 0.1 over the 100k steps after learning_starts, no gradient clipping)."""
-    gradient_steps: int = -1
+    gradient_steps: int = field(default=-1, metadata=_used_by("ddpg", "dqn"))
     """gradient steps per iteration of the off-policy models (-1: as many as env steps collected)."""
-    replay_ratio: float = 4.0
+    replay_ratio: float = field(default=4.0, metadata=_used_by("acer"))
     """replayed updates per on-policy update of the ACER family (a Poisson draw)."""
-    replay_noise: str = "stored"
+    replay_noise: str = field(default="stored", metadata=_used_by("acer"))
     """SACER's activations in a replayed update: 'stored' (exact importance weights) or 'fresh' (saac.ACER's replay_noise)."""
-    lr_schedule: str = "constant"
+    lr_schedule: str = field(default="constant", metadata=_used_by("acer"))
     """the ACER family's learning rate: 'constant' or 'linear' (decayed to 0 over the training budget)."""
 
     def trunk_of(self, env_id: str) -> str | None:
@@ -171,13 +187,25 @@ class ProtocolConfig:
         """The env steps of ``total_updates`` updates."""
         return self.total_updates * self.n_envs * self.n_steps
 
-    def identity(self) -> dict[str, Any]:
+    def identity(self, families: Iterable[str] | None = None) -> dict[str, Any]:
         """The settings two calls on one results folder must share (the set of models, envs
-        and runs may grow)."""
+        and runs may grow): the protocol's own and, with ``families``, only those families'
+        algorithm settings (:func:`settings_families`; None: every family's)."""
         d = dataclasses.asdict(self)
         for key in ("models", "envs", "runs"):
             d.pop(key)
+        if families is not None:
+            keep = set(families)
+            d = {k: v for k, v in d.items() if not FAMILY_SETTINGS.get(k) or keep & set(FAMILY_SETTINGS[k])}
         return d
 
 
-__all__ = ["ProtocolConfig"]
+FAMILY_SETTINGS: dict[str, tuple[str, ...]] = {
+    f.name: f.metadata["families"] for f in dataclasses.fields(ProtocolConfig) if "families" in f.metadata
+}
+"""Each family-specific setting of :class:`ProtocolConfig` and the families that read it; every
+other setting is the protocol's own (budget, validation, tests, probes, seeds) or common to all
+families (the envs, the rollout, the learning rate, the network's trunk)."""
+
+
+__all__ = ["FAMILY_NAMES", "FAMILY_SETTINGS", "SETTINGS_FAMILIES", "ProtocolConfig"]
