@@ -38,6 +38,7 @@ from saac.envs.minatar_vec import MinAtarVecEnv, is_minatar_id
 from saac.eval.episodes import play, probe
 from saac.eval.exploration import greedy_disagreement, random_action_states
 from saac.eval.seeds import SeedPlan
+from saac.randomness import forked_randomness
 from saac.resume import ResumableEnv, ResumableMixin
 
 METRICS_FIELDS = ("update", "frames", "val_mean", "val_std", "wall_s")
@@ -332,20 +333,22 @@ class ProtocolRun:
     # --- training -----------------------------------------------------------------------------
     def validate(self, model: Any, updates: int) -> None:
         c = self.cfg
-        scores = play(model, self.eval_env, self.seeds.validation, c.val_episodes, "map", c.max_eval_steps)
-        row: dict[str, Any] = {"update": updates, "frames": int(model.num_timesteps), "val_mean": float(np.mean(scores)),
-               "val_std": float(np.std(scores)), "wall_s": round(self._wall0 + time.monotonic() - self._t0, 2)}  # fmt: skip
-        if self.spec.value_based:  # how often the behaviour action leaves the greedy one (the randomness untouched)
-            row["greedy_disagreement"] = greedy_disagreement(model, self.eval_env, self.seeds.validation, c.max_eval_steps)
-        if c.solve_at is not None:
-            row["solve_mean"] = self.solve_mean(model, scores)
-            if self.state.get("solved") is None and row_solves(row, c.solve_at):
-                self.state["solved"] = {"update": updates, "frames": row["frames"], "val_mean": row["val_mean"],
-                                        "solve_mean": row["solve_mean"]}  # fmt: skip
+        with forked_randomness(model):  # measured on its own env and generators: training goes on as without it
+            scores = play(model, self.eval_env, self.seeds.validation, c.val_episodes, "map", c.max_eval_steps)
+            row: dict[str, Any] = {"update": updates, "frames": int(model.num_timesteps), "val_mean": float(np.mean(scores)),
+                   "val_std": float(np.std(scores)), "wall_s": round(self._wall0 + time.monotonic() - self._t0, 2)}  # fmt: skip
+            if self.spec.value_based:  # how often the behaviour action leaves the greedy one
+                row["greedy_disagreement"] = greedy_disagreement(model, self.eval_env, self.seeds.validation, c.max_eval_steps)
+            if c.solve_at is not None:
+                row["solve_mean"] = self.solve_mean(model, scores)
+        if c.solve_at is not None and self.state.get("solved") is None and row_solves(row, c.solve_at):
+            self.state["solved"] = {"update": updates, "frames": row["frames"], "val_mean": row["val_mean"],
+                                    "solve_mean": row["solve_mean"]}  # fmt: skip
         self.state["history"].append(row)
         model.logger.record("eval/validation_score", row["val_mean"])
         model.logger.dump(model.num_timesteps)
-        # new files under new names first, then the state that names them, then the old files go
+        # new files under new names first, then the state that names them, then the old files go (the
+        # training state, its generators among it, is saved as training left them, outside the block above)
         stale = [self.state["checkpoint"], self.state.get("training_state")]
         self.state["checkpoint"] = self.save_model(model, f"last_{updates:08d}.zip")
         training_state = self.save_training_state(model, f"last_{updates:08d}.train.pkl")
@@ -396,14 +399,16 @@ class ProtocolRun:
         :meth:`behaviour_states`, kept in ``state["behaviour_action_std"][when]``."""
         if not self.spec.ddpg_family:
             return
-        std = model.behaviour_action_std(self.behaviour_states(), seed=self.seeds.validation)
+        with forked_randomness(model):
+            std = model.behaviour_action_std(self.behaviour_states(), seed=self.seeds.validation)
         self.state.setdefault("behaviour_action_std", {})[when] = std
 
     def probe_variance(self, model: Any, updates: int) -> None:
         c = self.cfg
-        p = probe(
-            model, self.eval_env, self.seeds.validation, c.variance_samples, c.variance_steps, "map", keep_obs=lambda t: False
-        )
+        with forked_randomness(model):  # the samples leave training's generators and the policy as they were
+            p = probe(
+                model, self.eval_env, self.seeds.validation, c.variance_samples, c.variance_steps, "map", keep_obs=lambda t: False
+            )
         write_npz(
             self.dir / "probes" / f"variance_{updates:08d}.npz",
             update=updates,
@@ -456,8 +461,15 @@ class ProtocolRun:
         return list(self.cfg.schemes) if self.spec.stochastic_activation else ["map"]
 
     def test(self) -> None:
-        c = self.cfg
         model = self.algo_class().load(self.dir / self.state["best"]["checkpoint"], device=self.device)
+        with forked_randomness(model):  # whatever the process does next draws as without the tests
+            self._test(model)
+        self.state["status"] = "done"
+        self.save_state()
+        self.write_progress(self.state["frames"])
+
+    def _test(self, model: Any) -> None:
+        c = self.cfg
         for name in self.schemes():
             if name in self.state["tests"]:
                 continue  # finished before a restart
@@ -492,9 +504,6 @@ class ProtocolRun:
                 obs = p.obs[states]
             write_npz(self.dir / "probes" / "votes.npz", states=states, obs=obs, votes=p.votes if p.votes is not None else np.zeros((0, 0)),
                       values=p.values, actions=p.actions, n_actions=int(getattr(self.eval_env.action_space, "n", 0)))  # fmt: skip
-        self.state["status"] = "done"
-        self.save_state()
-        self.write_progress(self.state["frames"])
 
     def execute(self) -> dict[str, Any]:
         """Runs what is left of this run; returns its summary. Another process working on the
