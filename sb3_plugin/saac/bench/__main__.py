@@ -15,7 +15,7 @@ from saac import validation
 from saac.bench.config import PRESETS, ProtocolConfig, from_preset, preset_table, validate
 from saac.bench.models import MODELS
 from saac.bench.protocol import RunOptions, run
-from saac.bench.provenance import OtherCodeWarning
+from saac.bench.provenance import OtherCodeWarning, OtherMachineWarning
 from saac.bench.report import report
 from saac.cli import add_dataclass_arguments
 from saac.eval.aggregate import BOOTSTRAP_REPS
@@ -131,12 +131,13 @@ def main(argv: list[str] | None = None) -> int:
         shown = warnings.showwarning
 
         def one_line(message: Warning | str, category: type[Warning], *args: Any, **kwargs: Any) -> None:
-            if issubclass(category, OtherCodeWarning):  # one line, as the errors
+            if issubclass(category, (OtherCodeWarning, OtherMachineWarning)):  # one line, as the errors
                 print(f"warning: {message}", file=sys.stderr, flush=True)
             else:
                 shown(message, category, *args, **kwargs)
 
         warnings.simplefilter("always", OtherCodeWarning)
+        warnings.simplefilter("always", OtherMachineWarning)
         warnings.showwarning = one_line
         return _main(ns)
 

@@ -1,11 +1,16 @@
 """Which code a results folder's numbers came from: saac's version, its git commit and whether
-the tree was dirty, recorded in ``config.json`` by every ``run`` call and named in every report."""
+the tree was dirty, recorded in ``config.json`` by every ``run`` call and named in every report;
+and which machine each run ran on (:func:`machine_identity`, in the run's ``state.json``): a
+re-run is bit-identical on the same kind of CPU with the same libraries, and only statistically
+equal elsewhere."""
 
 from __future__ import annotations
 
 import functools
 import importlib.metadata
+import platform
 import subprocess
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +18,11 @@ from typing import Any
 class OtherCodeWarning(UserWarning):
     """A results folder is resumed or re-reported on other code than wrote it (or code that
     cannot be told apart from it: uncommitted changes, no git)."""
+
+
+class OtherMachineWarning(UserWarning):
+    """A results folder's runs ran on different kinds of CPU, so re-running one of them on
+    another machine does not give its numbers bit for bit (statistically, it does)."""
 
 
 GIT_TIMEOUT_S = 10.0
@@ -76,4 +86,71 @@ def same_code(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
     return (a.get("version"), a.get("commit")) == (b.get("version"), b.get("commit")) and not (a.get("dirty") or b.get("dirty"))
 
 
-__all__ = ["OtherCodeWarning", "code_identity", "describe", "same_code"]
+CPUINFO = Path("/proc/cpuinfo")
+"""Where Linux names the CPU model (its ``model name`` line)."""
+
+
+@functools.cache
+def cpu_model() -> str | None:
+    """The CPU's model name: ``/proc/cpuinfo``'s ``model name`` where there is one (Linux), else
+    ``platform.processor()``, else None."""
+    try:
+        with open(CPUINFO) as f:
+            for line in f:
+                key, sep, value = line.partition(":")
+                if sep and key.strip() == "model name" and value.strip():
+                    return value.strip()
+    except OSError:
+        pass
+    return platform.processor() or None
+
+
+def machine_identity() -> dict[str, Any]:
+    """What a run's bits depend on besides the code and the seeds: ``{"cpu", "cpu_capability",
+    "threads", "torch", "numpy", "python"}``: the CPU model (:func:`cpu_model`), the CPU kernels
+    torch picked (``torch.backends.cpu.get_cpu_capability()``: ``AVX512``, ``AVX2``, ...), torch's
+    intra-op threads now (``torch.get_num_threads()``) and the versions of torch, numpy and python."""
+    import numpy as np
+    import torch
+
+    return {
+        "cpu": cpu_model(),
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "threads": torch.get_num_threads(),
+        "torch": torch.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def cpu_kind(machine: dict[str, Any]) -> str | None:
+    """The kind of CPU of a :func:`machine_identity`, ``<model> (<capability>)``; None where
+    neither is recorded."""
+    cpu, capability = machine.get("cpu"), machine.get("cpu_capability")
+    if cpu is None and capability is None:
+        return None
+    return f"{cpu or 'unknown CPU'} ({capability or 'capability unknown'})"
+
+
+def cpu_kinds(machines: Iterable[dict[str, Any]]) -> list[str]:
+    """The distinct kinds of CPU of some machine identities, in order of first appearance (the
+    unknown ones left out)."""
+    kinds: list[str] = []
+    for m in machines:
+        kind = cpu_kind(m)
+        if kind is not None and kind not in kinds:
+            kinds.append(kind)
+    return kinds
+
+
+__all__ = [
+    "OtherCodeWarning",
+    "OtherMachineWarning",
+    "code_identity",
+    "cpu_kind",
+    "cpu_kinds",
+    "cpu_model",
+    "describe",
+    "machine_identity",
+    "same_code",
+]

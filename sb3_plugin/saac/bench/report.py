@@ -25,7 +25,7 @@ import numpy as np
 from saac import validation
 from saac.bench.models import model_spec
 from saac.bench.protocol import load_config, read_config, recorded_codes
-from saac.bench.provenance import OtherCodeWarning, code_identity, describe, same_code
+from saac.bench.provenance import OtherCodeWarning, OtherMachineWarning, code_identity, cpu_kinds, describe, same_code
 from saac.bench.runner import BEHAVIOUR_STATES, env_slug, make_env, read_json, row_solves, run_dir, write_atomic, write_json
 from saac.eval.aggregate import BOOTSTRAP_REPS, RANDOM_SCORES, aggregate_report, png_bytes
 from saac.eval.episodes import parse_scheme
@@ -505,6 +505,7 @@ def report(
             key=lambda r: (env_rank.get(r.env, len(env_rank)), r.env, rank[r.model], r.run),
         )
     _check_readable(results, records, unreadable, skip_unreadable)
+    _warn_other_machines(results, records)
     out = Path(out) if out is not None else results / "report"
     tables, outputs = _tables(cfg, records)
     agg = _aggregate(cfg, records, results, baseline=baseline, score_bounds=score_bounds, reps=reps, seed=seed, plots=plots)
@@ -590,6 +591,30 @@ def _code_footer(results: Path, unreadable: list[str]) -> tuple[str, str]:
     return code_note, footer
 
 
+def machines_note(records: list[RunRecord]) -> str | None:
+    """Which kinds of CPU the runs ran on (``state["machines"]``, ``saac.bench.provenance``), with
+    how many runs each, where there are several; None where they are one kind, or unknown (runs
+    written before the machines were recorded count as unknown, never as another kind)."""
+    counts: dict[str, int] = {}
+    for r in records:
+        for kind in cpu_kinds(r.state.get("machines", [])):
+            counts[kind] = counts.get(kind, 0) + 1
+    if len(counts) < 2:
+        return None
+    unknown = sum(not cpu_kinds(r.state.get("machines", [])) for r in records)
+    kinds = "; ".join(f"{n} run(s) on {kind}" for kind, n in counts.items())
+    return (f"the runs ran on {len(counts)} kinds of CPU ({kinds}{f'; {unknown} run(s) not recorded' if unknown else ''}): "
+            "a run re-run on the same kind of CPU gives the same numbers bit for bit, on another kind only statistically")  # fmt: skip
+
+
+def _warn_other_machines(results: Path, records: list[RunRecord]) -> None:
+    """An ``OtherMachineWarning`` (to stderr; the report's files do not change) where the runs ran
+    on several kinds of CPU (:func:`machines_note`)."""
+    note = machines_note(records)
+    if note is not None:
+        warnings.warn(f"{str(results)!r}: {note}", OtherMachineWarning, stacklevel=3)
+
+
 def _figures(cfg: Any, records: list[RunRecord], out: Path) -> list[Path]:
     """Fig. 2 per env and, for the models with probes, Fig. 3-5 of each env's best run; the files
     written (a figure without data is not)."""
@@ -669,6 +694,7 @@ __all__ = [
     "UnreadableRuns",
     "code_line",
     "collect",
+    "machines_note",
     "exploration_table",
     "report",
     "report_page",

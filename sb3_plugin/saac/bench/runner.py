@@ -3,7 +3,8 @@ training env sees, keep the best checkpoint, test it on the test seeds; resumabl
 
 Everything lands in the run's folder: ``state.json`` (the source of truth: progress, seeds, the
 validation history, the checkpoint to resume from, the test scores, the DDPG family's
-behaviour-action std at the start and the end of training), ``metrics.csv`` (the
+behaviour-action std at the start and the end of training, ``machines``: every distinct machine
+that worked on the run, ``saac.bench.provenance.machine_identity``), ``metrics.csv`` (the
 validation curve), ``test_scores.csv`` (scheme, seed, score), ``progress.json`` (frames, for the driver's progress bar), ``tb/``
 (TensorBoard), ``checkpoints/`` (``last_<update>.zip``, ``best_<update>.zip``, ``update_<update>.zip``
 at the probed checkpoints; for the off-policy models ``last_<update>.train.pkl`` beside the last one,
@@ -34,6 +35,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 
 from saac.bench.config import ProtocolConfig, policy_kwargs_of
 from saac.bench.models import model_spec
+from saac.bench.provenance import machine_identity
 from saac.envs.minatar_vec import MinAtarVecEnv, is_minatar_id
 from saac.eval.episodes import play, probe
 from saac.eval.exploration import greedy_disagreement, random_action_states
@@ -182,8 +184,16 @@ class ProtocolRun:
             "train_seeds": self.seeds.training(self.run), "validation_seed": self.seeds.validation,
             "test_seeds": self.seeds.test, "total_updates": self.cfg.total_updates, "total_frames": self.cfg.total_frames,
             "updates": 0, "frames": 0, "wall_s": 0.0, "checkpoint": None, "best": None, "history": [],
-            "probed": [], "tests": {}, "resumes": 0, "solved": None,
+            "probed": [], "tests": {}, "resumes": 0, "solved": None, "machines": [],
         }  # fmt: skip
+
+    def record_machine(self) -> None:
+        """Adds this machine (``machine_identity``) to the run's ``machines`` unless it is there
+        (a run resumed elsewhere lists both; one written before they were recorded starts the list)."""
+        machine = machine_identity()
+        machines = self.state.setdefault("machines", [])
+        if machine not in machines:
+            machines.append(machine)
 
     def save_state(self) -> None:
         self.state["wall_s"] = self._wall0 + (time.monotonic() - self._t0)
@@ -518,6 +528,8 @@ class ProtocolRun:
             self.state = self.load_state()
             self._wall0 = float(self.state.get("wall_s", 0.0))
             self._t0 = time.monotonic()
+            if self.state["status"] in ("training", "testing"):
+                self.record_machine()
             if self.state["status"] == "training":
                 self.save_state()
                 self.train()
