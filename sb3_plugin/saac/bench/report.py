@@ -488,7 +488,8 @@ def report(
     A run whose ``state.json`` cannot be read raises :class:`UnreadableRuns` naming every such
     run, unless ``skip_unreadable``: then the tables leave them out and every Markdown file names
     them. Every Markdown file ends with the code that trained the runs and the code of this
-    report; an ``OtherCodeWarning`` says when they may differ. ``models`` reports only those of the
+    report; an ``OtherCodeWarning`` says when they may differ, an ``OtherMachineWarning`` when the
+    runs ran on different kinds of CPU (:func:`machines_note`). ``models`` reports only those of the
     folder's models, in that order (say, a study's first comparison beside the runs added later)."""
     import matplotlib
 
@@ -694,8 +695,8 @@ __all__ = [
     "UnreadableRuns",
     "code_line",
     "collect",
-    "machines_note",
     "exploration_table",
+    "machines_note",
     "report",
     "report_page",
     "table2",
