@@ -4,8 +4,6 @@ where each setting came from), and ``presets`` lists one line per preset."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import pytest
 
 from saac.bench import PRESETS, ProtocolConfig, from_preset
@@ -65,7 +63,8 @@ def test_presets_lists_one_line_per_preset_and_a_named_preset_keeps_its_full_tab
     assert set(PRESET_FAMILIES.values()) == {"A3C", "DDPG", "ACER", "DQN"}
     assert main(["presets", "acer"]) == 0
     table = capsys.readouterr().out.splitlines()
-    assert table[0] == "preset 'acer'" and len([t for t in table if t.startswith("  ")]) == len(
-        dataclasses.fields(ProtocolConfig)
-    )
+    shown = {t.split()[0] for t in table if t.startswith("  ")}
+    own = set(ProtocolConfig().identity(["acer"])) | {"models", "envs", "runs"}  # the protocol's and ACER's settings
+    assert table[0] == "preset 'acer'" and shown >= own
+    assert "dqn_defaults" not in shown and "tau" not in shown  # another family's, which the preset does not name
     assert any(t.split()[:2] == ["env_kwargs", '{"cut_bar":'] for t in table)

@@ -76,7 +76,9 @@ def test_a_folder_that_stored_every_familys_settings_reads_as_its_families_setti
     cfg = from_preset("short", models=["SA3C"], runs=1)
     (tmp_path / "config.json").write_text(json.dumps({"identity": cfg.identity(), "runs": [["saac/CueRecall-v0", "SA3C", 0]]}))
     stored = _config(tmp_path)["identity"]
-    claim_results(from_preset("short", models=["SA3C"], runs=2, dqn_defaults="minatar"), tmp_path)  # a DQN setting: not its identity
+    claim_results(
+        from_preset("short", models=["SA3C"], runs=2, dqn_defaults="minatar"), tmp_path
+    )  # a DQN setting: not its identity
     assert _config(tmp_path)["identity"] == stored  # left as written
     with pytest.raises(ConfigMismatch, match="ent_coef"):
         claim_results(from_preset("short", models=["SA3C"], runs=1, ent_coef=0.5), tmp_path)

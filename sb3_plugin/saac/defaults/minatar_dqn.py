@@ -55,6 +55,12 @@ class MinAtarDQNHyperparams(Hyperparams):
         """The keywords of ``torch.optim.RMSprop`` besides the learning rate."""
         return dict(alpha=self.rmsprop_alpha, momentum=self.rmsprop_momentum, eps=self.rmsprop_eps, centered=True)
 
+    def optimizer(self) -> tuple[type, dict[str, Any]]:
+        """saac's ``RMSprop`` (torch's, centered; fused where it can) and :meth:`optimizer_kwargs`."""
+        from saac import optim
+
+        return optim.RMSprop, self.optimizer_kwargs()
+
     def algorithm_kwargs(self) -> dict[str, Any]:
         """Everything but epsilon's schedule (which only epsilon-greedy variants take) and the
         optimizer (``saac.DQN`` adds centered RMSprop unless another optimizer is given)."""
@@ -67,7 +73,8 @@ class MinAtarDQNHyperparams(Hyperparams):
 
 MINATAR_DQN = MinAtarDQNHyperparams()
 """MinAtar's DQN settings."""
-DQN_DEFAULTS = ("sb3", "minatar")
-"""``saac.DQN``'s and ``saac.QRDQN``'s ``defaults``: SB3's (sb3-contrib's) defaults, or :data:`MINATAR_DQN`."""
+DQN_DEFAULTS = ("sb3", "minatar", "revisiting_rainbow")
+"""``saac.DQN``'s and ``saac.QRDQN``'s ``defaults``: SB3's (sb3-contrib's) defaults, :data:`MINATAR_DQN`,
+or Revisiting Rainbow's MinAtar settings (``saac.defaults.revisiting_rainbow_dqn``)."""
 
 __all__ = ["DQN_DEFAULTS", "MINATAR_DQN", "MinAtarDQNHyperparams"]

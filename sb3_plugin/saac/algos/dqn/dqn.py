@@ -13,11 +13,10 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.dqn.policies import DQNPolicy
 
-from saac import optim as saac_optim
 from saac import validation
 from saac.algos.variant import VariantMixin
 from saac.callbacks import LiveProbeMixin
-from saac.defaults import MINATAR_DQN, Hyperparams
+from saac.defaults import MINATAR_DQN, REVISITING_RAINBOW_DQN, Hyperparams
 from saac.policies.dqn import DQN_FAMILY
 from saac.registry import Variants
 from saac.resume import ResumableMixin
@@ -142,8 +141,9 @@ class QExplorationMixin(VariantMixin, ResumableMixin):
             )
         if kwargs.get("policy_kwargs") is not None:
             kwargs["policy_kwargs"] = dict(kwargs["policy_kwargs"])
-        if self.defaults == "minatar":
-            kwargs, exploration_steps = minatar_arguments(kwargs, exploration_steps, self.epsilon_greedy)
+        chosen = self.DEFAULT_SETS[self.defaults]
+        if chosen is not None:
+            kwargs, exploration_steps = minatar_arguments(kwargs, exploration_steps, self.epsilon_greedy, chosen)
         if not self.epsilon_greedy:
             kwargs.update(exploration_initial_eps=0.0, exploration_final_eps=0.0)
         self.exploration_steps = validation.optional_integer(
@@ -162,10 +162,12 @@ class QExplorationMixin(VariantMixin, ResumableMixin):
 
 
 def minatar_arguments(
-    kwargs: dict[str, Any], exploration_steps: int | None, epsilon_greedy: bool
+    kwargs: dict[str, Any], exploration_steps: int | None, epsilon_greedy: bool, settings: Any = MINATAR_DQN
 ) -> tuple[dict[str, Any], int | None]:
-    """``kwargs`` (and ``exploration_steps``) with MinAtar's DQN settings where they are not given."""
-    c = MINATAR_DQN
+    """``kwargs`` (and ``exploration_steps``) with a MinAtar DQN settings set's values where they
+    are not given: MinAtar's own (:data:`MINATAR_DQN`) or Revisiting Rainbow's
+    (:data:`~saac.defaults.REVISITING_RAINBOW_DQN`), its optimizer included."""
+    c = settings
     out = {**c.algorithm_kwargs()}
     if epsilon_greedy:
         out.update(exploration_initial_eps=c.exploration_initial_eps, exploration_final_eps=c.exploration_final_eps)
@@ -173,8 +175,9 @@ def minatar_arguments(
             exploration_steps = c.exploration_steps
     out.update(kwargs)
     policy_kwargs = dict(kwargs.get("policy_kwargs") or {})
-    if "optimizer_class" not in policy_kwargs:  # centered RMSprop, unless another optimizer is given
-        policy_kwargs.update(optimizer_class=saac_optim.RMSprop, optimizer_kwargs=c.optimizer_kwargs())
+    if "optimizer_class" not in policy_kwargs:  # the set's optimizer, unless another one is given
+        optimizer_class, optimizer_kwargs = c.optimizer()
+        policy_kwargs.update(optimizer_class=optimizer_class, optimizer_kwargs=optimizer_kwargs)
     out["policy_kwargs"] = policy_kwargs
     return out, exploration_steps
 
@@ -210,7 +213,10 @@ class DQN(QExplorationMixin, LiveProbeMixin, SB3DQN):
         ``"minatar"`` (MinAtar's ``examples/dqn.py``: centered RMSprop lr 2.5e-4, alpha 0.95,
         momentum 0.95, eps 0.01; replay 100k, batch 32, one update per env step, the target
         copied every 1000 steps, 5000 random steps first, epsilon 1 -> 0.1 over the next 100k
-        steps, gamma 0.99, no gradient clipping; ``saac.algos.dqn.settings.MINATAR_DQN``). Given
+        steps, gamma 0.99, no gradient clipping; ``saac.algos.dqn.settings.MINATAR_DQN``) or
+        ``"revisiting_rainbow"`` (Obando-Ceron & Castro 2021's MinAtar DQN: Adam lr 2.5e-4, eps
+        3.125e-4, an update every 4 steps, the target copied every 1000 steps, 1000 random steps,
+        epsilon 1 -> 0.01 over the next 250k; ``saac.defaults.REVISITING_RAINBOW_DQN``). Given
         arguments and ``policy_kwargs`` entries win.
     :param epsilon_greedy: whether ``predict(deterministic=False)`` takes a random action with the
         exploration rate; default: on for ``"DQN"`` (and SB3's policies), off (epsilon 0) for
@@ -236,7 +242,9 @@ class DQN(QExplorationMixin, LiveProbeMixin, SB3DQN):
         **{v.policy.__name__: v.policy for v in DQN_FAMILY},
     }
     variants: ClassVar[Variants] = DQN_FAMILY
-    DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]] = {"sb3": None, "minatar": MINATAR_DQN}
+    DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]] = {
+        "sb3": None, "minatar": MINATAR_DQN, "revisiting_rainbow": REVISITING_RAINBOW_DQN,
+    }  # fmt: skip
     policy_base: ClassVar[type[BasePolicy]] = DQNPolicy
 
 

@@ -10,7 +10,7 @@ from stable_baselines3.common.policies import BasePolicy
 
 from saac.algos.dqn.dqn import QExplorationMixin
 from saac.callbacks import LiveProbeMixin
-from saac.defaults import MINATAR_DQN, Hyperparams
+from saac.defaults import MINATAR_DQN, REVISITING_RAINBOW_DQN, Hyperparams
 from saac.policies.dqn import QRDQN_FAMILY
 from saac.registry import Variants
 
@@ -33,8 +33,9 @@ class QRDQN(QExplorationMixin, LiveProbeMixin, ContribQRDQN):
     network are sb3-contrib's.
 
     :param policy: a variant name (``QRDQN.VARIANTS``) or a ``QRDQNPolicy`` subclass.
-    :param defaults: ``"sb3"`` (sb3-contrib's QR-DQN defaults) or ``"minatar"`` (MinAtar's DQN
-        settings, as for ``saac.DQN``; MinAtar ships no QR-DQN).
+    :param defaults: ``"sb3"`` (sb3-contrib's QR-DQN defaults), ``"minatar"`` (MinAtar's DQN
+        settings, as for ``saac.DQN``; MinAtar ships no QR-DQN) or ``"revisiting_rainbow"``
+        (Revisiting Rainbow's MinAtar DQN settings, as for ``saac.DQN``).
     :param epsilon_greedy: as for ``saac.DQN``.
     :param exploration_steps: as for ``saac.DQN``.
     :param bool probe: the live ``saac/`` scalars, as for ``saac.DQN``.
@@ -49,7 +50,9 @@ class QRDQN(QExplorationMixin, LiveProbeMixin, ContribQRDQN):
         **{v.policy.__name__: v.policy for v in QRDQN_FAMILY},
     }
     variants: ClassVar[Variants] = QRDQN_FAMILY
-    DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]] = {"sb3": None, "minatar": MINATAR_DQN}
+    DEFAULT_SETS: ClassVar[dict[str, Hyperparams | None]] = {
+        "sb3": None, "minatar": MINATAR_DQN, "revisiting_rainbow": REVISITING_RAINBOW_DQN,
+    }  # fmt: skip
     policy_base: ClassVar[type[BasePolicy]] = QRDQNPolicy
 
 

@@ -28,7 +28,7 @@ from saac.bench.config.preset import Preset
 from saac.bench.config.schema import ProtocolConfig
 from saac.bench.config.wiring import TRUNKS, policy_kwargs_of
 from saac.bench.config.wiring import _check_policy as _check_policy
-from saac.bench.models import MODELS
+from saac.bench.models import MODELS, settings_families
 from saac.bench.models import ModelSpec as ModelSpec
 from saac.bench.models import model_spec as model_spec
 from saac.bench.models import variant_of as variant_of
@@ -55,11 +55,16 @@ prints them). A setting a preset does not name keeps ``ProtocolConfig``'s defaul
 
 
 def preset_table(preset: str) -> list[tuple[str, Any, str]]:
-    """``(setting, value, source)`` for every setting of ``preset``."""
+    """``(setting, value, source)`` for every setting of ``preset``: the protocol's and those of
+    its models' families (another family's setting only where the preset names it)."""
     validation.choice("preset", preset, sorted(PRESETS))
     cfg, given, sources = from_preset(preset), PRESETS[preset], SOURCES.get(preset, {})
+    families = set(settings_families(cfg.models))
     rows = []
     for f in dataclasses.fields(ProtocolConfig):
+        foreign = "families" in f.metadata and not families & set(f.metadata["families"])
+        if foreign and f.name not in given and f.name not in sources:
+            continue
         if f.name == "frames" and cfg.updates is not None:
             source = "unused (the budget is given in updates)"
         elif f.name in sources:
