@@ -125,15 +125,13 @@ def clip_grad_norm_per_run_(parameters: Iterable[torch.Tensor], max_norm: float,
     return totals
 
 
-class _PerRun:
+class _PerRun(torch.optim.Optimizer):
     """What the grouped optimizers add to their ungrouped base: the run count, per-run clipping
     before each step, and each run's own ``state_dict``."""
 
     runs: int
     max_grad_norm: float | None
     last_grad_norms: torch.Tensor | None
-    param_groups: list[dict]
-    state: dict
 
     def _setup(self, runs: int, max_grad_norm: float | None) -> None:
         self.runs = runs
@@ -160,9 +158,12 @@ class _PerRun:
         the parameters, in this optimizer's order): every stacked state tensor's slice ``r``
         (copies), the step counts and hyperparameters as they are; it loads into that optimizer."""
         r = validation.integer("r (the run)", r, low=0, high=self.runs - 1)
-        sd = self.state_dict()  # type: ignore[attr-defined]
+        sd = self.state_dict()
         state = {
-            k: {n: (v[r].clone() if isinstance(v, torch.Tensor) and v.dim() >= 1 and v.shape[0] == self.runs else v) for n, v in s.items()}
+            k: {
+                n: (v[r].clone() if isinstance(v, torch.Tensor) and v.dim() >= 1 and v.shape[0] == self.runs else v)
+                for n, v in s.items()
+            }
             for k, s in sd["state"].items()
         }
         groups = [{k: v for k, v in g.items() if k not in ("runs", "max_grad_norm")} for g in sd["param_groups"]]
@@ -178,11 +179,13 @@ class GroupedAdam(_PerRun, torch.optim.Adam):
     that run's ungrouped parameters bit for bit (the same tensor ops on the same values); the step
     count is shared, the runs stepping together. Other arguments are ``torch.optim.Adam``'s."""
 
-    def __init__(self, params: Iterable[torch.Tensor] | Iterable[dict], runs: int, max_grad_norm: float | None = None, **kwargs: Any) -> None:
-        params = list(params)
+    def __init__(
+        self, params: Iterable[torch.Tensor] | Iterable[dict], runs: int, max_grad_norm: float | None = None, **kwargs: Any
+    ) -> None:
+        plist: list[Any] = list(params)
         runs = validation.integer("runs", runs, low=1)
-        _stacked_parameters(params, runs)
-        torch.optim.Adam.__init__(self, params, **kwargs)
+        _stacked_parameters(plist, runs)
+        torch.optim.Adam.__init__(self, plist, **kwargs)
         self._setup(runs, max_grad_norm)
 
     def step(self, closure: Callable[[], float] | None = None) -> float | None:  # type: ignore[override]
@@ -197,11 +200,13 @@ class GroupedRMSprop(_PerRun, RMSprop):
     follows :class:`RMSprop` on that run's ungrouped parameters bit for bit on the same
     gradients. Other arguments are ``torch.optim.RMSprop``'s."""
 
-    def __init__(self, params: Iterable[torch.Tensor] | Iterable[dict], runs: int, max_grad_norm: float | None = None, **kwargs: Any) -> None:
-        params = list(params)
+    def __init__(
+        self, params: Iterable[torch.Tensor] | Iterable[dict], runs: int, max_grad_norm: float | None = None, **kwargs: Any
+    ) -> None:
+        plist: list[Any] = list(params)
         runs = validation.integer("runs", runs, low=1)
-        _stacked_parameters(params, runs)
-        RMSprop.__init__(self, params, **kwargs)
+        _stacked_parameters(plist, runs)
+        RMSprop.__init__(self, plist, **kwargs)
         self._setup(runs, max_grad_norm)
 
     def step(self, closure: Callable[[], float] | None = None) -> float | None:  # type: ignore[override]

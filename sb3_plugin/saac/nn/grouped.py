@@ -111,7 +111,9 @@ class _Grouped(nn.Module, Generic[M]):
         super().__init__()
         mods = list(modules)
         if not mods or not all(isinstance(m, kind) for m in mods):
-            raise ValueError(f"modules must be a non-empty sequence of {kind.__name__} modules, got {[type(m).__name__ for m in mods]}")
+            raise ValueError(
+                f"modules must be a non-empty sequence of {kind.__name__} modules, got {[type(m).__name__ for m in mods]}"
+            )
         self.runs = len(mods)
         self._kind = kind
         config = self._config(mods[0])
@@ -183,7 +185,7 @@ class _Grouped(nn.Module, Generic[M]):
         state = {k: v[r] for k, v in self.state_dict().items()}
         module.load_state_dict(state)
         if hasattr(self, "noise_enabled"):
-            module.noise_enabled = self.noise_enabled  # type: ignore[assignment]
+            module.noise_enabled = self.noise_enabled
 
     def extra_repr(self) -> str:
         return f"runs={self.runs}, {self._template_config}"
@@ -426,11 +428,11 @@ class GroupedNoisyLinear(_Grouped[NoisyLinear]):
     @torch.no_grad()
     def reset_noise(self) -> None:
         """Draw every run's new weight noise from its own generator."""
-        opts = dict(dtype=self.eps_w.dtype, device=self.eps_w.device)
+        dtype, device = self.eps_w.dtype, self.eps_w.device
         for r, g in enumerate(self.generators):
             if self.factorised:
-                e_in = _signed_sqrt(torch.randn(self.in_features, generator=g, **opts))  # type: ignore[arg-type]
-                e_out = _signed_sqrt(torch.randn(self.out_features, generator=g, **opts))  # type: ignore[arg-type]
+                e_in = _signed_sqrt(torch.randn(self.in_features, generator=g, dtype=dtype, device=device))
+                e_out = _signed_sqrt(torch.randn(self.out_features, generator=g, dtype=dtype, device=device))
                 torch.outer(e_out, e_in, out=self.eps_w[r])
                 self.eps_b[r].copy_(e_out)
             else:
@@ -456,6 +458,11 @@ class GroupedHierarchicalPriorActivation(_Grouped[HierarchicalPriorActivation]):
     ``(R, B, in)``, ``z_prev`` ``(R, B, z)``: outputs ``(R, B, out)``, ``(R, B, z)``, ``(R, B)``,
     each run's the ungrouped layer's maths term for term (the core's order of operations).
     """
+
+    x: GroupedLinear
+    mu: GroupedLinear
+    logvar: GroupedLinear
+    prior: GroupedLinear
 
     def __init__(self, modules: Sequence[HierarchicalPriorActivation], generators: Sequence[torch.Generator]) -> None:
         super().__init__(modules, HierarchicalPriorActivation)
