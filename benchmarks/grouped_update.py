@@ -76,7 +76,9 @@ def td_loss(
 ) -> torch.Tensor:
     """The Huber TD loss of each run, its mean over its batch (batch and action on the last axes)."""
     target = reward + MINATAR_DQN.gamma * (1.0 - done) * q_next.max(-1).values
-    chosen = q.gather(-1, action.unsqueeze(-1)).squeeze(-1)
+    # gathered on the flattened (runs x batch, actions) table: gather's backward on the 3-d one
+    # takes torch's slow scatter path (about 0.8 ms at R = 10)
+    chosen = q.reshape(-1, q.shape[-1]).gather(1, action.reshape(-1, 1)).view(action.shape)
     return F.smooth_l1_loss(chosen, target, reduction="none").mean(-1)
 
 

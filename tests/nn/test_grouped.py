@@ -192,6 +192,15 @@ def test_grouped_forward_and_backward_equal_the_ungrouped_modules(name: str, run
             assert_close(b.grad, a.grad, f"{name} run {r} d input {i}")
 
 
+def test_grouped_linear_gives_the_weights_gradient_in_the_weights_layout() -> None:
+    """No copy of every weight per backward: the raw gradient is ``(R, out, in)`` and contiguous,
+    the layout the gradient accumulates into (``baddbmm``'s own backward gives a transposed one)."""
+    lin = GroupedLinear.from_modules([nn.Linear(64, 16) for _ in range(3)])
+    y = lin(torch.randn(3, 8, 64))
+    (dw,) = torch.autograd.grad((y * torch.randn(y.shape)).sum(), [lin.weight])
+    assert dw.shape == (3, 16, 64) and dw.is_contiguous()
+
+
 def _sa_samples(m: nn.Module, a: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
     return (m(a[0], n_samples=3),)
 

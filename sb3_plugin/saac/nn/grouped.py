@@ -54,13 +54,36 @@ from saac.nn.units import HierarchicalPriorActivation, NoisyLinear, StochasticAc
 M = TypeVar("M", bound=nn.Module)
 
 
+class _GroupedLinearFunction(torch.autograd.Function):
+    """``baddbmm(b, x, W^T)`` whose backward gives ``dW = bmm(g^T, x)`` in ``W``'s own
+    ``(R, out, in)`` layout: autograd's ``baddbmm`` backward gives the transposed ``(R, in, out)``
+    product, which the gradient accumulation then copies into ``W``'s layout (a copy of every
+    weight per backward, about as long as the GEMM itself on MinAtar's 1024 x 128 layer)."""
+
+    @staticmethod
+    def forward(ctx: Any, x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
+        ctx.save_for_backward(x, weight)
+        ctx.has_bias = bias is not None
+        wt = weight.transpose(1, 2)
+        return torch.bmm(x, wt) if bias is None else torch.baddbmm(bias.unsqueeze(1), x, wt)
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor | None, torch.Tensor | None]:
+        x, weight = ctx.saved_tensors
+        need_x, need_w, need_b = ctx.needs_input_grad
+        gx = torch.bmm(grad, weight) if need_x else None
+        gw = torch.bmm(grad.transpose(1, 2), x) if need_w else None
+        gb = grad.sum(1) if ctx.has_bias and need_b else None
+        return gx, gw, gb
+
+
 def grouped_linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
     """``x @ weight[r].T + bias[r]`` for every run ``r``: ``x`` ``(R, *, in)``, ``weight``
-    ``(R, out, in)``, ``bias`` ``(R, out)`` or None; output ``(R, *, out)``."""
+    ``(R, out, in)``, ``bias`` ``(R, out)`` or None; output ``(R, *, out)``. Its backward gives
+    the weight's gradient in the weight's layout (no copy)."""
     runs, lead = x.shape[0], x.shape[1:-1]
     x3 = x.reshape(runs, -1, x.shape[-1])
-    wt = weight.transpose(1, 2)
-    y = torch.bmm(x3, wt) if bias is None else torch.baddbmm(bias.unsqueeze(1), x3, wt)
+    y = _GroupedLinearFunction.apply(x3, weight, bias)
     return y.reshape(runs, *lead, weight.shape[1])
 
 
