@@ -25,6 +25,7 @@ SCRIPTS = [
     script(["benchmarks/dqn_overhead.py", "--warmup", "60", "--updates", "5", "--train-steps", "5", "--rounds", "1"],
            "update: NN-DQN / DQN"),
     script(["benchmarks/optim_step.py", "--steps", "3", "--rounds", "1"], "ratio fused / torch"),
+    script(["benchmarks/grouped_update.py", "--runs", "1,2", "--updates", "2", "--rounds", "1"], "separate / grouped per run"),
     script(["benchmarks/atari_throughput.py", "--n-envs", "2", "--n-workers", "1", "--n-steps", "2", "--updates", "1"], "of floor"),
     script(["benchmarks/minatar_throughput.py", "--games", "Breakout,Seaquest", "--wide-envs", "4", "--narrow-envs", "2",
             "--n-steps", "2", "--env-steps", "20", "--updates", "1", "--rounds", "1"], "env share"),

@@ -325,6 +325,10 @@ def test_bad_input_is_named() -> None:
         )
     with pytest.raises(ValueError, match=r"generators must be a sequence of 2 torch\.Generator"):
         GroupedNoisyLinear.from_modules([NoisyLinear(3, 2), NoisyLinear(3, 2)], generators(3))
+    quiet = NoisyLinear(3, 2)
+    quiet.noise_enabled = False
+    with pytest.raises(ValueError, match="modules must share noise_enabled"):
+        GroupedNoisyLinear.from_modules([NoisyLinear(3, 2), quiet], generators(2))
     g = torch.Generator()
     with pytest.raises(ValueError, match="generators must be distinct"):
         GroupedNoisyLinear.from_modules([NoisyLinear(3, 2), NoisyLinear(3, 2)], [g, g])

@@ -8,9 +8,11 @@ takes and returns tensors with that leading run axis: run ``r``'s slice of the o
 ``r``'s ungrouped module computes from run ``r``'s slice of the input, and nothing else reaches
 it. The equality each keeps:
 
-* :class:`GroupedLinear` (``nn.Linear``): ``baddbmm`` over the stacked weights. The forward, and
-  the gradients of the weights and the input, equal ``R`` ``nn.Linear`` calls to float rounding
-  (a batched GEMM may sum a dot product in another order than ``mm``; float64 agrees to 1e-12).
+* :class:`GroupedLinear` (``nn.Linear``): ``baddbmm`` over the stacked weights, whose backward
+  gives the weights' gradient in their own layout (autograd's would be copied into it). The
+  forward, and the gradients of the weights, the bias and the input, equal ``R`` ``nn.Linear``
+  calls to float rounding (a batched GEMM may sum a dot product in another order than ``mm``;
+  float64 agrees to 1e-12).
 * :class:`GroupedConv2d` (``nn.Conv2d``, MinAtar's 16-filter 3x3 convolution and any other with
   ``groups=1``): one ``conv2d`` with ``groups=R`` over the runs stacked on the channels; equal to
   ``R`` convolutions to float rounding.
@@ -152,6 +154,8 @@ class _Grouped(nn.Module, Generic[M]):
                         f"modules must share shapes, dtypes and devices: {name} of module {i} is {tuple(t.shape)} {t.dtype} "
                         f"on {t.device}, of module 0 {tuple(ref.shape)} {ref.dtype} on {ref.device}"
                     )
+        if len({getattr(m, "noise_enabled", True) for m in mods}) > 1:
+            raise ValueError("modules must share noise_enabled (all True or all False): the group has one noise switch")
         self._template_config = config
         self._blank = self._blank_factory(mods[0])
 
@@ -356,7 +360,7 @@ class GroupedStochasticActivation(_Grouped[StochasticActivation]):
         self.stochastic, self.sigma, self.activation = m.stochastic, m.sigma, m.activation
         self.z_features, self.x_features, self.out_features = m.z_features, m.x_features, m.out_features
         self.linear = GroupedLinear([mod.linear for mod in modules])
-        self.noise_enabled = all(mod.noise_enabled for mod in modules)
+        self.noise_enabled = bool(m.noise_enabled)
         self.last_eps: torch.Tensor | None = None
 
     @classmethod
@@ -433,7 +437,7 @@ class GroupedNoisyLinear(_Grouped[NoisyLinear]):
         self.in_features, self.out_features, self.factorised = m.in_features, m.out_features, m.factorised
         self._stack_from(modules, ["mu_w", "mu_b", "sigma_w", "sigma_b"])
         self._stack_from(modules, ["eps_w", "eps_b"], parameters=False)
-        self.noise_enabled = all(mod.noise_enabled for mod in modules)
+        self.noise_enabled = bool(m.noise_enabled)
 
     @classmethod
     def from_modules(cls, modules: Sequence[NoisyLinear], generators: Sequence[torch.Generator]) -> GroupedNoisyLinear:
@@ -495,7 +499,7 @@ class GroupedHierarchicalPriorActivation(_Grouped[HierarchicalPriorActivation]):
         self.crelu_prior, self.z_features, self.out_features = m.crelu_prior, m.z_features, m.out_features
         for name in ("x", "mu", "logvar", "prior"):
             setattr(self, name, GroupedLinear([getattr(mod, name) for mod in modules]))
-        self.noise_enabled = all(mod.noise_enabled for mod in modules)
+        self.noise_enabled = bool(m.noise_enabled)
         self.last_eps: torch.Tensor | None = None
 
     @classmethod
