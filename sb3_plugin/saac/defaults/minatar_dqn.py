@@ -64,11 +64,14 @@ class MinAtarDQNHyperparams(Hyperparams):
     def algorithm_kwargs(self) -> dict[str, Any]:
         """Everything but epsilon's schedule (which only epsilon-greedy variants take) and the
         optimizer (``saac.DQN`` adds centered RMSprop unless another optimizer is given)."""
-        return dict(
-            learning_rate=self.learning_rate, buffer_size=self.buffer_size, batch_size=self.batch_size,
-            learning_starts=self.learning_starts, train_freq=self.train_freq, gradient_steps=self.gradient_steps,
-            target_update_interval=self.target_update_interval, gamma=self.gamma, max_grad_norm=self.max_grad_norm,
-        )  # fmt: skip
+        return dqn_algorithm_kwargs(self)
+
+
+def dqn_algorithm_kwargs(c: Any) -> dict[str, Any]:
+    """A MinAtar DQN settings set's keywords of ``saac.DQN`` (every set has these fields)."""
+    names = ("learning_rate", "buffer_size", "batch_size", "learning_starts", "train_freq", "gradient_steps",
+             "target_update_interval", "gamma", "max_grad_norm")  # fmt: skip
+    return {n: getattr(c, n) for n in names}
 
 
 MINATAR_DQN = MinAtarDQNHyperparams()
@@ -77,4 +80,4 @@ DQN_DEFAULTS = ("sb3", "minatar", "revisiting_rainbow")
 """``saac.DQN``'s and ``saac.QRDQN``'s ``defaults``: SB3's (sb3-contrib's) defaults, :data:`MINATAR_DQN`,
 or Revisiting Rainbow's MinAtar settings (``saac.defaults.revisiting_rainbow_dqn``)."""
 
-__all__ = ["DQN_DEFAULTS", "MINATAR_DQN", "MinAtarDQNHyperparams"]
+__all__ = ["DQN_DEFAULTS", "MINATAR_DQN", "MinAtarDQNHyperparams", "dqn_algorithm_kwargs"]

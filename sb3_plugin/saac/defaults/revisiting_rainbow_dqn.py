@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from saac.defaults.base import Hyperparams
+from saac.defaults.minatar_dqn import dqn_algorithm_kwargs
 
 
 @dataclass(frozen=True)
@@ -59,11 +60,7 @@ class RevisitingRainbowDQNHyperparams(Hyperparams):
     def algorithm_kwargs(self) -> dict[str, Any]:
         """Everything but epsilon's schedule (which only epsilon-greedy variants take) and the
         optimizer (``saac.DQN`` adds Adam unless another optimizer is given)."""
-        return dict(
-            learning_rate=self.learning_rate, buffer_size=self.buffer_size, batch_size=self.batch_size,
-            learning_starts=self.learning_starts, train_freq=self.train_freq, gradient_steps=self.gradient_steps,
-            target_update_interval=self.target_update_interval, gamma=self.gamma, max_grad_norm=self.max_grad_norm,
-        )  # fmt: skip
+        return dqn_algorithm_kwargs(self)
 
 
 REVISITING_RAINBOW_DQN = RevisitingRainbowDQNHyperparams()
