@@ -47,6 +47,17 @@ class TD3Hyperparams(Hyperparams):
     def policy_kwargs(self) -> dict[str, Any]:
         return dict(net_arch=list(self.net_arch))
 
+    def fill(self, kwargs: dict[str, Any]) -> dict[str, Any]:
+        """As :meth:`Hyperparams.fill`; a given ``sa_width`` (the actor's SA layer, its last hidden
+        layer) without a given ``net_arch`` replaces the actor's last width of this set's
+        ``net_arch``, the critic's stay (as on the policy's own default)."""
+        out = super().fill(kwargs)
+        given = kwargs.get("policy_kwargs") or {}
+        if given.get("sa_width") is not None and "net_arch" not in given:
+            arch = list(self.net_arch)
+            out["policy_kwargs"]["net_arch"] = {"pi": [*arch[:-1], given["sa_width"]], "qf": arch}
+        return out
+
 
 FUJIMOTO_TD3 = TD3Hyperparams()
 """Fujimoto et al.'s TD3 settings."""

@@ -38,10 +38,10 @@ from torch import nn
 from saac import validation
 from saac.defaults import PAPER_A3C
 from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
-from saac.nn import ACTIVATIONS, NoisyLinear, StochasticActivation, sigma_from
+from saac.nn import NoisyLinear, StochasticActivation
 from saac.policies.distributions import UncheckedCategoricalDistribution
 from saac.policies.feedforward import NoisePerUpdate
-from saac.policies.layers import default_extractor, lstm_cell, mlp, net_arch_list
+from saac.policies.layers import SALayer, default_extractor, lstm_cell, mlp, net_arch_list, sa_width_of
 from saac.policies.recurrent import RecurrentActing
 from saac.registry import Variant, Variants
 
@@ -97,8 +97,9 @@ def _head(latent_dim: int, n_out: int, gain: float, noisy: bool, factorised: boo
 
 
 class ACERNetwork(nn.Module):
-    """features extractor -> MLP trunk -> optional LSTMCell -> shared layer -> policy and Q heads.
-    The policy owns two of these (the trained one and the average one)."""
+    """features extractor -> MLP trunk -> optional LSTMCell -> shared layer (the Gaussian SA layer
+    ``layer`` describes: :class:`saac.policies.layers.SALayer`) -> policy and Q heads. The policy
+    owns two of these (the trained one and the average one)."""
 
     def __init__(
         self,
@@ -106,11 +107,7 @@ class ACERNetwork(nn.Module):
         net_arch: list[int],
         activation_fn: type[nn.Module],
         lstm_hidden_size: int,
-        latent_dim: int,
-        stochastic: str,
-        sigma: float | None,
-        neg_log_var: float | None,
-        activation: str,
+        layer: SALayer,
         n_actions: int,
         noisy: bool,
         factorised: bool,
@@ -124,7 +121,7 @@ class ACERNetwork(nn.Module):
             self.lstm = lstm_cell(width, lstm_hidden_size)
             width = lstm_hidden_size
         self.lstm_hidden_size = lstm_hidden_size
-        self.sa = StochasticActivation(width, latent_dim, stochastic, sigma, neg_log_var, activation)
+        self.sa = cast(StochasticActivation, layer.build(width))  # ACER's kinds: half or none
         self.policy_head = _head(self.sa.out_features, n_actions, 0.01, noisy, factorised, sigma0)
         self.q_head = _head(self.sa.out_features, n_actions, 1.0, noisy, factorised, sigma0)
 
@@ -164,7 +161,8 @@ class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[m
         observations, none for images).
     :param lstm: put an ``LSTMCell`` of ``lstm_hidden_size`` between the trunk and the shared layer.
     :param lstm_hidden_size: the LSTM's width (the paper's A3C-LSTM: 512).
-    :param latent_dim: width of ``cat[x, z]`` read by the heads (half of it ``z``).
+    :param sa_width: the SA layer's width, the units of ``cat[x, z]`` read by the heads (half of
+        it ``z``; default 512; ``latent_dim``, its old name, is accepted too).
     :param sigma: SACER's noise std, or ``neg_log_var`` = -log variance (default 6, sigma 0.0498).
     :param activation: non-linearity on ``cat[x, z]`` (the paper: leaky ReLU).
     :param inference: ``predict(deterministic=True)``: ``"map"`` (z = mu), ``"sample"`` (one
@@ -190,7 +188,7 @@ class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[m
         activation_fn: type[nn.Module] = nn.Tanh,
         lstm: bool = False,
         lstm_hidden_size: int = PAPER_A3C.lstm_hidden_size,
-        latent_dim: int = 512,
+        sa_width: int | None = None,
         sigma: float | None = None,
         neg_log_var: float | None = None,
         activation: str = "leaky_relu",
@@ -203,6 +201,7 @@ class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[m
         normalize_images: bool = True,
         optimizer_class: type[torch.optim.Optimizer] = RMSpropTFLike,
         optimizer_kwargs: dict[str, Any] | None = None,
+        latent_dim: int | None = None,
     ) -> None:
         validation.choice("variant", variant, ACER_VARIANTS)
         if not isinstance(action_space, spaces.Discrete):
@@ -211,12 +210,11 @@ class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[m
             raise TypeError(f"observation_space must be a gymnasium.spaces.Box for ACER, got {observation_space}")
         validation.choice("inference", inference, INFERENCE_MODES)
         validation.integer("n_votes", n_votes, low=1)
-        validation.choice("activation", activation, ACTIVATIONS)
-        validation.integer("latent_dim", latent_dim, low=2)
+        width = sa_width_of(sa_width, 512, latent_dim=latent_dim)
+        layer = SALayer(width, _STOCHASTIC[variant], sigma, neg_log_var, activation)
         validation.integer("lstm_hidden_size", lstm_hidden_size, low=1)
         lstm = validation.boolean("lstm", lstm)
         factorised = validation.boolean("factorised", factorised)
-        sigma_from(sigma, neg_log_var)  # validate early, naming the parameter
         if sigma0 is not None:
             validation.number("sigma0", sigma0, low=0.0, low_open=True)
         if net_arch is not None:
@@ -232,7 +230,7 @@ class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[m
         if net_arch is None:
             net_arch = [64, 64] if features_extractor_class is FlattenExtractor else []
         self.variant, self.net_arch, self.activation_fn = variant, list(net_arch), activation_fn
-        self.lstm, self.lstm_hidden_size, self.latent_dim = lstm, lstm_hidden_size, latent_dim
+        self.lstm, self.lstm_hidden_size, self.sa_layer, self.sa_width = lstm, lstm_hidden_size, layer, width
         self.sigma, self.neg_log_var, self.activation = sigma, neg_log_var, activation
         self.inference, self.n_votes, self.factorised, self.sigma0 = inference, n_votes, factorised, sigma0
         self.n_actions = int(action_space.n)
@@ -248,19 +246,23 @@ class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[m
     def _make_network(self) -> ACERNetwork:
         return ACERNetwork(
             self.make_features_extractor(), self.net_arch, self.activation_fn, self.lstm_hidden_size if self.lstm else 0,
-            self.latent_dim, _STOCHASTIC[self.variant], self.sigma, self.neg_log_var, self.activation, self.n_actions,
-            self.variant == "NN-ACER", self.factorised, self.sigma0,
+            self.sa_layer, self.n_actions, self.variant == "NN-ACER", self.factorised, self.sigma0,
         )  # fmt: skip
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.update(
             variant=self.variant, net_arch=self.net_arch, activation_fn=self.activation_fn, lstm=self.lstm,
-            lstm_hidden_size=self.lstm_hidden_size, latent_dim=self.latent_dim, sigma=self.sigma,
+            lstm_hidden_size=self.lstm_hidden_size, sa_width=self.sa_width, sigma=self.sigma,
             neg_log_var=self.neg_log_var, activation=self.activation, inference=self.inference, n_votes=self.n_votes,
             factorised=self.factorised, sigma0=self.sigma0,
         )  # fmt: skip
         return data
+
+    @property
+    def latent_dim(self) -> int:
+        """The SA layer's width under its old name (``sa_width``)."""
+        return self.sa_width
 
     # --- what saac.eval reads -------------------------------------------------------------
     @property

@@ -24,8 +24,8 @@ settings are ``critic_action_layer=1, final_layer_init=3e-3, critic_weight_decay
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, ClassVar
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar, cast
 
 import gymnasium as gym
 import numpy as np
@@ -47,9 +47,9 @@ from torch.func import functional_call
 
 from saac import validation
 from saac.eval.inference import INFERENCE_MODES, value_variance, vote
-from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, CReLU, StochasticActivation, sigma_from
+from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, CReLU, StochasticActivation
 from saac.policies.ddpg_critic import DDPGCritic, uniform_final_init
-from saac.policies.layers import default_extractor, mlp, net_arch_list
+from saac.policies.layers import SALayer, default_extractor, mlp, net_arch_list, sa_width_of
 from saac.registry import Variant, Variants
 
 _ACTIVATION_MODULES: dict[str, type[nn.Module]] = {
@@ -63,15 +63,18 @@ _ACTIVATION_MODULES: dict[str, type[nn.Module]] = {
 
 @dataclass(frozen=True)
 class ActorLayer:
-    """The actor's stochastic activation layer: ``stochastic`` half / full / none, its noise
-    ``sigma`` or ``neg_log_var`` (-log variance, default 6), the non-linearity ``activation`` on
-    ``cat[x, z]``, and ``layer_norm`` after every hidden layer (the parameter-noise actor)."""
+    """The actor's stochastic activation layer ``sa`` (:class:`saac.policies.layers.SALayer`: its
+    width ``net_arch[-1]``, ``stochastic`` half / full / none, its noise ``sigma`` or
+    ``neg_log_var`` (-log variance, default 6), the non-linearity ``activation`` on ``cat[x, z]``),
+    and ``layer_norm`` after every hidden layer (the parameter-noise actor)."""
 
-    stochastic: str = "half"
-    sigma: float | None = None
-    neg_log_var: float | None = None
-    activation: str = "relu"
+    sa: SALayer = field(default_factory=lambda: SALayer(300, activation="relu"))
+    """The SA layer (SB3's default actor ``[400, 300]``: width 300)."""
     layer_norm: bool = False
+
+    def __post_init__(self) -> None:
+        validation.choice("sa.stochastic (the actor's SA layer)", self.sa.stochastic, STOCHASTIC_MODES)
+        validation.boolean("layer_norm", self.layer_norm)
 
 
 ACTOR_SA_LAYER = ("net_arch for the actor", "the SA layer")
@@ -93,9 +96,11 @@ class StochasticActor(BasePolicy):
 
     :param net_arch: hidden widths; the last one is the SA layer's (``cat[x, z]``).
     :param activation_fn: the trunk's non-linearity.
-    :param layer: the SA layer's settings (:class:`ActorLayer`: ``stochastic`` ``"half"`` (SA: z
-        noisy), ``"full"`` (FSA: x and z noisy) or ``"none"`` (z = mu); ``sigma`` / ``neg_log_var``;
-        its ``activation``; ``layer_norm`` after each hidden layer, before its non-linearity).
+    :param layer: the SA layer's settings (:class:`ActorLayer`: its ``sa``, a
+        :class:`saac.policies.layers.SALayer` of width ``net_arch[-1]`` with ``stochastic``
+        ``"half"`` (SA: z noisy), ``"full"`` (FSA: x and z noisy) or ``"none"`` (z = mu),
+        ``sigma`` / ``neg_log_var`` and its ``activation``; ``layer_norm`` after each hidden
+        layer, before its non-linearity); none: the SA layer of width ``net_arch[-1]``, SA (half), ReLU.
     Other arguments as SB3's TD3 ``Actor``.
     """
 
@@ -108,24 +113,24 @@ class StochasticActor(BasePolicy):
         features_dim: int,
         activation_fn: type[nn.Module] = nn.ReLU,
         normalize_images: bool = True,
-        layer: ActorLayer = ActorLayer(),
+        layer: ActorLayer | None = None,
     ) -> None:
         super().__init__(
             observation_space, action_space, features_extractor=features_extractor,
             normalize_images=normalize_images, squash_output=True,
         )  # fmt: skip
-        self.layer = layer
-        stochastic, sigma, neg_log_var, activation, layer_norm = (
-            layer.stochastic, layer.sigma, layer.neg_log_var, layer.activation, layer.layer_norm
-        )  # fmt: skip
         net_arch = net_arch_list("net_arch (the actor's hidden widths)", net_arch, last=ACTOR_SA_LAYER)
+        layer = ActorLayer(SALayer(net_arch[-1], activation="relu")) if layer is None else layer
+        self.layer = layer
+        activation, layer_norm = layer.sa.activation, layer.layer_norm
+        if layer.sa.width != net_arch[-1]:
+            raise ValueError(f"layer.sa.width must be net_arch[-1] (the SA layer), got {layer.sa.width} and {net_arch!r}")
         self.net_arch, self.features_dim, self.activation_fn = net_arch, features_dim, activation_fn
 
         self.trunk, width = mlp(features_dim, net_arch[:-1], activation_fn, layer_norm=layer_norm)
         # with LayerNorm the non-linearity moves behind it: SA layer (identity) -> LayerNorm -> act
-        self.sa = StochasticActivation(
-            width, net_arch[-1], stochastic, sigma, neg_log_var, "identity" if layer_norm else activation
-        )
+        sa = replace(layer.sa, activation="identity") if layer_norm else layer.sa
+        self.sa = cast(StochasticActivation, sa.build(width))
         self.post: nn.Module = (
             nn.Sequential(nn.LayerNorm(net_arch[-1]), _ACTIVATION_MODULES[activation]()) if layer_norm else nn.Identity()
         )
@@ -182,6 +187,9 @@ class ActorPolicy(TD3Policy):
     :param n_votes: samples for ``inference="vote"``.
     :param net_arch: SB3's (a list, or ``dict(pi=..., qf=...)``); the actor's last hidden layer is
         the SA layer. Default ``[400, 300]``, ``[256, 256]`` after a CNN (SB3's).
+    :param sa_width: the SA layer's width (``cat[x, z]``), the keyword every family takes for it:
+        here the actor's ``net_arch[-1]``, which it sets (on the default ``net_arch``: the actor's
+        last width, the critic's stay); given with ``net_arch``, the two must agree.
     :param features_extractor_class: default ``FlattenExtractor`` for vectors, ``NatureCNN`` for
         images (the paper's conv trunk for 3x80x80 frames), ``CombinedExtractor`` for dicts.
     :param share_features_extractor: default False: actor and critic keep separate encoders (paper).
@@ -226,13 +234,13 @@ class ActorPolicy(TD3Policy):
         critic_layer_norm: bool = False,
         critic_weight_decay: float = 0.0,
         final_layer_init: float | None = None,
+        sa_width: int | None = None,
     ) -> None:
         if not isinstance(action_space, spaces.Box):
             raise ValueError(
                 f"action_space must be a gymnasium.spaces.Box (continuous actions) for a DDPG/TD3 actor, got {action_space}"
             )
         self.stochastic = validation.choice("stochastic", stochastic, STOCHASTIC_MODES)
-        sigma_from(sigma, neg_log_var)  # validate early, naming the parameter
         self.sigma, self.neg_log_var = sigma, neg_log_var
         self.activation = validation.choice("activation", activation, ACTIVATIONS)
         self.layer_norm = validation.boolean("layer_norm", layer_norm)
@@ -243,6 +251,7 @@ class ActorPolicy(TD3Policy):
             features_extractor_class, defaults = _default_extractor(observation_space)
             if features_extractor_kwargs is None:
                 features_extractor_kwargs = dict(defaults)
+        given = net_arch is not None
         if net_arch is None:
             net_arch = [400, 300] if features_extractor_class in (FlattenExtractor, CombinedExtractor) else [256, 256]
         if not isinstance(net_arch, (list, dict)) or (isinstance(net_arch, dict) and set(net_arch) != {"pi", "qf"}):
@@ -250,6 +259,11 @@ class ActorPolicy(TD3Policy):
         actor_arch, critic_arch = get_actor_critic_arch(net_arch)
         net_arch_list("net_arch (the actor's hidden widths)", actor_arch, last=ACTOR_SA_LAYER)
         net_arch_list("net_arch (the critic's hidden widths)", critic_arch)
+        old_name = "net_arch['pi'][-1]" if isinstance(net_arch, dict) else "net_arch[-1]"
+        self.sa_width = sa_width_of(sa_width, actor_arch[-1], **{old_name: actor_arch[-1] if given else None})
+        if self.sa_width != actor_arch[-1]:  # sa_width on the default net_arch: the actor's last width, not the critic's
+            net_arch = {"pi": [*actor_arch[:-1], self.sa_width], "qf": list(critic_arch)}
+        self.sa_layer = SALayer(self.sa_width, self.stochastic, sigma, neg_log_var, self.activation)  # checks sigma, naming it
         self.critic_action_layer = validation.integer(
             f"critic_action_layer (0: with the input, up to the critic's {len(critic_arch)} hidden layers)",
             critic_action_layer, low=0, high=len(critic_arch),
@@ -281,7 +295,7 @@ class ActorPolicy(TD3Policy):
 
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> StochasticActor:  # type: ignore[override]
         kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
-        actor = StochasticActor(**kwargs, layer=ActorLayer(**self._actor_options()))
+        actor = StochasticActor(**kwargs, layer=ActorLayer(self.sa_layer, self.layer_norm))
         if self.final_layer_init is not None:
             uniform_final_init(actor.head[0], self.final_layer_init)  # type: ignore[arg-type]  # head = Linear, Tanh
         return actor.to(self.device)

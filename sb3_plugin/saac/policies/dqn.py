@@ -28,7 +28,7 @@ n)`` gives the action values of ``n`` independent draws, the input of the vote, 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar, cast
 
 import gymnasium as gym
@@ -45,8 +45,8 @@ from torch import nn
 
 from saac import validation
 from saac.eval.inference import INFERENCE_MODES, mean_weights, value_variance, vote
-from saac.nn import ACTIVATIONS, NoisyLinear, StochasticActivation, sigma_from
-from saac.policies.layers import default_extractor, mlp, net_arch_list
+from saac.nn import ACTIVATIONS, STOCHASTIC_MODES, NoisyLinear, StochasticActivation
+from saac.policies.layers import SALayer, default_extractor, mlp, net_arch_list, sa_width_of
 from saac.policies.minatar import MinAtarConvTrunk, MinAtarTrunk, is_minatar_frame
 from saac.policies.trunks import PaperConvTrunk
 from saac.registry import Variant, Variants
@@ -61,18 +61,21 @@ NOISY_SETTINGS = ("sigma0", "factorised")
 
 @dataclass(frozen=True)
 class QLayer:
-    """A Q-network's exploration noise. ``noise``: ``"activations"`` (the SA layer: ``stochastic``
+    """A Q-network's exploration noise. ``noise``: ``"activations"`` (the SA layer ``sa``
+    describes, :class:`saac.policies.layers.SALayer`: its width ``net_arch[-1]``, ``stochastic``
     ``"half"`` or ``"full"``, ``sigma`` or ``neg_log_var``, the non-linearity ``activation`` on
     ``cat[x, z]``), ``"weights"`` (NoisyNet: noisy linear layers with ``sigma0``, factorised noise
-    unless ``factorised`` is False) or ``"none"`` (the SA layer with ``z = mu``)."""
+    unless ``factorised`` is False; ``sa`` unused) or ``"none"`` (the SA layer with ``z = mu``)."""
 
     noise: str = "activations"
-    stochastic: str = "half"
-    sigma: float | None = None
-    neg_log_var: float | None = None
-    activation: str = "relu"
+    sa: SALayer = field(default_factory=lambda: SALayer(64, activation="relu"))
+    """The SA layer (SB3's default Q-network ``[64, 64]``: width 64)."""
     sigma0: float = 0.5
     factorised: bool = True
+
+    def __post_init__(self) -> None:
+        validation.choice("noise", self.noise, ("activations", "weights", "none"))
+        validation.choice("sa.stochastic (a Q-network's SA layer)", self.sa.stochastic, STOCHASTIC_MODES)
 
 
 class StochasticQNetwork(BasePolicy):
@@ -90,7 +93,8 @@ class StochasticQNetwork(BasePolicy):
     :param net_arch: hidden widths; the last one is the SA layer's (the width of ``cat[x, z]``) or
         the last noisy hidden layer's.
     :param activation_fn: the trunk's non-linearity (and the noisy hidden layer's).
-    :param layer: the exploration noise (:class:`QLayer`).
+    :param layer: the exploration noise (:class:`QLayer`); none: the SA layer (half) of width
+        ``net_arch[-1]`` with ReLU.
     :param n_quantiles: None for DQN's one value per action, else QR-DQN's quantiles per action.
     Other arguments as SB3's ``QNetwork``.
     """
@@ -106,13 +110,14 @@ class StochasticQNetwork(BasePolicy):
         net_arch: list[int],
         activation_fn: type[nn.Module] = nn.ReLU,
         normalize_images: bool = True,
-        layer: QLayer = QLayer(),
+        layer: QLayer | None = None,
         n_quantiles: int | None = None,
     ) -> None:
         super().__init__(
             observation_space, action_space, features_extractor=features_extractor, normalize_images=normalize_images
         )
         self.net_arch = check_net_arch(net_arch)
+        layer = QLayer(sa=SALayer(self.net_arch[-1], activation="relu")) if layer is None else layer
         self.features_dim, self.activation_fn, self.layer = features_dim, activation_fn, layer
         self.n_quantiles = validation.optional_integer("n_quantiles", n_quantiles, low=1)
         self.n_actions = int(action_space.n)
@@ -127,8 +132,12 @@ class StochasticQNetwork(BasePolicy):
             self.hidden = nn.Sequential(linear(width, self.net_arch[-1]), activation_fn())
             head_in = self.net_arch[-1]
         else:
-            stochastic = layer.stochastic if layer.noise == "activations" else "none"
-            self.sa = StochasticActivation(width, self.net_arch[-1], stochastic, layer.sigma, layer.neg_log_var, layer.activation)
+            if layer.sa.width != self.net_arch[-1]:
+                raise ValueError(
+                    f"layer.sa.width must be net_arch[-1] (the SA layer), got {layer.sa.width} and {self.net_arch!r}"
+                )
+            sa = layer.sa if layer.noise == "activations" else replace(layer.sa, stochastic="none")
+            self.sa = cast(StochasticActivation, sa.build(width))
             head_in = self.sa.out_features
         self.head = linear(head_in, self.n_actions * (self.n_quantiles or 1))
         self._noisy = tuple(m for m in self.modules() if isinstance(m, NoisyLinear))  # found once: every forward reads it
@@ -281,6 +290,7 @@ class QNoiseMixin:
         factorised: bool | None = None,
         inference: str = "map",
         n_votes: int = 5,
+        sa_width: int | None = None,
         **kwargs: Any,
     ) -> None:
         if not isinstance(action_space, spaces.Discrete):
@@ -295,7 +305,6 @@ class QNoiseMixin:
                     f"{allowed or 'no noise settings'}"
                 )
         self.stochastic = validation.choice("stochastic (the SA layer's noisy units)", stochastic or "half", ("half", "full"))
-        sigma_from(sigma, neg_log_var)  # validate early, naming the parameter
         self.sigma, self.neg_log_var = sigma, neg_log_var
         self.activation = validation.choice("activation", activation or "relu", ACTIVATIONS)
         self.update_activations = validation.choice("update_activations", update_activations or "map", UPDATE_ACTIVATIONS)
@@ -308,7 +317,12 @@ class QNoiseMixin:
             features_extractor_class, extractor_kwargs = default_q_extractor(observation_space)
             if features_extractor_kwargs is None:
                 features_extractor_kwargs = dict(extractor_kwargs)
-        net_arch = check_net_arch(default_net_arch(features_extractor_class) if net_arch is None else net_arch)
+        arch = check_net_arch(default_net_arch(features_extractor_class) if net_arch is None else net_arch)
+        self.sa_width = sa_width_of(sa_width, arch[-1], **{"net_arch[-1]": None if net_arch is None else arch[-1]})
+        net_arch = [*arch[:-1], self.sa_width]
+        self.sa_layer = SALayer(
+            self.sa_width, self.stochastic if self.noise == "activations" else "none", sigma, neg_log_var, self.activation
+        )  # checks sigma and neg_log_var, naming them
         self._vote_dist = CategoricalDistribution(int(action_space.n))
         super().__init__(  # type: ignore[call-arg]  # SB3's policy class after this mixin
             observation_space, action_space, lr_schedule, net_arch=net_arch, features_extractor_class=features_extractor_class,
@@ -324,8 +338,8 @@ class QNoiseMixin:
 
     @property
     def layer(self) -> QLayer:
-        """The Q-networks' noise settings."""
-        return QLayer(self.noise, self.stochastic, self.sigma, self.neg_log_var, self.activation, self.sigma0, self.factorised)
+        """The Q-networks' noise settings (their SA layer's: :attr:`sa_layer`)."""
+        return QLayer(self.noise, self.sa_layer, self.sigma0, self.factorised)
 
     def make_noise_net(self) -> StochasticQNetwork:
         """A Q-network with its own features extractor (as SB3's ``make_q_net``)."""
@@ -428,6 +442,10 @@ class QNetworkPolicy(QNoiseMixin, DQNPolicy):
         Default ``[64, 64]`` for vectors, ``[128]`` after MinAtar's convolution
         (:class:`saac.policies.minatar.MinAtarConvTrunk`, the default for MinAtar frames: MinAtar's
         network with its 128 layer as the SA layer), ``[512]`` after image trunks.
+    :param sa_width: the SA layer's width (``cat[x, z]``), the keyword every family takes for it:
+        here ``net_arch[-1]``, which it sets (the default ``net_arch`` with its last width
+        replaced); given with ``net_arch``, the two must agree. NN-DQN's last noisy layer and the
+        twin's ``z = mu`` layer take it too.
     Other arguments as SB3's ``DQNPolicy``.
     """
 

@@ -20,51 +20,32 @@ from torch import nn
 
 from saac import validation
 from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
-from saac.nn import (
-    ACTIVATIONS,
-    STOCHASTIC_MODES,
-    DropoutActivation,
-    HierarchicalPriorActivation,
-    NoisyLinear,
-    StochasticActivation,
-    sigma_from,
-)
+from saac.nn import HierarchicalPriorActivation, NoisyLinear
 from saac.noise_replay import with_auxiliary_loss
 from saac.policies.distributions import unchecked
-from saac.policies.layers import default_extractor, mlp, net_arch_list
+from saac.policies.layers import SA_KINDS, SALayer, SharedLayer, default_extractor, mlp, net_arch_list, sa_width_of
 from saac.registry import Variant, Variants
 
-POLICY_STOCHASTIC = (*STOCHASTIC_MODES, "hp", "dropout")
-SharedLayer = StochasticActivation | HierarchicalPriorActivation | DropoutActivation
-"""The shared stochastic layers a policy can read its heads from."""
+POLICY_STOCHASTIC = SA_KINDS
 
 
 class StochasticLatent(nn.Module):
-    """The shared part after the features extractor: an optional MLP trunk, then the SA layer.
-    Plays SB3's ``mlp_extractor`` role; ``latent_dim_pi == latent_dim_vf`` and both heads read
-    the same tensor."""
+    """The shared part after the features extractor: an optional MLP trunk, then the SA layer
+    ``layer`` describes (:class:`saac.policies.layers.SALayer`; ``dropout_rate`` for its dropout
+    kind). Plays SB3's ``mlp_extractor`` role; ``latent_dim_pi == latent_dim_vf`` and both heads
+    read the same tensor."""
 
     def __init__(
         self,
         features_dim: int,
         net_arch: list[int],
         activation_fn: type[nn.Module],
-        latent_dim: int,
-        stochastic: str,
-        sigma: float | None,
-        neg_log_var: float | None,
-        activation: str,
+        layer: SALayer,
         dropout_rate: float = 0.1,
     ) -> None:
         super().__init__()
         self.trunk, width = mlp(features_dim, net_arch, activation_fn)
-        self.sa: SharedLayer
-        if stochastic == "hp":
-            self.sa = HierarchicalPriorActivation(width, latent_dim, sigma, neg_log_var, activation=activation)
-        elif stochastic == "dropout":
-            self.sa = DropoutActivation(width, latent_dim, dropout_rate, activation)
-        else:
-            self.sa = StochasticActivation(width, latent_dim, stochastic, sigma, neg_log_var, activation)
+        self.sa: SharedLayer = layer.build(width, dropout_rate=dropout_rate)
         self.latent_dim_pi = self.latent_dim_vf = self.sa.out_features
         self.last_kl: torch.Tensor | None = None
 
@@ -105,7 +86,8 @@ class StochasticActPolicy(ActorCriticPolicy):
     :param dropout_rate: the dropout units' rate p (``stochastic="dropout"`` only).
     :param kl_coef: weight psi of the HP layer's KL, added to the loss (paper: 1e-5).
     :param sigma: noise std; or ``neg_log_var`` = -log(variance) as in the paper's code (default 6).
-    :param latent_dim: width of ``cat[x, z]`` (default 512).
+    :param sa_width: the SA layer's width, the units of ``cat[x, z]`` the heads read (default 512;
+        ``latent_dim``, its old name, is accepted too).
     :param activation: non-linearity on ``cat[x, z]`` (the paper: leaky ReLU).
     :param inference: what ``predict(deterministic=True)`` does: ``"map"`` (z = mu), ``"sample"``
         (one sampled z, greedy action) or ``"vote"`` (majority over ``n_votes`` sampled z; mean
@@ -132,13 +114,14 @@ class StochasticActPolicy(ActorCriticPolicy):
         stochastic: str = "half",
         sigma: float | None = None,
         neg_log_var: float | None = None,
-        latent_dim: int = 512,
+        sa_width: int | None = None,
         activation: str = "leaky_relu",
         inference: str = "map",
         n_votes: int = 5,
         kl_coef: float = 1e-5,
         dropout_rate: float = 0.1,
         features_extractor_class: type | None = None,
+        latent_dim: int | None = None,
         **kwargs: Any,
     ) -> None:
         validation.choice("stochastic", stochastic, POLICY_STOCHASTIC)
@@ -154,11 +137,9 @@ class StochasticActPolicy(ActorCriticPolicy):
             raise ValueError(f"dropout_rate must be in [0, 1), got {dropout_rate!r}")
         validation.choice("inference", inference, INFERENCE_MODES)
         validation.integer("n_votes", n_votes, low=1)
-        validation.choice("activation", activation, ACTIVATIONS)
-        validation.integer("latent_dim", latent_dim, low=2)
+        layer = SALayer(sa_width_of(sa_width, 512, latent_dim=latent_dim), stochastic, sigma, neg_log_var, activation)
         if net_arch is not None:
             net_arch = net_arch_list("net_arch (hidden widths shared by both heads)", net_arch)
-        sigma_from(sigma, neg_log_var)  # validate early, naming the parameter
         if kwargs.get("share_features_extractor") is False:
             raise ValueError("share_features_extractor must be True: both heads read one stochastic layer")
         if features_extractor_class is None:
@@ -168,8 +149,9 @@ class StochasticActPolicy(ActorCriticPolicy):
         extractor = features_extractor_class
         if net_arch is None:
             net_arch = [64, 64] if extractor is FlattenExtractor else []
+        self.sa_layer = layer
         self.stochastic, self.sigma, self.neg_log_var = stochastic, sigma, neg_log_var
-        self.latent_dim, self.activation = latent_dim, activation
+        self.sa_width, self.activation = layer.width, activation
         self.inference, self.n_votes = inference, n_votes
         self.kl_coef, self.dropout_rate = float(kl_coef), dropout_rate
         self.last_aux_loss: torch.Tensor | None = None
@@ -185,18 +167,22 @@ class StochasticActPolicy(ActorCriticPolicy):
     # --- construction -------------------------------------------------------------------
     def _build_mlp_extractor(self) -> None:
         self.mlp_extractor = StochasticLatent(
-            self.features_dim, list(self.net_arch), self.activation_fn, self.latent_dim,
-            self.stochastic, self.sigma, self.neg_log_var, self.activation, self.dropout_rate,
-        )  # fmt: skip
+            self.features_dim, list(self.net_arch), self.activation_fn, self.sa_layer, self.dropout_rate
+        )
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.update(
-            stochastic=self.stochastic, sigma=self.sigma, neg_log_var=self.neg_log_var, latent_dim=self.latent_dim,
+            stochastic=self.stochastic, sigma=self.sigma, neg_log_var=self.neg_log_var, sa_width=self.sa_width,
             activation=self.activation, inference=self.inference, n_votes=self.n_votes, kl_coef=self.kl_coef,
             dropout_rate=self.dropout_rate,
         )  # fmt: skip
         return data
+
+    @property
+    def latent_dim(self) -> int:
+        """The SA layer's width under its old name (``sa_width``)."""
+        return self.sa_width
 
     # --- noise protocol -----------------------------------------------------------------
     @property

@@ -24,10 +24,10 @@ from torch import nn
 from saac import validation
 from saac.defaults import PAPER_A3C
 from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
-from saac.nn import DropoutActivation, HierarchicalPriorActivation, NoisyLinear, StochasticActivation
+from saac.nn import HierarchicalPriorActivation, NoisyLinear
 from saac.policies.distributions import unchecked
 from saac.policies.feedforward import NoisePerUpdate
-from saac.policies.layers import default_extractor, lstm_cell, mlp, net_arch_list
+from saac.policies.layers import SALayer, SharedLayer, default_extractor, lstm_cell, mlp, net_arch_list, sa_width_of
 from saac.registry import Variant, Variants
 
 LSTM_INITS = ("xavier", "torch")
@@ -207,7 +207,8 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
 
     :param variant: one of ``A3C-LSTM``, ``SA3C``, ``FSA3C``, ``HPA3C``, ``NN-A3C``, ``Dropout-A3C``.
     :param lstm_hidden_size: LSTMCell width (paper: 512).
-    :param head_dim: width of ``cat[x, z]`` read by the heads (paper: 1024, half of it z).
+    :param sa_width: the SA layer's width, the units of ``cat[x, z]`` read by the heads (paper:
+        1024, half of it z; ``head_dim``, its old name, is accepted too).
     :param sigma: noise std, or ``neg_log_var`` = -log variance (paper code default 6; runs used 4);
         for HPA3C it is the prior's std.
     :param crelu: HPA3C's CReLU option on the prior's input and the heads' input.
@@ -230,7 +231,7 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
         lr_schedule: Any,
         variant: str = "SA3C",
         lstm_hidden_size: int = PAPER_A3C.lstm_hidden_size,
-        head_dim: int = PAPER_A3C.head_dim,
+        sa_width: int | None = None,
         sigma: float | None = None,
         neg_log_var: float | None = None,
         crelu: bool = False,
@@ -250,6 +251,7 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
         use_sde: bool = False,
         lstm_init: str = "xavier",
         prob_clamp: float | None = None,
+        head_dim: int | None = None,
     ) -> None:
         validation.choice("lstm_init", lstm_init, LSTM_INITS)
         if prob_clamp is not None:
@@ -262,7 +264,7 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
         self.lstm_init, self.prob_clamp = lstm_init, prob_clamp
         _check_settings(variant, inference, kl_coef, crelu, dropout_rate, factorised, sigma0, n_votes)
         validation.integer("lstm_hidden_size", lstm_hidden_size, low=2)
-        validation.integer("head_dim", head_dim, low=2)
+        sa_width = sa_width_of(sa_width, PAPER_A3C.head_dim, head_dim=head_dim)
         dropout_rate = validation.probability("dropout_rate", dropout_rate)
         if not dropout_rate < 1:
             raise ValueError(f"dropout_rate must be in [0, 1), got {dropout_rate!r}")
@@ -280,7 +282,9 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
             optimizer_class=optimizer_class, optimizer_kwargs=optimizer_kwargs or dict(ADAM_DEFAULTS),
             normalize_images=normalize_images,
         )  # fmt: skip
-        self.variant, self.lstm_hidden_size, self.head_dim = variant, lstm_hidden_size, head_dim
+        kind = {"A3C-LSTM": "none", "SA3C": "half", "FSA3C": "full", "HPA3C": "hp", "NN-A3C": "none", "Dropout-A3C": "dropout"}
+        self.sa_layer = SALayer(sa_width, kind[variant], sigma, neg_log_var, "crelu" if crelu else "leaky_relu")
+        self.variant, self.lstm_hidden_size, self.sa_width = variant, lstm_hidden_size, sa_width
         self.sigma, self.neg_log_var, self.crelu, self.kl_coef = sigma, neg_log_var, bool(crelu), float(kl_coef)
         self.inference, self.n_votes, self.factorised, self.sigma0 = inference, n_votes, bool(factorised), sigma0
         self.dropout_rate = dropout_rate
@@ -318,24 +322,21 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
         if isinstance(self.action_dist, DiagGaussianDistribution):
             self.log_std = nn.Parameter(torch.zeros(n_out))
 
-    def _head_layer(self) -> tuple[StochasticActivation | HierarchicalPriorActivation | DropoutActivation, int]:
-        """The layer after the LSTM that the heads read, and the width of the ``z`` it carries to
-        the next step (HPA3C's prior input; 0 for the others)."""
-        h, width = self.lstm_hidden_size, self.head_dim
-        if self.variant == "HPA3C":
-            hp = HierarchicalPriorActivation(
-                h, width, self.sigma, self.neg_log_var, crelu_prior=self.crelu, activation="crelu" if self.crelu else "leaky_relu"
-            )
-            return hp, hp.z_features
-        if self.variant == "Dropout-A3C":
-            return DropoutActivation(h, width, self.dropout_rate), 0
-        mode = {"A3C-LSTM": "none", "SA3C": "half", "FSA3C": "full", "NN-A3C": "none"}[self.variant]
-        return StochasticActivation(h, width, mode, self.sigma, self.neg_log_var), 0
+    def _head_layer(self) -> tuple[SharedLayer, int]:
+        """The layer after the LSTM that the heads read (:attr:`sa_layer`'s), and the width of the
+        ``z`` it carries to the next step (HPA3C's prior input; 0 for the others)."""
+        layer = self.sa_layer.build(self.lstm_hidden_size, dropout_rate=self.dropout_rate, crelu_prior=self.crelu)
+        return layer, layer.z_features if isinstance(layer, HierarchicalPriorActivation) else 0
+
+    @property
+    def head_dim(self) -> int:
+        """The SA layer's width under its old name (``sa_width``)."""
+        return self.sa_width
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.update(
-            variant=self.variant, lstm_hidden_size=self.lstm_hidden_size, head_dim=self.head_dim, sigma=self.sigma,
+            variant=self.variant, lstm_hidden_size=self.lstm_hidden_size, sa_width=self.sa_width, sigma=self.sigma,
             neg_log_var=self.neg_log_var, crelu=self.crelu, kl_coef=self.kl_coef, dropout_rate=self.dropout_rate,
             inference=self.inference,
             n_votes=self.n_votes, net_arch=self.net_arch, activation_fn=self.activation_fn,
@@ -431,7 +432,7 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
     state_type = RecurrentState
 
     def _sampled_latents(self, obs: torch.Tensor, state: RecurrentState, starts: torch.Tensor, n_samples: int) -> torch.Tensor:
-        """The head activations ``act(cat[x, z])``, ``(n, B, head_dim)``, after one LSTM step."""
+        """The head activations ``act(cat[x, z])``, ``(n, B, sa_width)``, after one LSTM step."""
         return self.head_step(self.recur(self.features(obs), state, starts), n_samples=n_samples).latent
 
     def _decide(self, rec: RecurrentState, deterministic: bool) -> tuple[torch.Tensor, RecurrentState]:
