@@ -41,7 +41,7 @@ from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import NoisyLinear, StochasticActivation
 from saac.policies.distributions import UncheckedCategoricalDistribution
 from saac.policies.feedforward import NoisePerUpdate
-from saac.policies.layers import SALayer, default_extractor, lstm_cell, mlp, net_arch_list, sa_width_of
+from saac.policies.layers import SALayer, default_extractor, lstm_cell, mlp, net_arch_list, old_width_name, sa_width_of
 from saac.policies.recurrent import RecurrentActing
 from saac.registry import Variant, Variants
 
@@ -177,6 +177,7 @@ class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[m
     """
 
     action_dist: CategoricalDistribution
+    latent_dim = old_width_name("latent_dim")
 
     def __init__(
         self,
@@ -188,10 +189,10 @@ class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[m
         activation_fn: type[nn.Module] = nn.Tanh,
         lstm: bool = False,
         lstm_hidden_size: int = PAPER_A3C.lstm_hidden_size,
-        sa_width: int | None = None,
         sigma: float | None = None,
         neg_log_var: float | None = None,
         activation: str = "leaky_relu",
+        sa_width: int | None = None,
         inference: str = "map",
         n_votes: int = 5,
         factorised: bool = False,
@@ -258,11 +259,6 @@ class ACERPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  # type: ignore[m
             factorised=self.factorised, sigma0=self.sigma0,
         )  # fmt: skip
         return data
-
-    @property
-    def latent_dim(self) -> int:
-        """The SA layer's width under its old name (``sa_width``)."""
-        return self.sa_width
 
     # --- what saac.eval reads -------------------------------------------------------------
     @property

@@ -23,7 +23,16 @@ from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import HierarchicalPriorActivation, NoisyLinear
 from saac.noise_replay import with_auxiliary_loss
 from saac.policies.distributions import unchecked
-from saac.policies.layers import SA_KINDS, SALayer, SharedLayer, default_extractor, mlp, net_arch_list, sa_width_of
+from saac.policies.layers import (
+    SA_KINDS,
+    SALayer,
+    SharedLayer,
+    default_extractor,
+    mlp,
+    net_arch_list,
+    old_width_name,
+    sa_width_of,
+)
 from saac.registry import Variant, Variants
 
 POLICY_STOCHASTIC = SA_KINDS
@@ -102,6 +111,7 @@ class StochasticActPolicy(ActorCriticPolicy):
     # SB3 types these by its own MlpExtractor and its pi/vf dict; here one shared module and one list
     mlp_extractor: StochasticLatent  # type: ignore[assignment]
     net_arch: list[int]
+    latent_dim = old_width_name("latent_dim")
 
     def __init__(
         self,
@@ -178,11 +188,6 @@ class StochasticActPolicy(ActorCriticPolicy):
             dropout_rate=self.dropout_rate,
         )  # fmt: skip
         return data
-
-    @property
-    def latent_dim(self) -> int:
-        """The SA layer's width under its old name (``sa_width``)."""
-        return self.sa_width
 
     # --- noise protocol -----------------------------------------------------------------
     @property

@@ -101,6 +101,12 @@ def sa_width_of(sa_width: Any, default: int, **old_names: Any) -> int:
     return int(next(iter(given.values()), default))
 
 
+def old_width_name(name: str) -> Any:
+    """A read-only attribute for a policy class: its SA layer's width (``sa_width``) under the
+    family's old name ``name``."""
+    return property(lambda self: self.sa_width, doc=f"The SA layer's width under its old name {name} (``sa_width``).")
+
+
 def mlp(
     width: int,
     net_arch: Sequence[int],

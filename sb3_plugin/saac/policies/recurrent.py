@@ -27,7 +27,16 @@ from saac.eval.inference import INFERENCE_MODES, mean_weights, vote
 from saac.nn import HierarchicalPriorActivation, NoisyLinear
 from saac.policies.distributions import unchecked
 from saac.policies.feedforward import NoisePerUpdate
-from saac.policies.layers import SALayer, SharedLayer, default_extractor, lstm_cell, mlp, net_arch_list, sa_width_of
+from saac.policies.layers import (
+    SALayer,
+    SharedLayer,
+    default_extractor,
+    lstm_cell,
+    mlp,
+    net_arch_list,
+    old_width_name,
+    sa_width_of,
+)
 from saac.registry import Variant, Variants
 
 LSTM_INITS = ("xavier", "torch")
@@ -328,10 +337,7 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
         layer = self.sa_layer.build(self.lstm_hidden_size, dropout_rate=self.dropout_rate, crelu_prior=self.crelu)
         return layer, layer.z_features if isinstance(layer, HierarchicalPriorActivation) else 0
 
-    @property
-    def head_dim(self) -> int:
-        """The SA layer's width under its old name (``sa_width``)."""
-        return self.sa_width
+    head_dim = old_width_name("head_dim")
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
