@@ -36,6 +36,7 @@ from saac.policies.layers import (
 from saac.registry import Variant, Variants
 
 POLICY_STOCHASTIC = SA_KINDS
+"""The shared layers ``stochastic`` picks (:data:`saac.policies.layers.SA_KINDS`)."""
 
 
 class StochasticLatent(nn.Module):

@@ -51,6 +51,9 @@ values bit for bit (tested). torch's default on CPU is the single-tensor loop, o
 parameter; the foreach update trained SA3C on MinAtar 1.02-1.11x faster in three A/B runs (spreads
 36-62%; the row in ``benchmarks/minatar_throughput.py`` measures it)."""
 
+SA_KIND = {"A3C-LSTM": "none", "SA3C": "half", "FSA3C": "full", "HPA3C": "hp", "NN-A3C": "none", "Dropout-A3C": "dropout"}
+"""Each variant's kind of head layer (``SALayer.stochastic``)."""
+
 
 class RecurrentState(NamedTuple):
     """Per-env recurrent state: the LSTM's (h, c) and HPA3C's previous sample ``z_{t-1}``
@@ -291,8 +294,7 @@ class RecurrentStochasticPolicy(RecurrentActing, NoisePerUpdate, BasePolicy):  #
             optimizer_class=optimizer_class, optimizer_kwargs=optimizer_kwargs or dict(ADAM_DEFAULTS),
             normalize_images=normalize_images,
         )  # fmt: skip
-        kind = {"A3C-LSTM": "none", "SA3C": "half", "FSA3C": "full", "HPA3C": "hp", "NN-A3C": "none", "Dropout-A3C": "dropout"}
-        self.sa_layer = SALayer(sa_width, kind[variant], sigma, neg_log_var, "crelu" if crelu else "leaky_relu")
+        self.sa_layer = SALayer(sa_width, SA_KIND[variant], sigma, neg_log_var, "crelu" if crelu else "leaky_relu")
         self.variant, self.lstm_hidden_size, self.sa_width = variant, lstm_hidden_size, sa_width
         self.sigma, self.neg_log_var, self.crelu, self.kl_coef = sigma, neg_log_var, bool(crelu), float(kl_coef)
         self.inference, self.n_votes, self.factorised, self.sigma0 = inference, n_votes, bool(factorised), sigma0

@@ -61,7 +61,7 @@ class ProtocolConfig:
     lstm_hidden_size: int = 64
     """LSTM width of the recurrent models (the paper: 512)."""
     head_dim: int = 64
-    """width of cat[x, z] read by the heads (the paper: 1024)."""
+    """width of cat[x, z] read by the heads (the paper: 1024): the policies' sa_width in the A3C-LSTM, A2C / PPO and ACER models (the DDPG and DQN families' SA layer is net_arch[-1])."""
     net_arch: list[int] | None = field(default_factory=lambda: [64])
     """MLP trunk widths for vector observations; none for the policy's default."""
     trunk: str | None = None
