@@ -90,6 +90,15 @@ def test_the_old_name_still_reads_the_width_and_a_saved_model_with_it_loads(fami
     assert all(torch.equal(p, q) for p, q in zip(model.policy.parameters(), loaded.policy.parameters()))
 
 
+@pytest.mark.parametrize("family", ["A2C", "TD3", "DQN"])
+def test_a_saved_policy_keeps_its_sa_width(family, tmp_path):
+    policy = build(family, {"sa_width": W})
+    policy.save(tmp_path / "policy.pt")
+    loaded = type(policy).load(tmp_path / "policy.pt")
+    assert loaded.sa_layer == policy.sa_layer and loaded.sa_width == W
+    assert all(torch.equal(p, q) for p, q in zip(policy.state_dict().values(), loaded.state_dict().values()))
+
+
 @pytest.mark.parametrize(
     "family,old,value",
     [("A2C", "latent_dim", 8), ("RecurrentA2C", "head_dim", 8), ("ACER", "latent_dim", 8),
