@@ -1,6 +1,8 @@
 """SB3 policies: feed-forward actor-critic with stochastic activations, NoisyNet heads, the
 A3C-LSTM family, the DDPG actors, ACER and the DQN family's Q-networks; each family's variant
-table (``saac.registry.Variants``) sits beside its policies (``A2C_FAMILY`` ... ``QRDQN_FAMILY``)."""
+table (``saac.registry.Variants``) sits beside its policies (``A2C_FAMILY`` ... ``QRDQN_FAMILY``).
+Every family's SA layer is configured by one settings type, :class:`SALayer`, its width by one
+policy keyword, ``sa_width`` (:data:`SA_WIDTH`)."""
 
 from saac.policies.acer import ACER_FAMILY, ACER_VARIANTS, ACERPolicy, NNACERPolicy, SACERPolicy
 from saac.policies.ddpg import (
@@ -38,6 +40,7 @@ from saac.policies.feedforward import (
     StochasticActPolicy,
     StochasticLatent,
 )
+from saac.policies.layers import SA_WIDTH, SALayer
 from saac.policies.minatar import MinAtarConvTrunk, MinAtarTrunk
 from saac.policies.recurrent import (
     RECURRENT_FAMILY,
@@ -91,7 +94,9 @@ __all__ = [
     "QRDQN_VARIANTS",
     "RecurrentState",
     "RecurrentStochasticPolicy",
+    "SA_WIDTH",
     "SA3CPolicy",
+    "SALayer",
     "StochasticActor",
     "StochasticActorPolicy",
     "StochasticActPolicy",
