@@ -143,7 +143,7 @@ def test_the_settings_type_refuses_bad_settings_naming_the_parameter_and_the_all
 def test_the_settings_type_is_frozen_and_builds_the_layer_it_describes():
     layer = SALayer(8, "full", sigma=0.3, activation="tanh")
     with pytest.raises(dataclasses.FrozenInstanceError):
-        layer.width = 4  # type: ignore[misc]
+        layer.width = 4
     torch.manual_seed(0)
     built = layer.build(5)
     torch.manual_seed(0)
