@@ -190,7 +190,7 @@ def test_every_familys_solve_criterion_defaults_to_its_validation_mean(tmp_path)
 
 
 def test_a_folder_written_before_the_ddpg_settings_existed_resumes_with_their_defaults(tmp_path):
-    cfg = from_preset("short")
+    cfg = from_preset("short", models=["SDDPG"], envs=["Pendulum-v1"])  # a DDPG-family folder: its settings are stored
     claim_results(cfg, tmp_path)
     saved = json.loads((tmp_path / "config.json").read_text())
     for key in ("solve_episodes", "critic_learning_rate", "ddpg_defaults"):
@@ -200,7 +200,7 @@ def test_a_folder_written_before_the_ddpg_settings_existed_resumes_with_their_de
     loaded, _ = load_config(tmp_path)
     assert (loaded.solve_episodes, loaded.critic_learning_rate, loaded.ddpg_defaults) == (None, None, "sb3")
     with pytest.raises(ConfigMismatch, match="solve_episodes: folder has None, this call 100"):
-        claim_results(from_preset("short", solve_episodes=100), tmp_path)
+        claim_results(from_preset("short", models=["SDDPG"], envs=["Pendulum-v1"], solve_episodes=100), tmp_path)
 
 
 def test_the_ddpg_presets_models_get_lillicraps_settings_s_4_and_plapperts_critic(tmp_path):

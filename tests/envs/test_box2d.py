@@ -34,9 +34,11 @@ def test_car_racing_table_maps_indices_to_actions():
     w = saac.DiscretizeActions(CarRacing())
     for i, row in enumerate(table):
         np.testing.assert_array_equal(w.action(i), row)
-    with pytest.raises(ValueError, match="Discrete"):
+    with pytest.raises(
+        ValueError, match=rf"action must be an integer in \[0, {len(table) - 1}\] \({len(table)} actions\), got {len(table)}"
+    ):
         w.action(len(table))
-    with pytest.raises(TypeError, match="Discrete"):
+    with pytest.raises(TypeError, match=r"action must be an integer in \[0, 8\] .*got 0.5 of type float"):
         w.action(0.5)
 
 
