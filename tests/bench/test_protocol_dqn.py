@@ -118,7 +118,7 @@ def test_a_dqn_model_on_a_box_env_fails_before_training():
     cfg = from_preset("dqn", **TINY, envs=["Pendulum-v1"])
     with pytest.raises(ValueError, match="model 'DQN' needs a Discrete action space"):
         validate(cfg)
-    with pytest.raises(ValueError, match=r"dqn_defaults must be one of \('sb3', 'minatar'\)"):
+    with pytest.raises(ValueError, match=r"dqn_defaults must be one of \('sb3', 'minatar', 'revisiting_rainbow'\)"):
         validate(from_preset("dqn", dqn_defaults="nature"))
 
 

@@ -96,7 +96,7 @@ def test_settings_a_variant_cannot_use_raise_naming_them(variant, setting, messa
 
 
 def test_other_bad_algorithm_settings_raise():
-    with pytest.raises(ValueError, match=r"defaults must be one of \('sb3', 'minatar'\), got 'nature'"):
+    with pytest.raises(ValueError, match=r"defaults must be one of \('sb3', 'minatar', 'revisiting_rainbow'\), got 'nature'"):
         saac.DQN("DQN", "CartPole-v1", defaults="nature")
     with pytest.raises(ValueError, match=r"exploration_steps .* or exploration_fraction .*, not both"):
         saac.DQN("DQN", "CartPole-v1", exploration_steps=100, exploration_fraction=0.1)
