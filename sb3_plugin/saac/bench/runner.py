@@ -499,21 +499,18 @@ class ProtocolRun:
             self.save_state()
         wanted = c.vote_steps is not None or c.vote_states > 0
         if self.spec.probes and wanted and not (self.dir / "probes" / "votes.npz").exists():
+            cut = c.max_eval_steps  # the probed episode is the first test episode: cut where the tests cut it
             if c.vote_steps is not None:
                 chosen = set(c.vote_steps)
+                steps = 1 + max(chosen) if cut is None else min(1 + max(chosen), cut)
                 p = probe(
-                    model,
-                    self.eval_env,
-                    self.seeds.test[0],
-                    c.variance_samples,
-                    1 + max(chosen),
-                    "map",
-                    keep_obs=chosen.__contains__,
+                    model, self.eval_env, self.seeds.test[0], c.variance_samples, steps, "map", keep_obs=chosen.__contains__
                 )
                 states = np.asarray(sorted(t for t in chosen if t < len(p.actions)), dtype=int)
                 obs = p.obs
             else:
-                p = probe(model, self.eval_env, self.seeds.test[0], c.variance_samples, c.variance_steps, "map")
+                steps = c.variance_steps if cut is None else min(c.variance_steps, cut)
+                p = probe(model, self.eval_env, self.seeds.test[0], c.variance_samples, steps, "map")
                 states = np.unique(np.linspace(0, len(p.actions) - 1, c.vote_states).round().astype(int))
                 obs = p.obs[states]
             write_npz(self.dir / "probes" / "votes.npz", states=states, obs=obs, votes=p.votes if p.votes is not None else np.zeros((0, 0)),

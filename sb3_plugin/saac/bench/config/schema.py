@@ -121,7 +121,7 @@ class ProtocolConfig:
     vote_states: int = 4
     """states of the first test episode whose sampled actions Fig. 3 shows, evenly spaced."""
     vote_steps: list[int] | None = None
-    """the steps Fig. 3 shows instead (those past the episode's end are dropped); none for vote_states."""
+    """the steps Fig. 3 shows instead (those past the episode's end or max_eval_steps are dropped); none for vote_states."""
     max_eval_steps: int | None = None
     """cut validation and test episodes after this many steps; none for no cut."""
     solve_at: float | None = None
