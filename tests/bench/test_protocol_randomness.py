@@ -106,3 +106,33 @@ def test_forked_randomness_leaves_every_generator_and_the_noise_as_they_were():
     assert policy.training and [m.training for m in policy.modules()] == modes
     after = policy.state_dict()
     assert all(torch.equal(noise[k], after[k]) for k in noise)
+
+
+def test_a_test_phase_resumed_in_a_new_process_scores_as_the_uninterrupted_one(tmp_path):
+    """Each test cell (scheme, test seed) seeds its own draws: a run whose process ended during
+    its tests (emulated: the last scheme's scores removed and the status set back to testing,
+    as a kill leaves it) scores the same after the resume, in a fresh process, though the
+    schemes before it drew from the generators in the uninterrupted run."""
+    import json
+    import subprocess
+    import sys
+
+    preset, settings, budget = FAMILIES["SA-DQN"]
+    # s = 0 (sigma 1): the sampled schemes' actions, and so their scores, depend on the draws
+    settings = {**settings, "schemes": ["map", "vote5", "sample"], "test_seeds": 3, "test_episodes": 2, "neg_log_var": 0.0,
+                "max_eval_steps": 200}  # fmt: skip
+    cfg = from_preset(preset, models=["SA-DQN"], updates=budget, variance_checkpoints=0, **settings)
+    assert [o["status"] for o in run(cfg, tmp_path, INLINE)] == ["done"]
+    d = run_dir(tmp_path, ENV, "SA-DQN", 0)
+    whole = read_json(d / "state.json")
+    # killed after the vote, before the one-sample scheme: its draws must not depend on the vote's
+    state = {**whole, "status": "testing", "tests": {k: whole["tests"][k] for k in ("map", "vote5")}}
+    (d / "state.json").write_text(json.dumps(state))
+    script = (
+        "import torch, numpy, sys\nfrom saac.bench import RunOptions, run\nfrom saac.bench.protocol import load_config\n"
+        "torch.manual_seed(12345); torch.rand(7); numpy.random.seed(3)\n"  # other generator states than the first process's
+        f"cfg, _ = load_config({str(tmp_path)!r})\nrun(cfg, {str(tmp_path)!r}, RunOptions(executor='inline', progress=False))\n"
+    )
+    subprocess.run([sys.executable, "-c", script], check=True, capture_output=True)
+    resumed = read_json(d / "state.json")
+    assert resumed["status"] == "done" and resumed["tests"] == whole["tests"]

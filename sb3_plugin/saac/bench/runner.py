@@ -21,7 +21,9 @@ import functools
 import io
 import json
 import os
+import random
 import time
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
@@ -133,6 +135,16 @@ def variance_points(total_updates: int, n: int) -> list[int]:
     if n == 1:
         return [total_updates]
     return sorted({round(k * total_updates / (n - 1)) for k in range(n)})
+
+
+def _seed_draws(*key: Any) -> None:
+    """Seeds torch's, numpy's and python's generators from ``key`` (the test phase's cells: the
+    noise of a sampled scheme then depends on the cell alone, not on what ran before it in the
+    process; the test phase runs inside ``forked_randomness``, so training's draws are untouched)."""
+    seed = zlib.crc32(repr(key).encode())
+    torch.manual_seed(seed)
+    np.random.seed(seed)
+    random.seed(seed)
 
 
 class ProtocolCallback(BaseCallback):
@@ -488,10 +500,10 @@ class ProtocolRun:
             if name in self.state["tests"]:
                 continue  # finished before a restart
             # one score per test seed (the mean of its episodes): mu_i +- sigma_i over the seeds
-            scores = [
-                float(np.mean(play(model, self.eval_env, seed, c.test_episodes, name, c.max_eval_steps)))
-                for seed in self.seeds.test
-            ]
+            scores = []
+            for seed in self.seeds.test:
+                _seed_draws("test", name, seed)  # each cell its own draws: a resumed test phase scores the same
+                scores.append(float(np.mean(play(model, self.eval_env, seed, c.test_episodes, name, c.max_eval_steps))))
             self.state["tests"][name] = scores
             self.save_state()
         if self.spec.value_based and "greedy_disagreement" not in self.state:  # on the tested checkpoint
@@ -500,6 +512,7 @@ class ProtocolRun:
         wanted = c.vote_steps is not None or c.vote_states > 0
         if self.spec.probes and wanted and not (self.dir / "probes" / "votes.npz").exists():
             cut = c.max_eval_steps  # the probed episode is the first test episode: cut where the tests cut it
+            _seed_draws("votes", self.seeds.test[0])
             if c.vote_steps is not None:
                 chosen = set(c.vote_steps)
                 steps = 1 + max(chosen) if cut is None else min(1 + max(chosen), cut)
