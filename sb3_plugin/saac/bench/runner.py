@@ -502,7 +502,7 @@ class ProtocolRun:
             # one score per test seed (the mean of its episodes): mu_i +- sigma_i over the seeds
             scores = []
             for seed in self.seeds.test:
-                _seed_draws("test", name, seed)  # each cell its own draws: a resumed test phase scores the same
+                _seed_draws("test", self.env_id, self.spec.name, self.run, name, seed)  # each cell its own draws
                 scores.append(float(np.mean(play(model, self.eval_env, seed, c.test_episodes, name, c.max_eval_steps))))
             self.state["tests"][name] = scores
             self.save_state()
@@ -512,7 +512,7 @@ class ProtocolRun:
         wanted = c.vote_steps is not None or c.vote_states > 0
         if self.spec.probes and wanted and not (self.dir / "probes" / "votes.npz").exists():
             cut = c.max_eval_steps  # the probed episode is the first test episode: cut where the tests cut it
-            _seed_draws("votes", self.seeds.test[0])
+            _seed_draws("votes", self.env_id, self.spec.name, self.run, self.seeds.test[0])
             if c.vote_steps is not None:
                 chosen = set(c.vote_steps)
                 steps = 1 + max(chosen) if cut is None else min(1 + max(chosen), cut)
