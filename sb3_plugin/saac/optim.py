@@ -133,7 +133,13 @@ class _PerRun(torch.optim.Optimizer):
     max_grad_norm: float | None
     last_grad_norms: torch.Tensor | None
 
-    def _setup(self, runs: int, max_grad_norm: float | None) -> None:
+    def __init__(
+        self, params: Iterable[torch.Tensor] | Iterable[dict], runs: int, max_grad_norm: float | None = None, **kwargs: Any
+    ) -> None:
+        plist: list[Any] = list(params)
+        runs = validation.integer("runs", runs, low=1)
+        _stacked_parameters(plist, runs)
+        super().__init__(plist, **kwargs)  # the ungrouped optimizer, next in the subclass's bases
         self.runs = runs
         if max_grad_norm is not None and not (
             isinstance(max_grad_norm, (int, float)) and not isinstance(max_grad_norm, bool) and max_grad_norm >= 0
@@ -142,7 +148,8 @@ class _PerRun(torch.optim.Optimizer):
         self.max_grad_norm = None if max_grad_norm is None else float(max_grad_norm)
         self.last_grad_norms = None
 
-    def _grouped_step(self, closure: Callable[[], float] | None, step: Callable[[], float | None]) -> float | None:
+    def step(self, closure: Callable[[], float] | None = None) -> float | None:  # type: ignore[override]
+        """Clip each run's gradients (``max_grad_norm``), then one step of the ungrouped optimizer."""
         loss = None
         if closure is not None:
             with torch.enable_grad():
@@ -150,7 +157,7 @@ class _PerRun(torch.optim.Optimizer):
         if self.max_grad_norm is not None:
             params = [p for group in self.param_groups for p in group["params"]]
             self.last_grad_norms = clip_grad_norm_per_run_(params, self.max_grad_norm, self.runs)
-        step()
+        super().step()
         return loss
 
     def run_state_dict(self, r: int) -> dict[str, Any]:
@@ -179,19 +186,6 @@ class GroupedAdam(_PerRun, torch.optim.Adam):
     that run's ungrouped parameters bit for bit (the same tensor ops on the same values); the step
     count is shared, the runs stepping together. Other arguments are ``torch.optim.Adam``'s."""
 
-    def __init__(
-        self, params: Iterable[torch.Tensor] | Iterable[dict], runs: int, max_grad_norm: float | None = None, **kwargs: Any
-    ) -> None:
-        plist: list[Any] = list(params)
-        runs = validation.integer("runs", runs, low=1)
-        _stacked_parameters(plist, runs)
-        torch.optim.Adam.__init__(self, plist, **kwargs)
-        self._setup(runs, max_grad_norm)
-
-    def step(self, closure: Callable[[], float] | None = None) -> float | None:  # type: ignore[override]
-        """Clip each run's gradients (``max_grad_norm``), then one Adam step."""
-        return self._grouped_step(closure, lambda: torch.optim.Adam.step(self))
-
 
 class GroupedRMSprop(_PerRun, RMSprop):
     """:class:`RMSprop` (the fused step; MinAtar's DQN runs it centered, with momentum) over
@@ -199,19 +193,6 @@ class GroupedRMSprop(_PerRun, RMSprop):
     before the step when it is not None. The fused step is elementwise, so each run's slice
     follows :class:`RMSprop` on that run's ungrouped parameters bit for bit on the same
     gradients. Other arguments are ``torch.optim.RMSprop``'s."""
-
-    def __init__(
-        self, params: Iterable[torch.Tensor] | Iterable[dict], runs: int, max_grad_norm: float | None = None, **kwargs: Any
-    ) -> None:
-        plist: list[Any] = list(params)
-        runs = validation.integer("runs", runs, low=1)
-        _stacked_parameters(plist, runs)
-        RMSprop.__init__(self, plist, **kwargs)
-        self._setup(runs, max_grad_norm)
-
-    def step(self, closure: Callable[[], float] | None = None) -> float | None:  # type: ignore[override]
-        """Clip each run's gradients (``max_grad_norm``), then one fused RMSprop step."""
-        return self._grouped_step(closure, lambda: RMSprop.step(self))
 
 
 __all__ = ["FUSED_DTYPES", "GroupedAdam", "GroupedRMSprop", "RMSprop", "clip_grad_norm_per_run_"]

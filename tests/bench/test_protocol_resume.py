@@ -65,24 +65,51 @@ def _weights_and_moments(path: Path, algo: type) -> dict[str, torch.Tensor]:
     return out
 
 
-@pytest.mark.parametrize("model", list(CASES))
-def test_a_killed_off_policy_run_resumes_to_the_uninterrupted_run_bit_for_bit(tmp_path, model):
-    args, env_id = CASES[model]
-    argv = [*args, *COMMON, "--models", model]
-    killed, whole = tmp_path / "killed", tmp_path / "whole"
-    proc = subprocess.Popen([sys.executable, "-m", "saac.bench", "run", *argv, "--results", str(killed), "--executor", "inline",
+def kill_after_third_validation(argv: list[str], results: Path, d: Path) -> None:
+    """Runs the CLI on ``results`` and kills its process group with SIGKILL once the run folder
+    ``d`` holds three validations (somewhere in the iterations after the third)."""
+    proc = subprocess.Popen([sys.executable, "-m", "saac.bench", "run", *argv, "--results", str(results), "--executor", "inline",
                              "--no-progress"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             start_new_session=True)  # fmt: skip
-    d = run_dir(killed, env_id, model, 0)
     try:
         t0 = time.monotonic()
-        while _validations(d) < 3:  # killed after its third validation, somewhere in the iterations after it
+        while _validations(d) < 3:
             assert proc.poll() is None, proc.stderr.read().decode()[-3000:] if proc.stderr else proc.returncode
             assert time.monotonic() - t0 < 240, "the run never reached its third validation"
             time.sleep(0.05)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
+
+
+def resume_and_compare(argv: list[str], killed: Path, whole: Path, env_id: str, model: str, algo: type) -> dict:
+    """Resumes the killed run in ``killed``, trains the same settings uninterrupted in ``whole``,
+    and asserts the two equal (status, history, tests, best update, weights and optimizer
+    moments bit for bit); returns the resumed run's state."""
+    d = run_dir(killed, env_id, model, 0)
+    cfg, _, _ = _protocol(parser().parse_args(["run", *argv]))
+    run(cfg, killed, INLINE)  # resumes
+    run(cfg, whole, INLINE)  # the same settings, never interrupted
+    after, reference = read_json(d / "state.json"), read_json(run_dir(whole, env_id, model, 0) / "state.json")
+    assert after["status"] == reference["status"] == "done" and after["resumes"] == 1 and reference["resumes"] == 0
+    strip = [{k: v for k, v in h.items() if k != "wall_s"} for h in after["history"]]
+    assert strip == [{k: v for k, v in h.items() if k != "wall_s"} for h in reference["history"]]
+    assert after["tests"] == reference["tests"] and after["best"]["update"] == reference["best"]["update"]
+    got = _weights_and_moments(d / after["checkpoint"], algo)
+    want = _weights_and_moments(run_dir(whole, env_id, model, 0) / reference["checkpoint"], algo)
+    assert sorted(got) == sorted(want) and any(k.startswith("opt") for k in want)
+    unequal = [k for k in want if not torch.equal(got[k], want[k])]
+    assert not unequal, unequal
+    return after
+
+
+@pytest.mark.parametrize("model", list(CASES))
+def test_a_killed_off_policy_run_resumes_to_the_uninterrupted_run_bit_for_bit(tmp_path, model):
+    args, env_id = CASES[model]
+    argv = [*args, *COMMON, "--models", model]
+    killed, whole = tmp_path / "killed", tmp_path / "whole"
+    d = run_dir(killed, env_id, model, 0)
+    kill_after_third_validation(argv, killed, d)
     before = read_json(d / "state.json")
     assert before["status"] == "training" and 4 <= before["updates"] < int(args[args.index("--updates") + 1])
     # the replay buffer was saved with the last checkpoint, full of what the run had collected
@@ -94,19 +121,5 @@ def test_a_killed_off_policy_run_resumes_to_the_uninterrupted_run_bit_for_bit(tm
         assert buffer.n_transitions == min(before["frames"], 120 - 12)
     else:
         assert buffer.size() == min(before["frames"], int(args[args.index("--buffer-size") + 1]))
-
-    cfg, _, _ = _protocol(parser().parse_args(["run", *argv]))
-    run(cfg, killed, INLINE)  # resumes
-    run(cfg, whole, INLINE)  # the same settings, never interrupted
-    after, reference = read_json(d / "state.json"), read_json(run_dir(whole, env_id, model, 0) / "state.json")
-    assert after["status"] == reference["status"] == "done" and after["resumes"] == 1 and reference["resumes"] == 0
-    strip = [{k: v for k, v in h.items() if k != "wall_s"} for h in after["history"]]
-    assert strip == [{k: v for k, v in h.items() if k != "wall_s"} for h in reference["history"]]
-    assert after["tests"] == reference["tests"] and after["best"]["update"] == reference["best"]["update"]
+    after = resume_and_compare(argv, killed, whole, env_id, model, ALGOS.get(model, saac.DDPG))
     assert "training_state" not in after and not list((d / "checkpoints").glob("*.train.pkl"))  # training done: no buffer kept
-    algo = ALGOS.get(model, saac.DDPG)
-    got = _weights_and_moments(d / after["checkpoint"], algo)
-    want = _weights_and_moments(run_dir(whole, env_id, model, 0) / reference["checkpoint"], algo)
-    assert sorted(got) == sorted(want) and any(k.startswith("opt") for k in want)
-    unequal = [k for k in want if not torch.equal(got[k], want[k])]
-    assert not unequal, unequal

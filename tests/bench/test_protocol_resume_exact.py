@@ -9,21 +9,20 @@ optimizer moments, validation history, test scores)."""
 
 from __future__ import annotations
 
-import os
 import pickle
-import signal
-import subprocess
-import sys
-import time
 
 import pytest
-import torch
 
 import saac
-from saac.bench import run
-from saac.bench.__main__ import _protocol, parser
 from saac.bench.runner import read_json, run_dir
-from tests.bench.test_protocol_resume import COMMON, DDPG_ARGS, DQN_ARGS, INLINE, ROOT, _validations, _weights_and_moments
+from tests.bench.test_protocol_resume import (
+    ACER_ARGS,
+    COMMON,
+    DDPG_ARGS,
+    DQN_ARGS,
+    kill_after_third_validation,
+    resume_and_compare,
+)
 
 BREAKOUT = "saac/MinAtar-Breakout-v0"
 SMALL = ["--env", BREAKOUT, "--env-kwargs", "{}", "--max-eval-steps", "30", "--solve-episodes", "none"]
@@ -42,44 +41,20 @@ CASES = {
     "SA3C": (SA3C_ARGS, BREAKOUT, saac.RecurrentA2C),
     "SACER": (ACER_MINATAR_ARGS, BREAKOUT, saac.ACER),
     "SA-DQN": (DQN_MINATAR_ARGS, BREAKOUT, saac.DQN),
-    "NN-ACER": (None, "saac/CueRecall-v0", saac.ACER),
+    "NN-ACER": (ACER_ARGS, "saac/CueRecall-v0", saac.ACER),  # the CueRecall settings of the first resume test
     "TD3": (TD3_ARGS, "Pendulum-v1", saac.TD3),
     "SA-TD3": (TD3_ARGS, "Pendulum-v1", saac.TD3),
     "QRDQN": (DQN_ARGS, "saac/CueRecall-v0", saac.QRDQN),
 }
 
 
-def _args(model: str) -> list[str]:
-    args = CASES[model][0]
-    if args is None:  # NN-ACER: the CueRecall settings of the first resume test
-        from tests.bench.test_protocol_resume import ACER_ARGS
-
-        return ACER_ARGS
-    return args
-
-
-def _kill_after_third_validation(argv: list[str], d, results) -> None:
-    proc = subprocess.Popen([sys.executable, "-m", "saac.bench", "run", *argv, "--results", str(results), "--executor",
-                             "inline", "--no-progress"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)  # fmt: skip
-    try:
-        t0 = time.monotonic()
-        while _validations(d) < 3:
-            assert proc.poll() is None, proc.stderr.read().decode()[-3000:] if proc.stderr else proc.returncode
-            assert time.monotonic() - t0 < 240, "the run never reached its third validation"
-            time.sleep(0.02)
-    finally:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-
-
 @pytest.mark.parametrize("model", list(CASES))
 def test_a_killed_run_resumes_exactly_with_episodes_under_way(tmp_path, model):
-    args, env_id, algo = _args(model), CASES[model][1], CASES[model][2]
+    args, env_id, algo = CASES[model]
     argv = [*args, *COMMON, "--models", model]
     killed, whole = tmp_path / "killed", tmp_path / "whole"
     d = run_dir(killed, env_id, model, 0)
-    _kill_after_third_validation(argv, d, killed)
+    kill_after_third_validation(argv, killed, d)
     before = read_json(d / "state.json")
     assert before["status"] == "training" and before["updates"] < int(args[args.index("--updates") + 1])
     with open(d / before["training_state"], "rb") as f:
@@ -89,17 +64,4 @@ def test_a_killed_run_resumes_exactly_with_episodes_under_way(tmp_path, model):
         assert header["env_state"] is not None and header["episodes"] is None
     if model == "SA-DQN":
         assert 1000 < before["frames"] < 2000 and before["frames"] % 1000 != 0  # between two target copies, mid-anneal
-
-    cfg, _, _ = _protocol(parser().parse_args(["run", *argv]))
-    run(cfg, killed, INLINE)  # resumes
-    run(cfg, whole, INLINE)  # the same settings, never interrupted
-    after, reference = read_json(d / "state.json"), read_json(run_dir(whole, env_id, model, 0) / "state.json")
-    assert after["status"] == reference["status"] == "done" and after["resumes"] == 1 and reference["resumes"] == 0
-    strip = [{k: v for k, v in h.items() if k != "wall_s"} for h in after["history"]]
-    assert strip == [{k: v for k, v in h.items() if k != "wall_s"} for h in reference["history"]]
-    assert after["tests"] == reference["tests"] and after["best"]["update"] == reference["best"]["update"]
-    got = _weights_and_moments(d / after["checkpoint"], algo)
-    want = _weights_and_moments(run_dir(whole, env_id, model, 0) / reference["checkpoint"], algo)
-    assert sorted(got) == sorted(want) and any(k.startswith("opt") for k in want)
-    unequal = [k for k in want if not torch.equal(got[k], want[k])]
-    assert not unequal, unequal
+    resume_and_compare(argv, killed, whole, env_id, model, algo)

@@ -18,7 +18,7 @@ from filelock import FileLock
 
 from saac import validation
 from saac.bench.config import ProtocolConfig, validate
-from saac.bench.config.schema import FAMILY_SETTINGS
+from saac.bench.config.schema import read_by
 from saac.bench.models import settings_families
 from saac.bench.provenance import OtherCodeWarning, code_identity, describe, same_code
 from saac.bench.runner import execute_run, read_json, run_dir, write_atomic, write_json
@@ -101,9 +101,8 @@ def _identity_of(identity: dict[str, Any], models: Iterable[str]) -> dict[str, A
     """A stored identity (``_filled``) as ``models`` see it: the protocol's settings and their
     families' algorithm settings (an A3C folder's DQN settings are not its identity; a folder
     written when every family's settings were stored reads as if written so)."""
-    filled = _filled(identity)
-    families = set(settings_families(models))
-    return {k: v for k, v in filled.items() if not FAMILY_SETTINGS.get(k) or families & set(FAMILY_SETTINGS[k])}
+    families = settings_families(models)
+    return {k: v for k, v in _filled(identity).items() if read_by(k, families)}
 
 
 def claim_results(cfg: ProtocolConfig, results: Path) -> None:

@@ -25,7 +25,7 @@ from saac.bench.config.checks import check_env, validate
 from saac.bench.config.ddpg import DDPG_PRESETS, EXPLORE_FRAMES, EXPLORE_LEARNING_STARTS, EXPLORE_SOLVE_AT
 from saac.bench.config.dqn import DQN_PRESETS
 from saac.bench.config.preset import Preset
-from saac.bench.config.schema import ProtocolConfig
+from saac.bench.config.schema import ProtocolConfig, read_by
 from saac.bench.config.wiring import TRUNKS, policy_kwargs_of
 from saac.bench.config.wiring import _check_policy as _check_policy
 from saac.bench.models import MODELS, settings_families
@@ -59,11 +59,10 @@ def preset_table(preset: str) -> list[tuple[str, Any, str]]:
     its models' families (another family's setting only where the preset names it)."""
     validation.choice("preset", preset, sorted(PRESETS))
     cfg, given, sources = from_preset(preset), PRESETS[preset], SOURCES.get(preset, {})
-    families = set(settings_families(cfg.models))
+    families = settings_families(cfg.models)
     rows = []
     for f in dataclasses.fields(ProtocolConfig):
-        foreign = "families" in f.metadata and not families & set(f.metadata["families"])
-        if foreign and f.name not in given and f.name not in sources:
+        if not read_by(f.name, families) and f.name not in given and f.name not in sources:
             continue
         if f.name == "frames" and cfg.updates is not None:
             source = "unused (the budget is given in updates)"

@@ -196,7 +196,7 @@ class ProtocolConfig:
             d.pop(key)
         if families is not None:
             keep = set(families)
-            d = {k: v for k, v in d.items() if not FAMILY_SETTINGS.get(k) or keep & set(FAMILY_SETTINGS[k])}
+            d = {k: v for k, v in d.items() if read_by(k, keep)}
         return d
 
 
@@ -208,4 +208,11 @@ other setting is the protocol's own (budget, validation, tests, probes, seeds) o
 families (the envs, the rollout, the learning rate, the network's trunk)."""
 
 
-__all__ = ["FAMILY_NAMES", "FAMILY_SETTINGS", "SETTINGS_FAMILIES", "ProtocolConfig"]
+def read_by(setting: str, families: Iterable[str]) -> bool:
+    """Whether a run of one of ``families`` reads ``setting``: a protocol setting always, a
+    family-specific one (:data:`FAMILY_SETTINGS`) when one of its families is among them."""
+    own = FAMILY_SETTINGS.get(setting)
+    return not own or not set(own).isdisjoint(families)
+
+
+__all__ = ["FAMILY_NAMES", "FAMILY_SETTINGS", "SETTINGS_FAMILIES", "ProtocolConfig", "read_by"]
