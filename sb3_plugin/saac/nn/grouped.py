@@ -453,10 +453,11 @@ class GroupedNoisyLinear(_Grouped[NoisyLinear]):
         return lambda: NoisyLinear(i, o, factorised=fac).to(dtype=dtype, device=device)
 
     @torch.no_grad()
-    def reset_noise(self) -> None:
-        """Draw every run's new weight noise from its own generator."""
+    def reset_noise(self, runs: Sequence[int] | None = None) -> None:
+        """Draw new weight noise for every run (or for the runs ``runs``) from its own generator."""
         dtype, device = self.eps_w.dtype, self.eps_w.device
-        for r, g in enumerate(self.generators):
+        for r in range(self.runs) if runs is None else runs:
+            g = self.generators[r]
             if self.factorised:
                 e_in = _signed_sqrt(torch.randn(self.in_features, generator=g, dtype=dtype, device=device))
                 e_out = _signed_sqrt(torch.randn(self.out_features, generator=g, dtype=dtype, device=device))

@@ -1,0 +1,86 @@
+"""Many runs in one process: ``R`` runs of one algorithm and one set of settings trained as one
+batched network (``saac.nn.grouped``), each run with its own envs, seeds, generators, buffer,
+callbacks and checkpoints, so that each run trains as it would alone (to float rounding) while
+the CPU works on batches ``R`` times wider.
+
+``group_for(models, randomness)`` gives the group of saac models that can train together
+(:class:`DQNGroup` for ``saac.DQN``'s DQN, greedy DQN, SA-DQN and NN-DQN;
+:class:`RecurrentA2CGroup` for the A3C-LSTM family of ``saac.RecurrentA2C``); ``can_group(model)``
+says whether a model's algorithm and policy can. ``randomness[r]`` is run ``r``'s generators,
+:meth:`RunRandomness.capture` taken right after its model was built or loaded::
+
+    import gymnasium as gym
+    import saac
+    from saac.group import RunRandomness, group_for
+
+    models, rngs = [], []
+    for seed in range(3):
+        models.append(saac.DQN("SA-DQN", saac.MinAtarVecEnv("saac/MinAtar-Breakout-v0", 1), defaults="minatar",
+                               learning_starts=100, seed=seed))
+        rngs.append(RunRandomness.capture())
+    group_for(models, rngs).learn(400)
+    print([m.num_timesteps for m in models])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from saac.group.base import RunRandomness, group_modules, reads_model
+from saac.group.dqn import DQNGroup
+
+
+def _groups() -> list[tuple[type, type]]:
+    from saac.algos.dqn import DQN
+
+    pairs: list[tuple[type, type]] = [(DQN, DQNGroup)]
+    try:
+        from saac.algos.recurrent_a2c import RecurrentA2C
+        from saac.group.recurrent import RecurrentA2CGroup
+
+        pairs.append((RecurrentA2C, RecurrentA2CGroup))
+    except ImportError:  # pragma: no cover - the recurrent group is optional in a partial install
+        pass
+    return pairs
+
+
+def can_group(model: Any) -> bool:
+    """Whether ``model`` (a saac algorithm) can train in a group (``group_for``)."""
+    from saac.policies.dqn import QNetworkPolicy
+
+    for algo, _ in _groups():
+        if type(model) is algo:
+            policy = getattr(model, "policy", None)
+            if algo.__name__ == "DQN":
+                return isinstance(policy, QNetworkPolicy) and getattr(policy.online, "n_quantiles", None) is None
+            return bool(getattr(type(model), "can_group", True)) and _recurrent_ok(model)
+    return False
+
+
+def _recurrent_ok(model: Any) -> bool:
+    try:
+        from saac.group.recurrent import groupable
+
+        return groupable(model)
+    except ImportError:  # pragma: no cover
+        return False
+
+
+def group_for(models: Sequence[Any], randomness: Sequence[RunRandomness]) -> Any:
+    """The group that trains ``models`` (one algorithm, one set of settings) together;
+    ``randomness[r]``: run ``r``'s generators. ValueError where they cannot group."""
+    models = list(models)
+    if not models:
+        raise ValueError("models must hold at least one model")
+    for algo, group in _groups():
+        if all(type(m) is algo for m in models):
+            return group(models, randomness)
+    kinds = sorted({type(m).__name__ for m in models})
+    raise ValueError(
+        f"models of {kinds} cannot train in a group: groups train saac.DQN (DQN, Greedy-DQN, SA-DQN, NN-DQN) "
+        "and saac.RecurrentA2C models, all of one algorithm; train the others alone (group 1)"
+    )
+
+
+__all__ = ["DQNGroup", "RunRandomness", "can_group", "group_for", "group_modules", "reads_model"]
