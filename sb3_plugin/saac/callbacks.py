@@ -176,6 +176,11 @@ class ActivationProbe(BaseCallback):
             self._collect()
         return True
 
+    def reads_model(self, event: str) -> bool:
+        """Whether ``event`` reads the policy (``saac.group``'s question): only the rollout end
+        that probes."""
+        return event == "on_rollout_end" and self.batch is not None and self._iterations + 1 >= self._next
+
     def _collect(self) -> None:
         obs = getattr(self.model, "_last_obs", None)
         if not isinstance(obs, np.ndarray):  # Dict observations are not probed

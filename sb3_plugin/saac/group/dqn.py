@@ -228,15 +228,7 @@ class DQNGroup:
             cbs.call(r, "on_training_start", locals_={}, globals_={})
         try:
             while self.models and self.models[0].num_timesteps < total:
-                stopped = self._iteration(cbs, log_interval)
-                if stopped:  # the group goes on without them: their models hold their state
-                    keep = [r for r in range(self.runs) if r not in stopped]
-                    self.sync()
-                    self.models = [self.models[r] for r in keep]
-                    self.randomness = [self.randomness[r] for r in keep]
-                    if self.models:
-                        self._build()
-                    cbs = RunCallbacks([cbs.callbacks[r] for r in keep], self.randomness, self.sync)
+                cbs = self._iteration(cbs, log_interval)
         finally:
             if self.models:
                 self.sync()
@@ -244,22 +236,31 @@ class DQNGroup:
         final = RunCallbacks(everyone[2], self.randomness, lambda runs: None)
         for r in range(self.runs):
             final.call(r, "on_training_end")
-        self._build()
         return self
 
-    def _iteration(self, cbs: RunCallbacks, log_interval: int) -> set[int]:
+    def _drop(self, stopped: set[int], cbs: RunCallbacks) -> RunCallbacks:
+        """The group without the runs ``stopped`` (their callbacks returned False: they stop
+        where SB3's loop stops, and their models hold their state); the callbacks of the others."""
+        self.sync()
+        keep = [r for r in range(self.runs) if r not in stopped]
+        self.models = [self.models[r] for r in keep]
+        self.randomness = [self.randomness[r] for r in keep]
+        if self.models:
+            self._build()
+        return RunCallbacks([cbs.callbacks[r] for r in keep], self.randomness, self.sync)
+
+    def _iteration(self, cbs: RunCallbacks, log_interval: int) -> RunCallbacks:
         """One collection phase (``train_freq`` steps of every run) and its gradient steps, as
-        ``OffPolicyAlgorithm.learn``'s loop body; returns the runs whose callback returned False
-        (they stop where SB3's loop stops: no ``on_rollout_end``, no update)."""
-        m0 = self.models[0]
+        ``OffPolicyAlgorithm.learn``'s loop body; a run whose callback returns False leaves the
+        group at once (no ``on_rollout_end``, no update: where SB3's loop stops), the others go
+        on. Returns the callbacks of the runs that go on."""
         for r in range(self.runs):
             cbs.call(r, "on_rollout_start")
-        stopped: set[int] = set()
         steps = 0
-        while steps < m0.train_freq.frequency and not stopped:
+        while self.models and steps < self.models[0].train_freq.frequency:
             actions = self._actions()
             steps += 1
-            due = False
+            due, stopped = False, set()
             for r, m in enumerate(self.models):
                 new_obs, rewards, dones, infos = m.env.step(actions[r])
                 m.num_timesteps += m.env.num_envs
@@ -282,16 +283,19 @@ class DQNGroup:
                             m.dump_logs()
             if due:
                 with torch.no_grad():
-                    polyak_update(self.online.module.parameters(), self.target.module.parameters(), m0.tau)
-        if stopped:
-            return stopped
+                    polyak_update(self.online.module.parameters(), self.target.module.parameters(), self.models[0].tau)
+            if stopped:
+                cbs = self._drop(stopped, cbs)
+        if not self.models:
+            return cbs
         for r in range(self.runs):
             cbs.call(r, "on_rollout_end")
+        m0 = self.models[0]
         if m0.num_timesteps > 0 and m0.num_timesteps > m0.learning_starts:
             gradient_steps = m0.gradient_steps if m0.gradient_steps >= 0 else steps
             if gradient_steps > 0:
                 self._train(gradient_steps)
-        return stopped
+        return cbs
 
 
 __all__ = ["DQNGroup", "GroupedQNetwork", "SHARED_SETTINGS"]
