@@ -58,6 +58,7 @@ nav:
   - Stochastic weights and activations: stochastic-weights.md
   - Live TensorBoard: live-tensorboard.md
   - The protocol tool: protocol.md
+  - Many runs in one process: many-runs.md
   - Ray cluster: cluster.md
   - The rl-zoo3 route: zoo.md
   - Results:
