@@ -26,6 +26,7 @@ SCRIPTS = [
            "update: NN-DQN / DQN"),
     script(["benchmarks/optim_step.py", "--steps", "3", "--rounds", "1"], "ratio fused / torch"),
     script(["benchmarks/grouped_update.py", "--runs", "1,2", "--updates", "2", "--rounds", "1"], "separate / grouped per run"),
+    script(["benchmarks/recurrent_group_throughput.py", "--runs", "2", "--frames", "160", "--rounds", "1"], "group / alone"),
     script(["benchmarks/atari_throughput.py", "--n-envs", "2", "--n-workers", "1", "--n-steps", "2", "--updates", "1"], "of floor"),
     script(["benchmarks/minatar_throughput.py", "--games", "Breakout,Seaquest", "--wide-envs", "4", "--narrow-envs", "2",
             "--n-steps", "2", "--env-steps", "20", "--updates", "1", "--rounds", "1"], "env share"),

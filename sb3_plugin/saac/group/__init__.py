@@ -29,6 +29,7 @@ from typing import Any
 
 from saac.group.base import RunRandomness, group_modules, reads_model
 from saac.group.dqn import DQNGroup
+from saac.group.recurrent import RecurrentA2CGroup
 
 
 def _groups() -> list[tuple[type, type]]:
@@ -83,4 +84,4 @@ def group_for(models: Sequence[Any], randomness: Sequence[RunRandomness]) -> Any
     )
 
 
-__all__ = ["DQNGroup", "RunRandomness", "can_group", "group_for", "group_modules", "reads_model"]
+__all__ = ["DQNGroup", "RecurrentA2CGroup", "RunRandomness", "can_group", "group_for", "group_modules", "reads_model"]

@@ -84,6 +84,19 @@ class RunRandomness:
             torch.set_rng_state(outer_t)
 
     @contextmanager
+    def torch_active(self) -> Iterator[None]:
+        """This run's torch generator as torch's default one inside the block (python's and
+        numpy's untouched: cheaper than :meth:`active` where the run's code draws from torch
+        only, as a rollout step's noise does); afterwards the default one is as before."""
+        outer = torch.get_rng_state()
+        torch.set_rng_state(self.torch.get_state())
+        try:
+            yield
+        finally:
+            self.torch.set_state(torch.get_rng_state())
+            torch.set_rng_state(outer)
+
+    @contextmanager
     def numpy_randint(self) -> Iterator[None]:
         """``np.random.randint`` draws from this run's numpy generator inside the block (SB3's
         replay buffers draw their indices with it), without the cost of swapping numpy's
@@ -278,6 +291,8 @@ class OptimizerMap:
             return
         for i, gp in enumerate(self.grouped_params):
             per_run = [run[i] for run in states]
+            if not any(per_run):  # a parameter no run has stepped (frozen: no gradient): no state, as alone
+                continue
             if not all(per_run):
                 raise ValueError("the runs' optimizers have stepped different parameters: train them alone (group 1)")
             merged: dict[str, Any] = {}
