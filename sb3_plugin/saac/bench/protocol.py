@@ -21,7 +21,7 @@ from saac.bench.config import ProtocolConfig, validate
 from saac.bench.config.schema import read_by
 from saac.bench.models import settings_families
 from saac.bench.provenance import OtherCodeWarning, code_identity, describe, same_code
-from saac.bench.runner import execute_run, read_json, run_dir, write_atomic, write_json
+from saac.bench.runner import execute_group, execute_run, groupable, read_json, run_dir, write_atomic, write_json
 from saac.eval.aggregate import RANDOM_SCORES, counted_runs
 
 EXECUTORS = ("ray", "inline")
@@ -48,6 +48,8 @@ class RunOptions:
     """worker processes of the 'grouped' VecEnv."""
     progress: bool = True
     """show a progress bar."""
+    group: int = 1
+    """runs of one (env, model) trained together in one process as one batched network (saac.group; the DQN and A3C-LSTM families, the others train one run per task); 1: each run alone. A run's results do not depend on it (to float rounding), so it is not part of the folder's identity."""
 
 
 class ConfigMismatch(ValueError):
@@ -330,6 +332,7 @@ def run(cfg: ProtocolConfig, results: str | Path, options: RunOptions | None = N
     validation.choice("vec_env", opts.vec_env, VEC_ENVS)
     validation.number("cpus_per_run", opts.cpus_per_run, low=0.0, low_open=True)
     validation.number("gpus_per_run", opts.gpus_per_run, low=0.0)
+    validation.integer("group (runs trained together)", opts.group, low=1)
     validate(cfg)
     results = Path(results)
     with driver_lock(results):
@@ -395,17 +398,18 @@ def _drive(cfg: ProtocolConfig, results: Path, opts: RunOptions) -> list[dict[st
     threads = max(1, int(opts.cpus_per_run))
     kwargs: dict[str, Any] = dict(vec_env=opts.vec_env, workers=opts.workers, threads=threads, device=device)
     progress = _Progress([(m, d) for _, m, _, d in todo], sum(cfg.for_env(e).total_frames for e, *_ in todo), opts.progress)
+    tasks = _tasks(todo, opts.group)
     failures: list[str] = []
     try:
         if opts.executor == "inline":
-            for env_id, model, r, d in todo:
+            for task in tasks:
                 try:
-                    summaries.append(execute_run(cfg_dict, env_id, model, r, str(d), **kwargs))
-                except Exception as e:  # noqa: BLE001 - any failure of a run, as on Ray: the others go on; this one resumes next call
-                    failures.append(f"{env_id} {model} run {r}: {type(e).__name__}: {e}")
+                    summaries += _execute(cfg_dict, task, kwargs)
+                except Exception as e:  # noqa: BLE001 - any failure of a task, as on Ray: the others go on; its runs resume next call
+                    failures += [f"{env_id} {model} run {r}: {type(e).__name__}: {e}" for env_id, model, r, _ in task]
                 progress.update()
         else:
-            summaries += _run_on_ray(cfg_dict, todo, kwargs, opts, progress, failures)
+            summaries += _run_on_ray(cfg_dict, tasks, kwargs, opts, progress, failures)
     finally:
         progress.close()
     for s in summaries:
@@ -414,6 +418,42 @@ def _drive(cfg: ProtocolConfig, results: Path, opts: RunOptions) -> list[dict[st
     if failures:
         raise RuntimeError("runs failed:\n" + "\n".join(failures))
     return summaries
+
+
+_Task = list[tuple[str, str, int, Path]]
+"""The runs one task works on, (env, model, run, folder) each: one run, or a group of one (env, model)."""
+
+
+def _tasks(todo: _Task, group: int) -> list[_Task]:
+    """``todo`` (in run-major order) as tasks: with ``group`` > 1 each (env, model)'s runs in
+    groups of up to ``group`` runs, in run order, where the model can train in a group (the others,
+    named once, one run per task); with ``group`` 1 one run per task."""
+    if group == 1:
+        return [[t] for t in todo]
+    cells: dict[tuple[str, str], _Task] = {}
+    for t in todo:
+        cells.setdefault((t[0], t[1]), []).append(t)
+    chunks: list[_Task] = []
+    for (_, model), runs in cells.items():
+        if groupable(model):
+            chunks += [runs[i : i + group] for i in range(0, len(runs), group)]
+        else:
+            chunks += [[t] for t in runs]
+    alone = sorted({m for _, m in cells if not groupable(m)})
+    if alone:
+        print(f"{', '.join(alone)}: cannot train in a group (saac.group groups the DQN and A3C-LSTM families' runs); "
+              "one run per task", flush=True)  # fmt: skip
+    # run-major still: the groups holding every cell's first runs come first
+    return sorted(chunks, key=lambda task: task[0][2])
+
+
+def _execute(cfg_dict: dict[str, Any], task: _Task, kwargs: dict[str, Any]) -> list[dict[str, Any]]:
+    """The summaries of one task's runs, trained in this process."""
+    if len(task) == 1:
+        env_id, model, r, d = task[0]
+        return [execute_run(cfg_dict, env_id, model, r, str(d), **kwargs)]
+    env_id, model = task[0][0], task[0][1]
+    return execute_group(cfg_dict, env_id, model, [t[2] for t in task], [str(t[3]) for t in task], **kwargs)
 
 
 RAY_PROBE_TIMEOUT_S = 5.0
@@ -492,7 +532,12 @@ def _loopback_ray() -> Iterator[None]:
 
 
 def _run_on_ray(
-    cfg_dict: dict[str, Any], todo: list, kwargs: dict[str, Any], opts: RunOptions, progress: _Progress, failures: list[str]
+    cfg_dict: dict[str, Any],
+    tasks: list[_Task],
+    kwargs: dict[str, Any],
+    opts: RunOptions,
+    progress: _Progress,
+    failures: list[str],
 ) -> list[dict[str, Any]]:
     import ray
 
@@ -508,29 +553,37 @@ def _run_on_ray(
                 stack.enter_context(_loopback_ray())
                 ray.init(num_cpus=opts.num_cpus, _node_ip_address=LOOPBACK, **init)
             started = True
-        return _ray_tasks(cfg_dict, todo, kwargs, opts, progress, failures, started)
+        return _ray_tasks(cfg_dict, tasks, kwargs, opts, progress, failures, started)
 
 
 def _ray_tasks(
-    cfg_dict: dict[str, Any], todo: list, kwargs: dict[str, Any], opts: RunOptions, progress: _Progress, failures: list[str],
+    cfg_dict: dict[str, Any], tasks: list[_Task], kwargs: dict[str, Any], opts: RunOptions, progress: _Progress, failures: list[str],
     started: bool,
 ) -> list[dict[str, Any]]:  # fmt: skip
-    """Every run of ``todo`` as a Ray task on the Ray this process is connected to, shut down at
-    the end when this call ``started`` it."""
+    """Every task of ``tasks`` (one run, or a group of runs trained together) as a Ray task on the
+    Ray this process is connected to, shut down at the end when this call ``started`` it."""
     import ray
 
+    refs: dict[Any, _Task] = {}
     try:
-        task = ray.remote(execute_run).options(num_cpus=opts.cpus_per_run, num_gpus=opts.gpus_per_run, max_retries=0)
-        refs = {task.remote(cfg_dict, e, m, r, str(d), **kwargs): (e, m, r) for e, m, r, d in todo}
+        resources = dict(num_cpus=opts.cpus_per_run, num_gpus=opts.gpus_per_run, max_retries=0)
+        one, together = ray.remote(execute_run).options(**resources), ray.remote(execute_group).options(**resources)
+        for task in tasks:
+            if len(task) == 1:
+                e, m, r, d = task[0]
+                refs[one.remote(cfg_dict, e, m, r, str(d), **kwargs)] = task
+            else:
+                e, m = task[0][0], task[0][1]
+                refs[together.remote(cfg_dict, e, m, [t[2] for t in task], [str(t[3]) for t in task], **kwargs)] = task
         pending, out = list(refs), []
         while pending:
             ready, pending = ray.wait(pending, num_returns=1, timeout=1.0)
             for ref in ready:
                 try:
-                    out.append(ray.get(ref))
-                except Exception as e:  # noqa: BLE001 - any failure of a run (a task error, a dead worker): the others go on; it resumes next call
-                    e_id, m, r = refs[ref]
-                    failures.append(f"{e_id} {m} run {r}: {type(e).__name__}: {e}")
+                    got = ray.get(ref)
+                    out += got if isinstance(got, list) else [got]
+                except Exception as e:  # noqa: BLE001 - any failure of a task (an error, a dead worker): the others go on; its runs resume next call
+                    failures += [f"{e_id} {m} run {r}: {type(e).__name__}: {e}" for e_id, m, r, _ in refs[ref]]
             progress.update()
         return out
     except KeyboardInterrupt:

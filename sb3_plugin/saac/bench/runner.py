@@ -16,6 +16,7 @@ written whole to a temporary name and renamed, so a killed run leaves no half-wr
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import functools
 import io
@@ -32,7 +33,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 from filelock import FileLock, Timeout
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecMonitor
 
 from saac.bench.config import ProtocolConfig, policy_kwargs_of
@@ -156,6 +157,15 @@ class ProtocolCallback(BaseCallback):
         self.run = run
         self._last_progress = 0.0
 
+    def reads_model(self, event: str) -> bool:
+        """Whether ``event`` reads the model's parameters or draws (``saac.group`` then writes the
+        run's parameters into its model and makes its generators the global ones first): only a
+        rollout start at which the run validates or probes."""
+        if event != "on_rollout_start":
+            return False
+        updates = self.run.updates_of(self.model)
+        return self.run.probes_at(updates) or self.run.validates_at(updates)
+
     def _on_rollout_start(self) -> None:
         self.run.at_update(self.model)
 
@@ -165,6 +175,23 @@ class ProtocolCallback(BaseCallback):
             self._last_progress = now
             self.run.write_progress(self.model.num_timesteps)
         return not self.run.solved_and_stopping
+
+
+class _WholeBudget(BaseCallback):
+    """Keeps an off-policy model's progress (SB3's ``_total_timesteps``: its epsilon schedule, a
+    learning-rate schedule) measured against the whole budget in a ``learn`` call that stops
+    short of it; the on-policy models' progress moves only their learning rate, a constant in the
+    protocol."""
+
+    def __init__(self, frames: int) -> None:
+        super().__init__()
+        self.frames = frames
+
+    def _on_training_start(self) -> None:
+        self.model._total_timesteps = self.frames
+
+    def _on_step(self) -> bool:
+        return True
 
 
 class ProtocolRun:
@@ -182,6 +209,7 @@ class ProtocolRun:
         self._probe_at: set[int] = set()
         self._t0 = time.monotonic()
         self._wall0 = 0.0
+        self._lock: FileLock | None = None
 
     # --- files ----------------------------------------------------------------------------
     @property
@@ -445,18 +473,29 @@ class ProtocolRun:
         self.save_model(model, f"update_{updates:08d}.zip")
         self.state["probed"].append(updates)
 
+    def probes_at(self, updates: int) -> bool:
+        """Whether :meth:`at_update` probes the value variance at ``updates``."""
+        return updates in self._probe_at and updates not in self.state["probed"]
+
+    def validates_at(self, updates: int) -> bool:
+        """Whether :meth:`at_update` validates at ``updates``."""
+        history = self.state["history"]  # in update order: validated up to its last entry
+        return (updates % self.cfg.val_every == 0 or updates >= self.cfg.total_updates) and (
+            not history or history[-1]["update"] < updates
+        )
+
     def at_update(self, model: Any) -> None:
         updates = self.updates_of(model)
-        if updates in self._probe_at and updates not in self.state["probed"]:
+        if self.probes_at(updates):
             self.probe_variance(model, updates)
-        history = self.state["history"]  # in update order: validated up to its last entry
-        if (updates % self.cfg.val_every == 0 or updates >= self.cfg.total_updates) and (
-            not history or history[-1]["update"] < updates
-        ):
+        if self.validates_at(updates):
             self.validate(model, updates)
 
-    def train(self) -> None:
-        c = self.cfg
+    def prepare(self) -> tuple[VecEnv, Any]:
+        """The first step of :meth:`train`: the training envs and the model, new (its behaviour
+        std at ``init`` recorded) or loaded from the run's last checkpoint with its training state
+        (then the global generators are the run's: a new model seeds them from the run's seed, a
+        loaded one's training state sets them)."""
         env = self.make_train_env()
         try:
             if self.state["checkpoint"]:
@@ -466,19 +505,53 @@ class ProtocolRun:
             else:
                 model = self.new_model(env)
                 self.record_behaviour_std(model, "init")
-            self._probe_at = set(variance_points(c.total_updates, c.variance_checkpoints)) if self.spec.probes else set()
-            remaining = c.total_frames - int(model.num_timesteps)
-            if remaining > 0 and not self.solved_and_stopping:
-                model.learn(remaining, callback=ProtocolCallback(self), tb_log_name="train", reset_num_timesteps=False)
+        except BaseException:
+            env.close()
+            raise
+        c = self.cfg
+        self._probe_at = set(variance_points(c.total_updates, c.variance_checkpoints)) if self.spec.probes else set()
+        return env, model
+
+    def trains_on(self, model: Any) -> bool:
+        """Whether ``model`` has frames of the budget left to train (and has not solved and stopped)."""
+        return self.cfg.total_frames - int(model.num_timesteps) > 0 and not self.solved_and_stopping
+
+    def train_alone(self, model: Any, until: int | None = None) -> None:
+        """Trains ``model`` on (``learn`` with :class:`ProtocolCallback`) up to the budget, or up
+        to ``until`` frames (a group's catch-up; the model's schedules still see the whole budget,
+        as in one ``learn`` call up to it)."""
+        target = self.cfg.total_frames if until is None else min(until, self.cfg.total_frames)
+        if target <= int(model.num_timesteps) or self.solved_and_stopping:
+            return
+        callback: BaseCallback = ProtocolCallback(self)
+        if until is not None:
+            callback = CallbackList([callback, _WholeBudget(self.cfg.total_frames)])
+        model.learn(target - int(model.num_timesteps), callback=callback, tb_log_name="train", reset_num_timesteps=False)
+
+    def finish(self, model: Any, env: VecEnv) -> None:
+        """The last step of :meth:`train`: the final model validated (and probed), the behaviour
+        std at ``final`` recorded, the envs closed, the run's status set to testing and its
+        training state removed (testing needs only the best checkpoint)."""
+        try:
             self.at_update(model)  # the final model is validated (and probed) too
             self.record_behaviour_std(model, "final")
         finally:
             env.close()
         self.state["status"] = "testing"
-        done_with = self.state.pop("training_state", None)  # testing needs only the best checkpoint
+        done_with = self.state.pop("training_state", None)
         self.save_state()
         if done_with:
             (self.dir / done_with).unlink(missing_ok=True)
+
+    def train(self) -> None:
+        """Trains the run alone: :meth:`prepare`, :meth:`train_alone`, :meth:`finish`."""
+        env, model = self.prepare()
+        try:
+            self.train_alone(model)
+        except BaseException:
+            env.close()
+            raise
+        self.finish(model, env)
 
     # --- testing -------------------------------------------------------------------------------
     def schemes(self) -> list[str]:
@@ -529,33 +602,58 @@ class ProtocolRun:
             write_npz(self.dir / "probes" / "votes.npz", states=states, obs=obs, votes=p.votes if p.votes is not None else np.zeros((0, 0)),
                       values=p.values, actions=p.actions, n_actions=int(getattr(self.eval_env.action_space, "n", 0)))  # fmt: skip
 
+    def acquire(self) -> bool:
+        """Locks the run's folder for this process; False (nothing locked) where another process
+        works on it."""
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self._lock = FileLock(str(self.dir / ".lock"))
+        try:
+            self._lock.acquire(timeout=0)
+        except Timeout:
+            self._lock = None
+            return False
+        return True
+
+    def release(self) -> None:
+        """Closes the validation env and unlocks the folder (:meth:`acquire`)."""
+        if self._eval_env is not None:
+            self._eval_env.close()
+            self._eval_env = None
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
+
+    def begin(self) -> None:
+        """Reads the run's state (a new one where the folder has none), starts its wall clock and,
+        while it has work left, records this machine and writes the state."""
+        self.state = self.load_state()
+        self._wall0 = float(self.state.get("wall_s", 0.0))
+        self._t0 = time.monotonic()
+        if self.state["status"] in ("training", "testing"):
+            self.record_machine()
+        if self.state["status"] == "training":
+            self.save_state()
+
+    def summary(self) -> dict[str, Any]:
+        """What the driver reports of the run (``status="busy"`` for one another process holds)."""
+        if not self.state:
+            return {"env": self.env_id, "model": self.spec.name, "run": self.run, "status": "busy"}
+        return {k: self.state.get(k) for k in ("env", "model", "run", "status", "best", "updates", "frames", "resumes", "solved")}
+
     def execute(self) -> dict[str, Any]:
         """Runs what is left of this run; returns its summary. Another process working on the
         same run folder makes this return ``status="busy"`` at once."""
-        self.dir.mkdir(parents=True, exist_ok=True)
-        lock = FileLock(str(self.dir / ".lock"))
+        if not self.acquire():
+            return self.summary()
         try:
-            lock.acquire(timeout=0)
-        except Timeout:
-            return {"env": self.env_id, "model": self.spec.name, "run": self.run, "status": "busy"}
-        try:
-            self.state = self.load_state()
-            self._wall0 = float(self.state.get("wall_s", 0.0))
-            self._t0 = time.monotonic()
-            if self.state["status"] in ("training", "testing"):
-                self.record_machine()
+            self.begin()
             if self.state["status"] == "training":
-                self.save_state()
                 self.train()
             if self.state["status"] == "testing":
                 self.test()
-            return {
-                k: self.state.get(k) for k in ("env", "model", "run", "status", "best", "updates", "frames", "resumes", "solved")
-            }
+            return self.summary()
         finally:
-            if self._eval_env is not None:
-                self._eval_env.close()
-            lock.release()
+            self.release()
 
 
 def execute_run(cfg: dict[str, Any], env_id: str, model: str, run: int, directory: str, vec_env: str = "dummy",
@@ -565,15 +663,114 @@ def execute_run(cfg: dict[str, Any], env_id: str, model: str, run: int, director
     return ProtocolRun(ProtocolConfig(**cfg), env_id, model, run, Path(directory), vec_env, workers, device).execute()
 
 
+GROUPED_ALGOS = ("DQN", "RecurrentA2C")
+"""The algorithms whose runs can train together as one batched network (``saac.group``)."""
+
+
+def groupable(model: str) -> bool:
+    """Whether runs of ``model`` (a name of ``saac.bench.models.MODELS``) can train in a group."""
+    return model_spec(model).algo in GROUPED_ALGOS
+
+
+def run_group(runs: list[ProtocolRun]) -> list[dict[str, Any]]:
+    """Runs what is left of ``runs`` (of one env and model, each with its own folder) in this
+    process, the training ones together as one batched network (``saac.group``); returns one
+    summary per run, in order. A run another process works on is skipped (``status="busy"``), one
+    at testing only tests, and each run's folder, state, validations, checkpoints and test scores
+    are what the run would write alone (to float rounding: the group's batched products may sum in
+    another order).
+
+    Each training run resumes from its own last checkpoint, exactly as alone. Where they stand at
+    different updates (a process killed between the runs' checkpoint saves at one validation),
+    the runs behind first train alone up to the update of the one furthest on, so that the group
+    goes on together from one common point. A run whose callback stops it (``stop_when_solved``)
+    finishes as the others do."""
+    with contextlib.ExitStack() as stack:
+        held = []
+        for r in runs:
+            if r.acquire():
+                stack.callback(r.release)
+                r.begin()
+                held.append(r)
+        _train_together([r for r in held if r.state["status"] == "training"])
+        for r in held:
+            if r.state["status"] == "testing":
+                r.test()
+        return [r.summary() for r in runs]
+
+
+def _train_together(runs: list[ProtocolRun]) -> None:
+    """:func:`run_group`'s training: prepare each run (its generators captured right after), catch
+    up the runs behind, learn together, then finish and test each with its own generators."""
+    if not runs:
+        return
+    from saac.group import RunRandomness, can_group, group_for
+
+    prepared: list[tuple[ProtocolRun, VecEnv, Any, Any]] = []
+    finished: set[int] = set()
+    try:
+        for r in runs:
+            env, model = r.prepare()
+            prepared.append((r, env, model, RunRandomness.capture()))
+        learners = [p for p in prepared if p[0].trains_on(p[2])]
+        if learners and not all(can_group(model) for _, _, model, _ in learners):
+            print(f"{runs[0].env_id} {runs[0].spec.name}: cannot train in a group (saac.group); its runs train one "
+                  "after another", flush=True)  # fmt: skip
+            for r, _, model, rng in learners:
+                with rng.active():
+                    r.train_alone(model)
+            learners = []
+        furthest = max((int(model.num_timesteps) for _, _, model, _ in learners), default=0)
+        for r, _, model, rng in learners:
+            if int(model.num_timesteps) < furthest:  # catch-up: from its own checkpoint, alone
+                with rng.active():
+                    r.train_alone(model, until=furthest)
+        learners = [p for p in learners if p[0].trains_on(p[2])]  # a run may have solved and stopped on its way
+        if len(learners) == 1:
+            r, _, model, rng = learners[0]
+            with rng.active():
+                r.train_alone(model)
+        elif learners:
+            models = [model for _, _, model, _ in learners]
+            remaining = learners[0][0].cfg.total_frames - int(models[0].num_timesteps)  # SB3's: the frames still to train
+            group_for(models, [rng for *_, rng in learners]).learn(
+                remaining, callbacks=[ProtocolCallback(r) for r, *_ in learners], tb_log_name="train", reset_num_timesteps=False
+            )
+        for i, (r, env, model, rng) in enumerate(prepared):
+            finished.add(i)  # finish closes its envs, whatever happens
+            with rng.active():
+                r.finish(model, env)
+                r.test()
+    finally:
+        for i, (_, env, _, _) in enumerate(prepared):
+            if i not in finished:
+                env.close()
+
+
+def execute_group(cfg: dict[str, Any], env_id: str, model: str, runs: list[int], directories: list[str], vec_env: str = "dummy",
+                  workers: int = 2, threads: int = 1, device: str = "cpu") -> list[dict[str, Any]]:  # fmt: skip
+    """Entry point of a Ray task training ``runs`` of one (env, model) together (:func:`run_group`;
+    plain arguments only): one summary per run."""
+    torch.set_num_threads(max(1, threads))
+    config = ProtocolConfig(**cfg)
+    return run_group(
+        [ProtocolRun(config, env_id, model, r, Path(d), vec_env, workers, device) for r, d in zip(runs, directories, strict=True)]
+    )
+
+
 __all__ = [
     "BEHAVIOUR_STATES",
+    "GROUPED_ALGOS",
     "RUN_ADVICE",
     "ProtocolRun",
     "UnreadableFile",
     "env_slug",
+    "execute_group",
     "execute_run",
+    "groupable",
     "read_json",
     "row_solves",
     "run_dir",
+    "run_group",
     "variance_points",
 ]
