@@ -125,8 +125,9 @@ def test_a_group_of_three_sa_dqn_runs_finishes_each_run_as_alone(tmp_path):
 def test_a_group_killed_with_sigkill_resumes_and_finishes_every_run(tmp_path):
     killed = tmp_path / "killed"
     kill_after_third_validation([*ARGV, "--group", "3"], killed, run_dir(killed, BREAKOUT, "SA-DQN", 0))
-    before = _states(killed)
+    before = _states(killed)  # typically [300, 150, 150]: killed between the runs' checkpoints at update 300
     assert before[0]["status"] == "training" and before[0]["updates"] == 300
+    assert all(s["updates"] in (150, 300) for s in before)
     out = run(from_preset("dqn", **TINY), killed, RunOptions(executor="inline", progress=False, group=3))
     assert [o["status"] for o in out] == ["done"] * 3
     for state in _states(killed):

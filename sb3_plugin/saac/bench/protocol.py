@@ -1,6 +1,7 @@
 """The driver of ``saac.bench run``: checks the config, claims the results folder, and runs
-every (env, model, run) as a Ray task (an embedded local Ray unless an address is given),
-showing the frames done and the latest validation scores."""
+every (env, model, run) as a Ray task (an embedded local Ray unless an address is given; with
+``group`` > 1, up to that many runs of one (env, model) in one task, trained together), showing
+the frames done and the latest validation scores."""
 
 from __future__ import annotations
 

@@ -1,5 +1,7 @@
 """One protocol run (section 5.2, steps 1-3): train with periodic validation on a seed no
-training env sees, keep the best checkpoint, test it on the test seeds; resumable.
+training env sees, keep the best checkpoint, test it on the test seeds; resumable. Runs of one
+(env, model) may train together as one batched network (:func:`run_group`, ``saac.group``),
+each in its own folder as below.
 
 Everything lands in the run's folder: ``state.json`` (the source of truth: progress, seeds, the
 validation history, the checkpoint to resume from, the test scores, the DDPG family's
