@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from filelock import FileLock
 
 import saac
 from saac.bench import RunOptions, from_preset, run
@@ -155,6 +156,18 @@ def test_runs_behind_catch_up_alone_and_the_group_finishes_as_alone(tmp_path, mo
     assert [o["status"] for o in out] == ["done"] * 3 and all(s["resumes"] == 1 for s in _states(tmp_path / "resumed"))
     run(cfg, tmp_path / "alone", INLINE)
     assert_as_alone(tmp_path / "resumed", tmp_path / "alone")
+
+
+def test_a_run_another_call_holds_is_left_out_of_the_group(tmp_path):
+    cfg = from_preset("dqn", **{**TINY, "frames": 150})
+    d = run_dir(tmp_path, BREAKOUT, "SA-DQN", 1)
+    d.mkdir(parents=True)
+    with FileLock(str(d / ".lock")):
+        out = run(cfg, tmp_path, RunOptions(executor="inline", progress=False, group=3))
+    assert [(o["run"], o["status"]) for o in out] == [(0, "done"), (1, "busy"), (2, "done")]
+    assert not (d / "state.json").exists()
+    assert [o["status"] for o in run(cfg, tmp_path, RunOptions(executor="inline", progress=False, group=3))] == [
+        "done", "done", "done"]  # fmt: skip
 
 
 def test_a_model_that_cannot_group_trains_one_run_per_task_and_says_so(tmp_path, capsys):
