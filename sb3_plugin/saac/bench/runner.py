@@ -665,13 +665,13 @@ def execute_run(cfg: dict[str, Any], env_id: str, model: str, run: int, director
     return ProtocolRun(ProtocolConfig(**cfg), env_id, model, run, Path(directory), vec_env, workers, device).execute()
 
 
-GROUPED_ALGOS = ("DQN", "RecurrentA2C")
-"""The algorithms whose runs can train together as one batched network (``saac.group``)."""
-
-
 def groupable(model: str) -> bool:
-    """Whether runs of ``model`` (a name of ``saac.bench.models.MODELS``) can train in a group."""
-    return model_spec(model).algo in GROUPED_ALGOS
+    """Whether runs of ``model`` (a name of ``saac.bench.models.MODELS``) can train in a group:
+    its algorithm is one of ``saac.group.ALGORITHMS`` (a built model's policy is checked too,
+    ``saac.group.can_group``; one that cannot trains alone)."""
+    from saac.group import ALGORITHMS
+
+    return model_spec(model).algo in ALGORITHMS
 
 
 def run_group(runs: list[ProtocolRun]) -> list[dict[str, Any]]:
@@ -762,7 +762,6 @@ def execute_group(cfg: dict[str, Any], env_id: str, model: str, runs: list[int],
 
 __all__ = [
     "BEHAVIOUR_STATES",
-    "GROUPED_ALGOS",
     "RUN_ADVICE",
     "ProtocolRun",
     "UnreadableFile",

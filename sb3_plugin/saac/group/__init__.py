@@ -27,45 +27,27 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from saac.group import dqn, recurrent
 from saac.group.base import RunRandomness, group_modules, reads_model
 from saac.group.dqn import DQNGroup
 from saac.group.recurrent import RecurrentA2CGroup
 
+ALGORITHMS = ("DQN", "RecurrentA2C")
+"""The saac algorithms whose runs can train in a group (by class name, as ``saac.bench``'s
+models name them)."""
 
-def _groups() -> list[tuple[type, type]]:
+
+def _groups() -> list[tuple[type, type, Any]]:
     from saac.algos.dqn import DQN
+    from saac.algos.recurrent_a2c import RecurrentA2C
 
-    pairs: list[tuple[type, type]] = [(DQN, DQNGroup)]
-    try:
-        from saac.algos.recurrent_a2c import RecurrentA2C
-        from saac.group.recurrent import RecurrentA2CGroup
-
-        pairs.append((RecurrentA2C, RecurrentA2CGroup))
-    except ImportError:  # pragma: no cover - the recurrent group is optional in a partial install
-        pass
-    return pairs
+    return [(DQN, DQNGroup, dqn.groupable), (RecurrentA2C, RecurrentA2CGroup, recurrent.groupable)]
 
 
 def can_group(model: Any) -> bool:
-    """Whether ``model`` (a saac algorithm) can train in a group (``group_for``)."""
-    from saac.policies.dqn import QNetworkPolicy
-
-    for algo, _ in _groups():
-        if type(model) is algo:
-            policy = getattr(model, "policy", None)
-            if algo.__name__ == "DQN":
-                return isinstance(policy, QNetworkPolicy) and getattr(policy.online, "n_quantiles", None) is None
-            return bool(getattr(type(model), "can_group", True)) and _recurrent_ok(model)
-    return False
-
-
-def _recurrent_ok(model: Any) -> bool:
-    try:
-        from saac.group.recurrent import groupable
-
-        return groupable(model)
-    except ImportError:  # pragma: no cover
-        return False
+    """Whether ``model`` (a saac algorithm) can train in a group (``group_for``): its algorithm is
+    one of :data:`ALGORITHMS` and its policy has grouped layers."""
+    return any(type(model) is algo and ok(model) for algo, _, ok in _groups())
 
 
 def group_for(models: Sequence[Any], randomness: Sequence[RunRandomness]) -> Any:
@@ -74,7 +56,7 @@ def group_for(models: Sequence[Any], randomness: Sequence[RunRandomness]) -> Any
     models = list(models)
     if not models:
         raise ValueError("models must hold at least one model")
-    for algo, group in _groups():
+    for algo, group, _ in _groups():
         if all(type(m) is algo for m in models):
             return group(models, randomness)
     kinds = sorted({type(m).__name__ for m in models})
@@ -84,4 +66,13 @@ def group_for(models: Sequence[Any], randomness: Sequence[RunRandomness]) -> Any
     )
 
 
-__all__ = ["DQNGroup", "RecurrentA2CGroup", "RunRandomness", "can_group", "group_for", "group_modules", "reads_model"]
+__all__ = [
+    "ALGORITHMS",
+    "DQNGroup",
+    "RecurrentA2CGroup",
+    "RunRandomness",
+    "can_group",
+    "group_for",
+    "group_modules",
+    "reads_model",
+]

@@ -38,6 +38,13 @@ SHARED_SETTINGS = (
 copies its target)."""
 
 
+def groupable(model: Any) -> bool:
+    """Whether ``model`` (a ``saac.DQN``) can train in a :class:`DQNGroup`: one of saac's
+    Q-network policies, one value per action (not QR-DQN's quantiles)."""
+    policy = getattr(model, "policy", None)
+    return isinstance(policy, QNetworkPolicy) and policy.online.n_quantiles is None
+
+
 class GroupedQNetwork:
     """``R`` :class:`saac.policies.dqn.StochasticQNetwork` networks as one (``module``: their
     grouped copy, under the ungrouped names), ``q_values(obs, sample, runs)`` their action values
@@ -298,4 +305,4 @@ class DQNGroup:
         return cbs
 
 
-__all__ = ["DQNGroup", "GroupedQNetwork", "SHARED_SETTINGS"]
+__all__ = ["DQNGroup", "GroupedQNetwork", "SHARED_SETTINGS", "groupable"]
