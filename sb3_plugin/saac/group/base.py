@@ -18,7 +18,7 @@ import copy
 import random
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -356,6 +356,120 @@ class RunCallbacks:
             return getattr(self.callbacks[r], event)(**kwargs)
 
 
+class TrainingGroup:
+    """What the groups share (before an algorithm's group in the bases): ``R`` models of one
+    algorithm and one set of settings, ``randomness[r]`` run ``r``'s generators
+    (:class:`RunRandomness`, captured right after its model was built or loaded), and
+    :meth:`learn`, ``model.learn`` for every model at once, as SB3's loop: each run's
+    ``_setup_learn`` (under its generators), the callbacks' ``on_training_start``, iterations
+    (:meth:`_iterate`, the algorithm's) until the budget is trained, ``on_training_end``. A run
+    whose callback returns False leaves the group where SB3's loop stops (:meth:`_drop`) and the
+    others go on. Afterwards every model holds its own parameters, optimizer state and counters.
+
+    An algorithm's group gives :meth:`_check` (refusing models it cannot train), :meth:`_build`
+    (its grouped network and optimizer from the models as they are), :meth:`_write` (the group's
+    state into the models) and :meth:`_iterate`."""
+
+    default_log_interval: ClassVar[int]
+    default_tb_log_name: ClassVar[str]
+
+    def __init__(self, models: Sequence[Any], randomness: Sequence[RunRandomness]) -> None:
+        self.models = list(models)
+        if not self.models or len(randomness) != len(self.models):
+            raise ValueError(f"randomness must hold one RunRandomness per model ({len(self.models)}), got {len(randomness)}")
+        self._check(self.models)
+        self.randomness = list(randomness)
+        self._current = False
+        self._total = 0
+        self._iterations = 0
+        self._build()
+
+    @property
+    def runs(self) -> int:
+        """The number of runs the group trains now."""
+        return len(self.models)
+
+    def _check(self, models: list[Any]) -> None:
+        raise NotImplementedError
+
+    def _build(self) -> None:
+        """The grouped network and optimizer from the models as they are; sets ``_current``."""
+        raise NotImplementedError
+
+    def _write(self, runs: Sequence[int] | None) -> None:
+        raise NotImplementedError
+
+    def _iterate(self, cbs: RunCallbacks, log_interval: int | None) -> RunCallbacks:
+        """One iteration of every run (a collection phase or rollout and its update); returns the
+        callbacks of the runs that go on (after :meth:`_drop` where some stopped)."""
+        raise NotImplementedError
+
+    def sync(self, runs: Sequence[int] | None = None) -> None:
+        """Every run's (or the runs ``runs``') parameters, noise and optimizer state written into
+        its model (nothing to write after a ``learn`` that some runs left early: each model
+        holds its own)."""
+        if self._current:
+            self._write(runs)
+
+    def _drop(self, stopped: set[int], cbs: RunCallbacks) -> RunCallbacks:
+        """The group without the runs ``stopped`` (their callbacks returned False: their models
+        are written and hold their state); the callbacks of the others."""
+        self.sync()
+        keep = [r for r in range(self.runs) if r not in stopped]
+        self.models = [self.models[r] for r in keep]
+        self.randomness = [self.randomness[r] for r in keep]
+        if self.models:
+            self._build()
+        return RunCallbacks([cbs.callbacks[r] for r in keep], self.randomness, self.sync)
+
+    def learn(
+        self,
+        total_timesteps: int,
+        callbacks: Sequence[BaseCallback | None] | None = None,
+        log_interval: int | None = None,
+        tb_log_name: str | None = None,
+        reset_num_timesteps: bool = True,
+    ) -> Any:
+        """``model.learn(total_timesteps, callbacks[r], log_interval, tb_log_name,
+        reset_num_timesteps)`` for every run ``r`` at once (the algorithm's own defaults where
+        None); the runs must be at one point of training."""
+        cbs_in = list(callbacks) if callbacks is not None else [None] * self.runs
+        if len(cbs_in) != self.runs:
+            raise ValueError(f"callbacks must hold one callback (or None) per run ({self.runs}), got {len(cbs_in)}")
+        log_interval = self.default_log_interval if log_interval is None else log_interval
+        name = self.default_tb_log_name if tb_log_name is None else tb_log_name
+        made, totals = [], set()
+        for r, m in enumerate(self.models):
+            with self.randomness[r].active():
+                total, cb = m._setup_learn(total_timesteps, cbs_in[r], reset_num_timesteps, name, False)
+            made.append(cb)
+            totals.add(total)
+        if len(totals) > 1 or len({m.num_timesteps for m in self.models}) > 1:
+            raise ValueError(
+                f"the runs of a group must be at one point of training: num_timesteps {[m.num_timesteps for m in self.models]}"
+            )
+        everyone = (list(self.models), list(self.randomness), made)
+        self._total, self._iterations = totals.pop(), 0
+        self._build()  # from the models as _setup_learn left them (a resumed run's parameters and optimizer state)
+        cbs = RunCallbacks(made, self.randomness, self.sync)
+        for r in range(self.runs):
+            cbs.call(r, "on_training_start", locals_={}, globals_={})
+        try:
+            while self.models and self.models[0].num_timesteps < self._total:
+                cbs = self._iterate(cbs, log_interval)
+        finally:
+            self.sync()
+            self.models, self.randomness = everyone[0], everyone[1]
+        final = RunCallbacks(everyone[2], self.randomness, lambda runs: None)  # the models are written
+        for r in range(self.runs):
+            final.call(r, "on_training_end")
+        if len({(m.num_timesteps, m._n_updates) for m in self.models}) == 1:
+            self._build()
+        else:  # runs left early: the models hold their state, and a next learn refuses runs at different points
+            self._current = False
+        return self
+
+
 __all__ = [
     "ELEMENTWISE",
     "OPTIMIZERS",
@@ -363,6 +477,7 @@ __all__ = [
     "RunCallbacks",
     "RunRandomness",
     "TensorMap",
+    "TrainingGroup",
     "check_same",
     "group_modules",
     "named_by_identity",

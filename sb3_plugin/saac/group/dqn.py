@@ -14,18 +14,17 @@ gradient is clipped by its own norm (``max_grad_norm``); one grouped optimizer s
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
-from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.preprocessing import preprocess_obs
 from stable_baselines3.common.type_aliases import TrainFrequencyUnit
 from stable_baselines3.common.utils import polyak_update
 from torch import nn
 from torch.nn import functional as F
 
-from saac.group.base import OptimizerMap, RunCallbacks, RunRandomness, TensorMap, check_same, group_modules
+from saac.group.base import OptimizerMap, RunCallbacks, TensorMap, TrainingGroup, check_same, group_modules
 from saac.nn.grouped import GroupedNoisyLinear, GroupedStochasticActivation
 from saac.policies.dqn import QNetworkPolicy, StochasticQNetwork
 
@@ -92,33 +91,33 @@ class GroupedQNetwork:
         return m.head(m.hidden(h))
 
 
-class DQNGroup:
+class DQNGroup(TrainingGroup):
     """``R`` ``saac.DQN`` models of one variant and one set of settings (each with its own env,
     seed and buffer) trained together (see the module docstring); ``randomness[r]`` is run
     ``r``'s generators (:class:`saac.group.RunRandomness`, captured right after its model was
-    built or loaded). :meth:`learn` is ``model.learn`` for every model at once; afterwards every
-    model holds its own parameters, target network, optimizer state and counters."""
+    built or loaded). :meth:`learn` is ``model.learn`` for every model at once
+    (:class:`saac.group.base.TrainingGroup`); afterwards every model holds its own parameters,
+    target network, optimizer state and counters."""
 
-    def __init__(self, models: Sequence[Any], randomness: Sequence[RunRandomness]) -> None:
+    default_log_interval: ClassVar[int] = 4
+    default_tb_log_name: ClassVar[str] = "DQN"
+
+    def _check(self, models: list[Any]) -> None:
         from saac.algos.dqn import DQN
 
-        self.models = list(models)
-        if not self.models or len(randomness) != len(self.models):
-            raise ValueError(f"randomness must hold one RunRandomness per model ({len(self.models)}), got {len(randomness)}")
-        for r, m in enumerate(self.models):
-            if not isinstance(m, DQN) or not isinstance(m.policy, QNetworkPolicy):
-                raise ValueError(f"model {r} must be a saac.DQN with one of saac's Q-network policies, got {type(m).__name__}")
-        check_same(self.models, ("variant_name",))
-        check_same([m.policy for m in self.models], ("noise", "inference"))
-        check_same(self.models, SHARED_SETTINGS)
-        if repr(self.models[0].train_freq) != repr(self.models[-1].train_freq) or (
-            self.models[0].train_freq.unit != TrainFrequencyUnit.STEP
-        ):
+        for r, m in enumerate(models):
+            if not isinstance(m, DQN) or not groupable(m):
+                raise ValueError(
+                    f"model {r} must be a saac.DQN with one of saac's Q-network policies (not QR-DQN's), got {type(m).__name__}"
+                )
+        check_same(models, ("variant_name",))
+        check_same([m.policy for m in models], ("noise", "inference"))
+        check_same(models, SHARED_SETTINGS)
+        if repr(models[0].train_freq) != repr(models[-1].train_freq) or models[0].train_freq.unit != TrainFrequencyUnit.STEP:
             raise ValueError("a group's runs must share a train_freq counted in steps")
-        self.randomness = list(randomness)
-        self._build()
 
     def _build(self) -> None:
+        self._current = True
         gens = [rng.torch for rng in self.randomness]
         pols = [m.policy for m in self.models]
         self.online = GroupedQNetwork([p.online for p in pols], gens)
@@ -132,13 +131,8 @@ class DQNGroup:
         self._optim = OptimizerMap(holder, pols, [p.optimizer for p in pols], max_norm)
         self._optim.from_runs()
 
-    @property
-    def runs(self) -> int:
-        return len(self.models)
-
-    def sync(self, runs: Sequence[int] | None = None) -> None:
-        """Every run's (or the runs ``runs``') parameters, target network and optimizer state
-        written into its model."""
+    def _write(self, runs: Sequence[int] | None) -> None:
+        """The runs' parameters, target networks and optimizer states into their models."""
         with torch.no_grad():
             self._online_map.to_runs(runs)
             self._target_map.to_runs(runs)
@@ -205,58 +199,7 @@ class DQNGroup:
     def _target_due(self, m: Any) -> bool:
         return m._n_calls % max(m.target_update_interval // m.n_envs, 1) == 0
 
-    def learn(
-        self,
-        total_timesteps: int,
-        callbacks: Sequence[BaseCallback | None] | None = None,
-        log_interval: int = 4,
-        tb_log_name: str = "DQN",
-        reset_num_timesteps: bool = True,
-    ) -> DQNGroup:
-        """``model.learn(total_timesteps, callbacks[r], ...)`` for every run ``r`` at once; a
-        run whose callback returns False stops (as SB3's loop does), the others go on."""
-        cbs_in = list(callbacks) if callbacks is not None else [None] * self.runs
-        if len(cbs_in) != self.runs:
-            raise ValueError(f"callbacks must hold one callback (or None) per run ({self.runs}), got {len(cbs_in)}")
-        made, totals = [], set()
-        for r, m in enumerate(self.models):
-            with self.randomness[r].active():
-                total, cb = m._setup_learn(total_timesteps, cbs_in[r], reset_num_timesteps, tb_log_name, False)
-            made.append(cb)
-            totals.add(total)
-        if len(totals) > 1 or len({m.num_timesteps for m in self.models}) > 1:
-            raise ValueError(
-                f"the runs of a group must be at one point of training: num_timesteps {[m.num_timesteps for m in self.models]}"
-            )
-        everyone = (list(self.models), list(self.randomness), made)
-        self._build()  # from the models as _setup_learn left them (a resumed run's parameters and optimizer state)
-        cbs = RunCallbacks(made, self.randomness, self.sync)
-        for r in range(self.runs):
-            cbs.call(r, "on_training_start", locals_={}, globals_={})
-        try:
-            while self.models and self.models[0].num_timesteps < total:
-                cbs = self._iteration(cbs, log_interval)
-        finally:
-            if self.models:
-                self.sync()
-            self.models, self.randomness = everyone[0], everyone[1]
-        final = RunCallbacks(everyone[2], self.randomness, lambda runs: None)
-        for r in range(self.runs):
-            final.call(r, "on_training_end")
-        return self
-
-    def _drop(self, stopped: set[int], cbs: RunCallbacks) -> RunCallbacks:
-        """The group without the runs ``stopped`` (their callbacks returned False: they stop
-        where SB3's loop stops, and their models hold their state); the callbacks of the others."""
-        self.sync()
-        keep = [r for r in range(self.runs) if r not in stopped]
-        self.models = [self.models[r] for r in keep]
-        self.randomness = [self.randomness[r] for r in keep]
-        if self.models:
-            self._build()
-        return RunCallbacks([cbs.callbacks[r] for r in keep], self.randomness, self.sync)
-
-    def _iteration(self, cbs: RunCallbacks, log_interval: int) -> RunCallbacks:
+    def _iterate(self, cbs: RunCallbacks, log_interval: int | None) -> RunCallbacks:
         """One collection phase (``train_freq`` steps of every run) and its gradient steps, as
         ``OffPolicyAlgorithm.learn``'s loop body; a run whose callback returns False leaves the
         group at once (no ``on_rollout_end``, no update: where SB3's loop stops), the others go

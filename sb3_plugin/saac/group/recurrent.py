@@ -21,21 +21,19 @@ Discrete actions only; Dropout-A3C (its dropout units have no grouped layer) and
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from typing import Any, NamedTuple, cast
+from typing import Any, ClassVar, NamedTuple, cast
 
 import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.preprocessing import preprocess_obs
-from stable_baselines3.common.utils import explained_variance
 from torch import nn
 from torch.distributions import Categorical
 
-from saac.algos.recurrent_a2c.recurrent_a2c import RecurrentA2C, StepOutput, episode_weights
-from saac.group.base import OptimizerMap, RunCallbacks, RunRandomness, TensorMap, check_same, group_modules
+from saac.algos.recurrent_a2c.recurrent_a2c import RecurrentA2C, StepOutput
+from saac.group.base import OptimizerMap, RunCallbacks, TensorMap, TrainingGroup, check_same, group_modules
 from saac.nn import DropoutActivation
 from saac.nn.grouped import GroupedHierarchicalPriorActivation, GroupedNoisyLinear, GroupedStochasticActivation
 from saac.policies.recurrent import RecurrentState, RecurrentStochasticPolicy
@@ -234,25 +232,25 @@ def _truncated(dones: np.ndarray, infos: list[dict]) -> bool:
     )
 
 
-class RecurrentA2CGroup:
+class RecurrentA2CGroup(TrainingGroup):
     """``R`` ``saac.RecurrentA2C`` models of one variant and one set of settings (each with its
     own env and seed) trained together (see the module docstring); ``randomness[r]`` is run
     ``r``'s generators (:class:`saac.group.RunRandomness`, captured right after its model was
-    built or loaded). :meth:`learn` is ``model.learn`` for every model at once; afterwards every
-    model holds its own parameters, noise, optimizer state, recurrent state and counters."""
+    built or loaded). :meth:`learn` is ``model.learn`` for every model at once
+    (:class:`saac.group.base.TrainingGroup`: SB3's on-policy loop, a rollout, the progress, the
+    logs every ``log_interval`` iterations, an update); afterwards every model holds its own
+    parameters, noise, optimizer state, recurrent state and counters."""
 
-    def __init__(self, models: Sequence[Any], randomness: Sequence[RunRandomness]) -> None:
-        self.models = list(models)
-        if not self.models or len(randomness) != len(self.models):
-            raise ValueError(f"randomness must hold one RunRandomness per model ({len(self.models)}), got {len(randomness)}")
-        for r, m in enumerate(self.models):
+    default_log_interval: ClassVar[int] = 100
+    default_tb_log_name: ClassVar[str] = "RecurrentA2C"
+
+    def _check(self, models: list[Any]) -> None:
+        for r, m in enumerate(models):
             why = _refusal(m)
             if why is not None:
                 raise ValueError(f"model {r}: {why}")
-        check_same(self.models, SHARED_SETTINGS)
-        check_same([m.policy for m in self.models], POLICY_SETTINGS)
-        self.randomness = list(randomness)
-        self._build()
+        check_same(models, SHARED_SETTINGS)
+        check_same([m.policy for m in models], POLICY_SETTINGS)
 
     def _build(self) -> None:
         self._current = True
@@ -265,16 +263,8 @@ class RecurrentA2CGroup:
         runs = [dict(p.named_buffers()) for p in pols]
         self._noise = [(gbufs[name], [b[name] for b in runs]) for name in gbufs]  # NN-A3C's noise, (group, runs)
 
-    @property
-    def runs(self) -> int:
-        """The number of runs the group trains now."""
-        return len(self.models)
-
-    def sync(self, runs: Sequence[int] | None = None) -> None:
-        """Every run's (or the runs ``runs``') parameters, noise and optimizer state written into its
-        model (nothing to write after a ``learn`` that some runs left early: each model holds its own)."""
-        if not self._current:
-            return
+    def _write(self, runs: Sequence[int] | None) -> None:
+        """The runs' parameters, noise and optimizer states into their models."""
         with torch.no_grad():
             self._map.to_runs(runs)
         self._optim.to_runs(runs)
@@ -378,112 +368,35 @@ class RecurrentA2CGroup:
         )
         losses, parts = [], []
         for r, (m, buf) in enumerate(zip(models, bufs)):
-            v, lp, ent, k = values[r], log_probs[r], entropy[r], None if kl is None else kl[r]
-            advantages, returns = buf.tensor("advantages"), buf.tensor("returns")
-            if m.loss_norm == "rollout":
-                t_len = float(buf.n_steps)
-                policy_loss = -(advantages * lp).sum() / t_len
-                value_loss = 0.5 * (returns - v).pow(2).sum() / t_len
-                entropy_loss = -ent.sum() / t_len
-                loss = policy_loss + m.ent_coef * entropy_loss + m.vf_coef * value_loss
-                if k is not None:
-                    loss = loss + m.policy.kl_coef * k.sum() / t_len
-            else:  # "episode": each piece of an episode divided by its own length
-                w = episode_weights(buf.tensor("episode_starts")).to(v.dtype)
-                policy_loss = -(w * advantages * lp).sum()
-                value_loss = 0.5 * (w * (returns - v).pow(2)).sum()
-                entropy_loss = -(w * ent).sum()
-                loss = policy_loss + m.ent_coef * entropy_loss + m.vf_coef * value_loss
-                if k is not None:
-                    loss = loss + m.policy.kl_coef * (w * k).sum()
-            part = {"policy_loss": policy_loss.item(), "value_loss": value_loss.item(), "entropy_loss": entropy_loss.item()}
-            if not math.isfinite(loss.item()):
-                raise FloatingPointError(
-                    f"RecurrentA2C (run {r} of the group): the loss is not finite at update {m._n_updates + 1} ({part}); "
-                    "training diverged: a lower learning_rate or max_grad_norm may help"
-                )
+            loss, part = m._rollout_loss(
+                buf, values[r], log_probs[r], entropy[r], None if kl is None else kl[r], where=f" (run {r} of the group)"
+            )
             losses.append(loss)
             parts.append(part)
         self._optim.optimizer.zero_grad()
         cast(torch.Tensor, sum(losses)).backward()  # each run's own loss: no run's gradient scaled by R
         self._optim.optimizer.step()  # each run's gradient clipped to max_grad_norm alone
         for r, (m, buf) in enumerate(zip(models, bufs)):
-            m._n_updates += 1
-            m.logger.record("train/n_updates", m._n_updates, exclude="tensorboard")
-            m.logger.record("train/explained_variance", explained_variance(buf.values.flatten(), buf.returns.flatten()))
-            per_env = 1.0 / m.n_envs  # logged per env, as RecurrentA2C.train logs it
-            for name, value in parts[r].items():
-                m.logger.record(f"train/{name}", value * per_env)
-            if kl is not None:
-                m.logger.record("train/kl", kl[r].mean().item())
+            m._log_update(buf, parts[r], None if kl is None else kl[r])
 
     # --- the loop ----------------------------------------------------------------------------
-    def _drop(self, stopped: set[int], cbs: RunCallbacks) -> RunCallbacks:
-        """The group without the runs ``stopped`` (their models written: they hold their state)."""
-        keep = [r for r in range(self.runs) if r not in stopped]
-        self.sync()
-        self.models = [self.models[r] for r in keep]
-        self.randomness = [self.randomness[r] for r in keep]
-        if self.models:
-            self._build()
-        return RunCallbacks([cbs.callbacks[r] for r in keep], self.randomness, self.sync)
-
-    def learn(
-        self,
-        total_timesteps: int,
-        callbacks: Sequence[BaseCallback | None] | None = None,
-        log_interval: int = 100,
-        tb_log_name: str = "RecurrentA2C",
-        reset_num_timesteps: bool = True,
-    ) -> RecurrentA2CGroup:
-        """``model.learn(total_timesteps, callbacks[r], ...)`` for every run ``r`` at once (SB3's
-        on-policy loop: a rollout, the progress, the logs every ``log_interval`` iterations, an
-        update); a run whose callback returns False stops (as SB3's loop does), the others go on."""
-        cbs_in = list(callbacks) if callbacks is not None else [None] * self.runs
-        if len(cbs_in) != self.runs:
-            raise ValueError(f"callbacks must hold one callback (or None) per run ({self.runs}), got {len(cbs_in)}")
-        made, totals = [], set()
-        for r, m in enumerate(self.models):
-            with self.randomness[r].active():
-                total, cb = m._setup_learn(total_timesteps, cbs_in[r], reset_num_timesteps, tb_log_name, False)
-            made.append(cb)
-            totals.add(total)
-        if len(totals) > 1 or len({m.num_timesteps for m in self.models}) > 1:
-            raise ValueError(
-                f"the runs of a group must be at one point of training: num_timesteps {[m.num_timesteps for m in self.models]}"
-            )
-        everyone = (list(self.models), list(self.randomness), made)
-        self._build()  # from the models as _setup_learn left them (a resumed run's parameters and optimizer state)
-        cbs = RunCallbacks(made, self.randomness, self.sync)
-        for r in range(self.runs):
-            cbs.call(r, "on_training_start", locals_={}, globals_={})
-        iteration = 0
-        try:
-            while self.models and self.models[0].num_timesteps < total:
-                stopped = self._collect(cbs)
-                if stopped:  # they stop where SB3's loop stops: no last values, no on_rollout_end, no update
-                    cbs = self._drop(stopped, cbs)
-                    if not self.models:
-                        break
-                self._finish_rollout(cbs)
-                iteration += 1
-                for m in self.models:
-                    m._update_current_progress_remaining(m.num_timesteps, total)
-                    if log_interval is not None and iteration % log_interval == 0:
-                        m.dump_logs(iteration)
-                self._train()
-        finally:
-            if self.models:
-                self.sync()
-            self.models, self.randomness = everyone[0], everyone[1]
-        final = RunCallbacks(everyone[2], self.randomness, lambda runs: None)
-        for r in range(self.runs):
-            final.call(r, "on_training_end")
-        if len({(m.num_timesteps, m._n_updates) for m in self.models}) == 1:
-            self._build()
-        else:  # runs left early: the models hold their state, and a next learn refuses runs at different points
-            self._current = False
-        return self
+    def _iterate(self, cbs: RunCallbacks, log_interval: int | None) -> RunCallbacks:
+        """One rollout of every run, the progress and logs, and the update (SB3's on-policy loop
+        body); a run whose callback stops it leaves before its last values, its
+        ``on_rollout_end`` and the update, where SB3's loop stops."""
+        stopped = self._collect(cbs)
+        if stopped:
+            cbs = self._drop(stopped, cbs)
+            if not self.models:
+                return cbs
+        self._finish_rollout(cbs)
+        self._iterations += 1
+        for m in self.models:
+            m._update_current_progress_remaining(m.num_timesteps, self._total)
+            if log_interval is not None and self._iterations % log_interval == 0:
+                m.dump_logs(self._iterations)
+        self._train()
+        return cbs
 
 
 __all__ = [

@@ -455,6 +455,21 @@ class RecurrentA2C(RolloutResumableMixin, OwnPolicyAlgorithm):
         values, log_probs, entropy, kl = self.policy.evaluate_sequence(
             buf.tensor("obs"), actions, buf.tensor("episode_starts"), buf.initial_state, eps
         )
+        loss, parts = self._rollout_loss(buf, values, log_probs, entropy, kl)
+        self.policy.optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+        self.policy.optimizer.step()
+        self._log_update(buf, parts, kl)
+
+    def _rollout_loss(
+        self, buf: SequenceBuffer, values: torch.Tensor, log_probs: torch.Tensor, entropy: torch.Tensor,
+        kl: torch.Tensor | None, where: str = "",
+    ) -> tuple[torch.Tensor, dict[str, float]]:  # fmt: skip
+        """The update's loss of the rollout in ``buf`` from the BPTT's values, log-probs,
+        entropies and KL ``(T, N)`` (the class docstring's, by ``loss_norm``) and its parts
+        (policy, value, entropy: what is logged); FloatingPointError if it is not finite
+        (``where`` says which run, in a group)."""
         advantages, returns = buf.tensor("advantages"), buf.tensor("returns")
         if self.loss_norm == "rollout":
             # the paper code's (policy + 5 * value) / T: summed over envs and steps, divided by T
@@ -477,17 +492,17 @@ class RecurrentA2C(RolloutResumableMixin, OwnPolicyAlgorithm):
         if not math.isfinite(loss.item()):  # the whole loss, so that HPA3C's KL term is covered too
             # torch's Categorical checks no logits here (saac's policies build it unchecked): say it before a step spreads it
             raise FloatingPointError(
-                f"RecurrentA2C: the loss is not finite at update {self._n_updates + 1} ({parts}); training diverged: "
+                f"RecurrentA2C{where}: the loss is not finite at update {self._n_updates + 1} ({parts}); training diverged: "
                 "a lower learning_rate or max_grad_norm may help"
             )
-        self.policy.optimizer.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
-        self.policy.optimizer.step()
+        return loss, parts
+
+    def _log_update(self, buf: SequenceBuffer, parts: dict[str, float], kl: torch.Tensor | None) -> None:
+        """Counts the update and logs it (its loss ``parts`` per env, comparable across n_envs)."""
         self._n_updates += 1
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/explained_variance", explained_variance(buf.values.flatten(), buf.returns.flatten()))
-        per_env = 1.0 / self.n_envs  # logged per env, comparable across n_envs
+        per_env = 1.0 / self.n_envs
         for name, value in parts.items():
             self.logger.record(f"train/{name}", value * per_env)
         if kl is not None:
