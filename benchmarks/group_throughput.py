@@ -168,7 +168,9 @@ def memory(args: Args) -> None:
         return json.loads(out.stdout.strip().splitlines()[-1])
 
     print(f"\n{args.preset} on {args.env}: peak RSS after {args.frames} frames per run (fresh processes)")
-    print(f"{'model':<12} {'R':>3} {'one run MiB':>12} {'group MiB':>10} {'group / (R x one)':>18} {'buffer full, per run MiB':>25}")
+    print(
+        f"{'model':<12} {'R':>3} {'one run MiB':>12} {'group MiB':>10} {'group / (R x one)':>18} {'buffer full, per run MiB':>25}"
+    )
     for model in args.models:
         one = measure(model, 1, False)
         for runs in args.runs:
