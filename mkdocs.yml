@@ -73,4 +73,5 @@ nav:
       - ACER family on MinAtar (t_max 5): results/acer_minatar_t5/README.md
       - ACER family on MinAtar (t_max 20, stopped): results/acer_minatar_t20/README.md
       - DQN family on MinAtar (beyond the paper): results/minatar_dqn/README.md
+      - Grouped runs against runs alone (A3C-LSTM, MinAtar Breakout): results/group_check/README.md
   - API reference: api.md

@@ -113,7 +113,7 @@ def main() -> None:
         "",
     ]
     (out / "README.md").write_text("\n".join(page))
-    (out / "config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=1))
+    (out / "protocol.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=1))
     print("\n".join(page))
 
 
