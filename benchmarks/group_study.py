@@ -40,6 +40,8 @@ class Args:
     """frames per run."""
     group: int = 5
     """the group size of the grouped folder."""
+    test_seeds: int = 10
+    """test seeds per run (the preset's 10)."""
     results: str = "results/group_check"
     """where the two results folders go (``alone/``, ``grouped/``)."""
     out: str = "results/group_check/report"
@@ -66,7 +68,9 @@ def scores(folder: Path, args: Args, group: int) -> tuple[np.ndarray, float]:
 def main() -> None:
     args = parse_dataclass_args(Args, __doc__.splitlines()[0])
     torch.set_num_threads(1)
-    cfg = from_preset(args.preset, envs=[args.env], models=[args.model], runs=args.runs, frames=args.frames)
+    cfg = from_preset(
+        args.preset, envs=[args.env], models=[args.model], runs=args.runs, frames=args.frames, test_seeds=args.test_seeds
+    )
     root = Path(args.results)
     for name in args.which:
         run(cfg, root / name, RunOptions(executor="inline", progress=False, group=args.group if name == "grouped" else 1))

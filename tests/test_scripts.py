@@ -28,6 +28,8 @@ SCRIPTS = [
     script(["benchmarks/grouped_update.py", "--runs", "1,2", "--updates", "2", "--rounds", "1"], "separate / grouped per run"),
     script(["benchmarks/group_throughput.py", "--preset", "minatar-study", "--models", "SA3C", "--runs", "2", "--frames", "160", "--rounds", "1"], "group / separate"),
     script(["benchmarks/group_throughput.py", "--models", "SA-DQN", "--runs", "2", "--frames", "100", "--learning-starts", "50", "--rounds", "1"], "group / separate"),
+    script(["benchmarks/group_study.py", "--runs", "2", "--frames", "800", "--group", "2", "--test-seeds", "2", "--reps", "50",
+            "--results", "{tmp}", "--out", "{tmp}/report"], "P(grouped > alone)"),
     script(["benchmarks/atari_throughput.py", "--n-envs", "2", "--n-workers", "1", "--n-steps", "2", "--updates", "1"], "of floor"),
     script(["benchmarks/minatar_throughput.py", "--games", "Breakout,Seaquest", "--wide-envs", "4", "--narrow-envs", "2",
             "--n-steps", "2", "--env-steps", "20", "--updates", "1", "--rounds", "1"], "env share"),
