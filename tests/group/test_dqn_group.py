@@ -195,3 +195,7 @@ def test_runs_that_cannot_group_are_refused_with_the_setting_named() -> None:
         group_for([qr], [RunRandomness.capture()])
     with pytest.raises(ValueError, match="callbacks must hold one callback"):
         group_for([a], [RunRandomness.capture()]).learn(10, callbacks=[None, None])
+    a.device = torch.device("cuda")  # as a model built on a GPU says it (nothing runs there)
+    assert not can_group(a)
+    with pytest.raises(ValueError, match="a group trains on the CPU"):
+        group_for([a], [RunRandomness.capture()])

@@ -399,7 +399,9 @@ def _drive(cfg: ProtocolConfig, results: Path, opts: RunOptions) -> list[dict[st
     threads = max(1, int(opts.cpus_per_run))
     kwargs: dict[str, Any] = dict(vec_env=opts.vec_env, workers=opts.workers, threads=threads, device=device)
     progress = _Progress([(m, d) for _, m, _, d in todo], sum(cfg.for_env(e).total_frames for e, *_ in todo), opts.progress)
-    tasks = _tasks(todo, opts.group)
+    if opts.group > 1 and device != "cpu":
+        print(f"--group {opts.group}: a group trains on the CPU (saac.group); the runs on the GPU go one per task", flush=True)
+    tasks = _tasks(todo, opts.group if device == "cpu" else 1)
     failures: list[str] = []
     try:
         if opts.executor == "inline":

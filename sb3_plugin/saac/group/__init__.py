@@ -28,7 +28,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from saac.group import dqn, recurrent
-from saac.group.base import RunRandomness, group_modules, reads_model
+from saac.group.base import RunRandomness, group_modules, on_cpu, reads_model
 from saac.group.dqn import DQNGroup
 from saac.group.recurrent import RecurrentA2CGroup
 
@@ -46,8 +46,8 @@ def _groups() -> list[tuple[type, type, Any]]:
 
 def can_group(model: Any) -> bool:
     """Whether ``model`` (a saac algorithm) can train in a group (``group_for``): its algorithm is
-    one of :data:`ALGORITHMS` and its policy has grouped layers."""
-    return any(type(model) is algo and ok(model) for algo, _, ok in _groups())
+    one of :data:`ALGORITHMS`, its policy has grouped layers and it trains on the CPU."""
+    return on_cpu(model) and any(type(model) is algo and ok(model) for algo, _, ok in _groups())
 
 
 def group_for(models: Sequence[Any], randomness: Sequence[RunRandomness]) -> Any:

@@ -356,6 +356,11 @@ class RunCallbacks:
             return getattr(self.callbacks[r], event)(**kwargs)
 
 
+def on_cpu(model: Any) -> bool:
+    """Whether ``model`` trains on the CPU (a group's runs must)."""
+    return torch.device(getattr(model, "device", "cpu")).type == "cpu"
+
+
 class TrainingGroup:
     """What the groups share (before an algorithm's group in the bases): ``R`` models of one
     algorithm and one set of settings, ``randomness[r]`` run ``r``'s generators
@@ -377,6 +382,12 @@ class TrainingGroup:
         self.models = list(models)
         if not self.models or len(randomness) != len(self.models):
             raise ValueError(f"randomness must hold one RunRandomness per model ({len(self.models)}), got {len(randomness)}")
+        for r, m in enumerate(self.models):
+            if not on_cpu(m):
+                raise ValueError(
+                    f"model {r} is on {m.device}: a group trains on the CPU (its runs' generators are CPU "
+                    "generators); train runs on a GPU alone (group 1)"
+                )
         self._check(self.models)
         self.randomness = list(randomness)
         self._current = False
@@ -481,5 +492,6 @@ __all__ = [
     "check_same",
     "group_modules",
     "named_by_identity",
+    "on_cpu",
     "reads_model",
 ]
