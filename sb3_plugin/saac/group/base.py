@@ -245,6 +245,10 @@ class OptimizerMap:
             if other != hyper:
                 raise ValueError(f"run {r}'s optimizer settings {other} differ from run 0's {hyper}")
         kwargs = {k: v for k, v in hyper.items() if k in opt0.defaults and k not in ("initial_lr",)}
+        if base is torch.optim.Adam and kwargs.get("foreach") is None:
+            # torch's multi-tensor Adam: on the CPU the single-tensor step's values bit for bit, in a
+            # few calls instead of a Python loop over the parameters (saac.policies.recurrent.ADAM_DEFAULTS)
+            kwargs["foreach"] = True
         self.grouped_params = [gparams[n] for n in self.names]
         self.optimizer = OPTIMIZERS[base](self.grouped_params, runs=len(owners), max_grad_norm=max_grad_norm, **kwargs)
         self.optimizers = list(optimizers)

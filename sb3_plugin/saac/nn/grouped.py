@@ -14,8 +14,9 @@ it. The equality each keeps:
   calls to float rounding (a batched GEMM may sum a dot product in another order than ``mm``;
   float64 agrees to 1e-12).
 * :class:`GroupedConv2d` (``nn.Conv2d``, MinAtar's 16-filter 3x3 convolution and any other with
-  ``groups=1``): one ``conv2d`` with ``groups=R`` over the runs stacked on the channels; equal to
-  ``R`` convolutions to float rounding.
+  ``groups=1``): each run's own ``conv2d`` on its slice, the outputs stacked: the ungrouped
+  convolution's values bit for bit (one ``conv2d`` with ``groups=R`` over the runs stacked on the
+  channels took about twice as long on MinAtar's frames, ``benchmarks/grouped_update.py``'s shapes).
 * :class:`GroupedLSTMCell` (``nn.LSTMCell``): torch's cell (gates ``i, f, g, o``) on grouped
   GEMMs; equal to float rounding.
 * :class:`GroupedStochasticActivation` (:class:`saac.nn.StochasticActivation`, SA / FSA and the
@@ -250,9 +251,10 @@ class GroupedLinear(_Grouped[nn.Linear]):
 
 class GroupedConv2d(_Grouped[nn.Conv2d]):
     """``R`` ``nn.Conv2d`` layers (``groups=1``, zero padding; MinAtar's 16-filter 3x3 one) as one
-    ``conv2d`` with ``groups=R`` over the runs stacked on the channels: ``weight``
-    ``(R, out, in, kh, kw)``, ``bias`` ``(R, out)``; ``forward(x)`` maps ``(R, B, C, H, W)`` to
-    ``(R, B, out, H', W')``."""
+    module: ``weight`` ``(R, out, in, kh, kw)``, ``bias`` ``(R, out)``; ``forward(x)`` maps
+    ``(R, B, C, H, W)`` to ``(R, B, out, H', W')``, each run's slice by its own ``conv2d`` (on
+    the CPU faster than one ``conv2d`` with ``groups=R``: oneDNN's grouped kernel took about twice
+    as long as ``R`` plain ones on MinAtar's 10 x 10 frames at batch 1 to 32)."""
 
     weight: nn.Parameter
     bias: nn.Parameter | None
@@ -289,14 +291,11 @@ class GroupedConv2d(_Grouped[nn.Conv2d]):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         _check_runs("x", x, self.runs, min_dim=5)
-        runs, batch, chans, height, width = x.shape
-        if chans != self.in_channels:
+        if x.shape[2] != self.in_channels:
             raise ValueError(f"x must have {self.in_channels} channels (shape (R, B, C, H, W)), got {tuple(x.shape)}")
-        stacked = x.transpose(0, 1).reshape(batch, runs * chans, height, width)
-        w = self.weight.reshape(runs * self.out_channels, *self.weight.shape[2:])
-        b = None if self.bias is None else self.bias.reshape(-1)
-        y = F.conv2d(stacked, w, b, self.stride, self.padding, self.dilation, groups=runs)
-        return y.view(batch, runs, self.out_channels, *y.shape[2:]).transpose(0, 1)
+        biases = [None] * self.runs if self.bias is None else self.bias.unbind(0)
+        runs = zip(x.unbind(0), self.weight.unbind(0), biases)
+        return torch.stack([F.conv2d(xr, w, b, self.stride, self.padding, self.dilation) for xr, w, b in runs])
 
 
 class GroupedLSTMCell(_Grouped[nn.LSTMCell]):
