@@ -150,8 +150,6 @@ def group_modules(modules: Sequence[nn.Module], generators: Sequence[torch.Gener
             f"{', '.join(sorted({'Linear', 'Conv2d', 'LSTMCell', 'Flatten', 'StochasticActivation', 'NoisyLinear', 'HierarchicalPriorActivation'}))} "
             f"and element-wise layers; train this model alone (group 1)"
         )
-    if isinstance(m0, (nn.BatchNorm1d, nn.BatchNorm2d, nn.Dropout)):
-        raise ValueError(f"{kind.__name__} has no grouped version; train this model alone (group 1)")
     g = copy.copy(m0)
     g._parameters, g._buffers, g._modules = {}, {}, {}
     g._non_persistent_buffers_set = set(m0._non_persistent_buffers_set)
