@@ -104,7 +104,7 @@ def test_status_names_the_runs_done_training_and_not_started_and_the_time_left(t
         f"{tmp_path}: 1 of 4 run(s) done" in st.text
         and "| saac-test/SeedLog-v0 | A3C-LSTM | 1 (run 0) | 1 (run 1) | 2 (runs 2, 3) |" in st.text
     )
-    assert f"about {(0.75 + 2) * st.walls[0] / 2 / 3600:.1f} h at 2 run(s) at once" in st.text
+    assert f"about {(0.75 + 2) * st.walls[0] / 2 / 3600:.1f} h at 2 task(s) at once" in st.text
     assert main(["status", str(tmp_path)]) == 0 and "1 of 4 run(s) done" in capsys.readouterr().out
     assert main(["status", str(tmp_path / "nothing")]) == 2 and "no config.json" in capsys.readouterr().err
 

@@ -18,7 +18,7 @@ from filelock import FileLock
 import saac
 from saac.bench import RunOptions, from_preset, run
 from saac.bench.__main__ import main, parser
-from saac.bench.protocol import _tasks
+from saac.bench.protocol import _tasks, folder_status
 from saac.bench.runner import ProtocolRun, read_json, run_dir
 from tests.bench.test_protocol_resume import kill_after_third_validation
 from tests.bench.test_protocol_resume_exact import BREAKOUT
@@ -117,8 +117,12 @@ def test_a_group_of_three_sa_dqn_runs_finishes_each_run_as_alone(tmp_path):
         assert {"state.json", "metrics.csv", "test_scores.csv", "progress.json"} <= {p.name for p in d.iterdir()}
         assert (d / "test_scores.csv").read_text().startswith("scheme,seed,score\n")
         assert not list((d / "checkpoints").glob("*.train.pkl")) and list((d / "tb").iterdir())
+    states = _states(tmp_path / "grouped")
+    assert [s["group"] for s in states] == [[0, 1, 2]] * 3  # the runs trained together
+    assert folder_status(tmp_path / "grouped").walls == [s["wall_s"] / 3 for s in states]  # a third of the group's time each
     run(cfg, tmp_path / "alone", INLINE)
     assert_as_alone(tmp_path / "grouped", tmp_path / "alone", probed=(0, 225, 450))
+    assert not any("group" in s for s in _states(tmp_path / "alone"))
     assert len({read_json(run_dir(tmp_path / "grouped", BREAKOUT, "SA-DQN", r) / "state.json")["train_seeds"][0]
                 for r in range(3)}) == 3  # fmt: skip
 

@@ -70,7 +70,12 @@ def parser() -> argparse.ArgumentParser:
                      help="report without the runs whose state.json cannot be read (named in the output and the files); default: fail naming them")  # fmt: skip
     st = sub.add_parser("status", help="how far a results folder is: runs done, training and not started, and the time left")
     st.add_argument("results", help="results folder written by `run`")
-    st.add_argument("--parallel", type=int, default=2, help="runs at once, for the time left (default: 2)")
+    st.add_argument(
+        "--parallel",
+        type=int,
+        default=2,
+        help="tasks at once (a run, or a group of --group runs), for the time left (default: 2)",
+    )
     ex = sub.add_parser(
         "export", help="copy the finished runs' small files (no checkpoints, no TensorBoard) and the config to a folder to commit"
     )

@@ -168,7 +168,7 @@ class FolderStatus:
 
     cells: dict[tuple[str, str], dict[str, list[int]]]
     walls: list[float]
-    """wall seconds of every finished run."""
+    """wall seconds of every finished run (of a run trained in a group: the group's over its size)."""
     frames_left: int
     text: str
 
@@ -176,8 +176,10 @@ class FolderStatus:
 def folder_status(results: str | Path, parallel: int = 1) -> FolderStatus:
     """Reads every run's ``state.json`` of ``results`` (a folder written by :func:`run`) and says
     how far the study is: a table of done / training / not started per env and model, and the
-    time left at the finished runs' median wall time with ``parallel`` runs at once."""
-    validation.integer("parallel (runs at once)", parallel, low=1)
+    time left at the finished runs' median wall time with ``parallel`` tasks at once. A run trained
+    in a group (``--group``; its state's ``group`` names the runs trained with it) counts its
+    group's wall time over the group's size, so that the time left holds for groups too."""
+    validation.integer("parallel (tasks at once)", parallel, low=1)
     results = Path(results)
     cfg, keys = load_config(results)
     cells: dict[tuple[str, str], dict[str, list[int]]] = {}
@@ -191,7 +193,7 @@ def folder_status(results: str | Path, parallel: int = 1) -> FolderStatus:
             state = None
         if state is not None and state.get("status") == "done":
             cell["done"].append(r)
-            walls.append(float(state.get("wall_s", 0.0)))
+            walls.append(float(state.get("wall_s", 0.0)) / max(len(state.get("group") or [r]), 1))
         elif state is not None:
             cell["training"].append(r)
             frames_left += max(budget - int(state.get("frames", 0)), 0)
@@ -216,8 +218,9 @@ def folder_status(results: str | Path, parallel: int = 1) -> FolderStatus:
         median = sorted(walls)[len(walls) // 2]
         left = partial * median / parallel
         lines.append(
-            f"Finished runs took {min(walls) / 60:.1f}-{max(walls) / 60:.1f} min (median {median / 60:.1f}); "
-            f"{frames_left:,} frames left, about {left / 3600:.1f} h at {parallel} run(s) at once."
+            f"Finished runs took {min(walls) / 60:.1f}-{max(walls) / 60:.1f} min each (median {median / 60:.1f}; "
+            f"a run trained in a group of R, its group's wall time / R); {frames_left:,} frames left, "
+            f"about {left / 3600:.1f} h at {parallel} task(s) at once (a task: one run, or one group)."
         )
     else:
         lines.append(f"No run finished yet; {frames_left:,} frames left.")

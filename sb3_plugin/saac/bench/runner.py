@@ -733,6 +733,10 @@ def _train_together(runs: list[ProtocolRun]) -> None:
             with rng.active():
                 r.train_alone(model)
         elif learners:
+            together = [r.run for r, *_ in learners]
+            for r, *_ in learners:  # status reads a run's cost as its group's wall time over the group's size
+                r.state["group"] = together
+                r.save_state()
             models = [model for _, _, model, _ in learners]
             remaining = learners[0][0].cfg.total_frames - int(models[0].num_timesteps)  # SB3's: the frames still to train
             group_for(models, [rng for *_, rng in learners]).learn(
