@@ -92,14 +92,14 @@ def trained_alone(variant: str, seeds: list[int], steps: int = STEPS, **kw: obje
 
 
 @pytest.mark.parametrize("variant", ["DQN", "Greedy-DQN", "SA-DQN", "NN-DQN"])
-def test_group_of_three_trains_each_run_as_alone(variant: str) -> None:
+def test_group_of_four_trains_each_run_as_alone(variant: str) -> None:
     torch.set_num_threads(1)
-    alone, early_alone = trained_alone(variant, [0, 1, 2])
-    models, rngs = built(variant, [0, 1, 2])
+    alone, early_alone = trained_alone(variant, [0, 1, 2, 3])
+    models, rngs = built(variant, [0, 1, 2, 3])
     early = [Early() for _ in models]
     group_for(models, rngs).learn(STEPS, callbacks=early)
     assert_same_runs(alone, models, list(zip(early_alone, early)))
-    # the runs differ from one another (each its own seed): the comparison is not of three copies
+    # the runs differ from one another (each its own seed): the comparison is not of four copies
     assert (params(models[0]) - params(models[1])).abs().max().item() > 1e-3
 
 

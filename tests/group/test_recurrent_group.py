@@ -144,7 +144,7 @@ def assert_same_runs(alone: list[Any], alone_cbs: list[StepLog], grouped: list[A
 
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_each_run_of_a_group_acts_and_learns_as_the_run_alone(variant: str) -> None:
-    assert_same_runs(*alone_and_grouped(variant, [0, 1, 2]))
+    assert_same_runs(*alone_and_grouped(variant, [0, 1, 2, 3]))
 
 
 def test_a_group_of_one_is_the_run_alone() -> None:
