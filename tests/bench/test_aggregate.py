@@ -205,3 +205,28 @@ def test_the_cli_prints_the_aggregate(tmp_path, capsys):
     assert "Aggregate over runs and envs (rliable)" in out and "P(X > SA3C)" in out
     assert main(["report", str(tmp_path), "--no-plots", "--reps", "50", "--baseline", "PN-DDPG"]) == 2
     assert "baseline 'PN-DDPG'" in capsys.readouterr().err
+
+
+def test_envs_reports_the_runs_on_those_envs_only_normalised_as_in_the_whole_report(tmp_path):
+    hand_made(tmp_path)
+    whole = report(tmp_path, tmp_path / "whole", plots=False, reps=REPS)
+    rep = report(tmp_path, tmp_path / "one", plots=False, reps=REPS, envs=["CartPole-v1"])
+    assert "CartPole-v1" in rep.table2 and "saac/CueRecall-v0" not in rep.table2 and "saac/CueRecall-v0" in whole.table2
+    assert "over 3 run(s) x 1 env(s)" in rep.aggregate
+    got = {r["model"]: r for r in rows(tmp_path / "one" / "aggregate.csv")}
+    cartpole = [line for line in whole.aggregate.splitlines() if line.startswith("| CartPole-v1 |")]
+    assert len(cartpole) == 1 and cartpole[0] in rep.aggregate.splitlines()  # normalised as in the whole folder's report
+    x = {m: v[:, 1:] for m, v in normalised().items()}  # CartPole's column
+    np.random.seed(0)
+    _, cis = library.get_interval_estimates(x, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=REPS)
+    one = report(tmp_path, tmp_path / "given", plots=False, reps=REPS, envs=["CartPole-v1"], score_bounds=BOUNDS)
+    given = {r["model"]: r for r in rows(tmp_path / "given" / "aggregate.csv")}
+    assert [float(given[m]["iqm_low"]) for m in MODELS] == pytest.approx([cis[m][0, 0] for m in MODELS], abs=1e-10)
+    assert one.table2 == rep.table2 and set(got) == set(MODELS)
+    with pytest.raises(ValueError, match=r"envs \(of the folder's runs\) must be one of"):
+        report(tmp_path, plots=False, reps=REPS, envs=["Pong-v5"])
+    assert (
+        main(["report", str(tmp_path), "--no-plots", "--reps", "50", "--envs", "CartPole-v1", "--out", str(tmp_path / "cli")])
+        == 0
+    )
+    assert {r["env"] for r in rows(tmp_path / "cli" / "table2.csv")} == {"CartPole-v1"}

@@ -63,6 +63,8 @@ def parser() -> argparse.ArgumentParser:
                      help='per-env [low, high] normalisation, JSON or a .json file: \'{"env": [random, human]}\' (default: min-max, random policy / best run)')  # fmt: skip
     rep.add_argument("--models", default=None, type=lambda v: [m for m in v.split(",") if m],
                      help="report only these models of the folder, in this order (comma-separated; default: all)")  # fmt: skip
+    rep.add_argument("--envs", default=None, type=lambda v: [e for e in v.split(",") if e],
+                     help="report only the runs on these envs of the folder (comma-separated; default: all)")  # fmt: skip
     rep.add_argument("--reps", type=int, default=BOOTSTRAP_REPS,
                      help=f"bootstrap resamples of the rliable CIs (default: {BOOTSTRAP_REPS})")  # fmt: skip
     rep.add_argument("--bootstrap-seed", type=int, default=0, help="np.random seed of the bootstrap (default: 0)")
@@ -212,7 +214,7 @@ def _main(ns: argparse.Namespace) -> int:
             return 0
         if ns.command == "report":
             agg = dict(baseline=ns.baseline, score_bounds=ns.score_bounds, reps=ns.reps, seed=ns.bootstrap_seed,
-                       skip_unreadable=ns.skip_unreadable, models=ns.models)  # fmt: skip
+                       skip_unreadable=ns.skip_unreadable, models=ns.models, envs=ns.envs)  # fmt: skip
             _report(Path(ns.results), ns.out, ns.plots, **agg)
             return 0
         cfg, opts, results = _protocol(ns)

@@ -475,6 +475,7 @@ def report(
     seed: int = 0,
     skip_unreadable: bool = False,
     models: Sequence[str] | None = None,
+    envs: Sequence[str] | None = None,
 ) -> Report:
     """Writes ``table2.{md,csv}``, ``table3.{md,csv}``, the rliable aggregate (``aggregate.md`` and
     its CSVs and PNGs, see ``saac.eval.aggregate``), the figures and ``report.md`` (all of it on
@@ -490,7 +491,9 @@ def report(
     them. Every Markdown file ends with the code that trained the runs and the code of this
     report; an ``OtherCodeWarning`` says when they may differ, an ``OtherMachineWarning`` when the
     runs ran on different kinds of CPU (:func:`machines_note`). ``models`` reports only those of the
-    folder's models, in that order (say, a study's first comparison beside the runs added later)."""
+    folder's models, in that order (say, a study's first comparison beside the runs added later);
+    ``envs`` only the runs on those of the folder's envs (say, every game but one: whether a result
+    holds without it), each env's scores normalised as in the whole folder's report."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -505,6 +508,10 @@ def report(
             (r for r in records if r.model in rank),
             key=lambda r: (env_rank.get(r.env, len(env_rank)), r.env, rank[r.model], r.run),
         )
+    if envs is not None:  # the runs on some of the folder's envs, in the folder's order
+        wanted_envs = set(validation.names("envs (of the folder's runs)", list(envs), _ordered([r.env for r in records])))
+        records = [r for r in records if r.env in wanted_envs]
+        unreadable = [u for u in unreadable if u.split(" ", 1)[0] in wanted_envs]
     _check_readable(results, records, unreadable, skip_unreadable)
     _warn_other_machines(results, records)
     out = Path(out) if out is not None else results / "report"
