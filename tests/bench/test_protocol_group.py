@@ -220,3 +220,14 @@ def test_the_cli_shows_group_among_the_execution_options_and_refuses_bad_values(
     with pytest.raises(SystemExit) as exit_:
         main(["run", *ARGV, "--group", "two", "--results", str(tmp_path / "r")])
     assert exit_.value.code == 2 and "argument --group: invalid int value: 'two'" in capsys.readouterr().err
+
+
+def test_qrdqn_runs_train_in_a_group_too(tmp_path):
+    cfg = from_preset(
+        "dqn",
+        **{**TINY, "models": ["SA-QRDQN"], "runs": 2, "frames": 300, "model_policy_kwargs": {"SA-QRDQN": {"n_quantiles": 8}}},
+    )
+    out = run(cfg, tmp_path, RunOptions(executor="inline", progress=False, group=2))
+    assert [(o["run"], o["status"]) for o in out] == [(0, "done"), (1, "done")]
+    states = [read_json(run_dir(tmp_path, BREAKOUT, "SA-QRDQN", r) / "state.json") for r in range(2)]
+    assert [s["group"] for s in states] == [[0, 1], [0, 1]] and all(s["tests"] for s in states)

@@ -61,7 +61,7 @@ class Early(BaseCallback):
         if self.num_timesteps == EARLY:
             self.seen = [
                 params(self.model),
-                torch.cat([p.detach().flatten() for p in self.model.policy.q_net_target.parameters()]),
+                torch.cat([p.detach().flatten() for p in self.model.policy.target.parameters()]),
             ]
         return True
 
@@ -190,12 +190,41 @@ def test_runs_that_cannot_group_are_refused_with_the_setting_named() -> None:
     with pytest.raises(ValueError, match="variant_name"):
         group_for([a, c], [RunRandomness.capture(), RunRandomness.capture()])
     qr = saac.QRDQN("SA-QRDQN", saac.MinAtarVecEnv(ENV, 1), learning_starts=10)
-    assert can_group(a) and not can_group(qr)
-    with pytest.raises(ValueError, match="cannot train in a group"):
-        group_for([qr], [RunRandomness.capture()])
+    assert can_group(a) and can_group(qr)
+    with pytest.raises(ValueError, match="cannot train in a group"):  # one algorithm per group
+        group_for([a, qr], [RunRandomness.capture(), RunRandomness.capture()])
+    with pytest.raises(ValueError, match="n_quantiles"):
+        qr2 = saac.QRDQN("SA-QRDQN", saac.MinAtarVecEnv(ENV, 1), learning_starts=10, policy_kwargs={"n_quantiles": 8})
+        group_for([qr, qr2], [RunRandomness.capture(), RunRandomness.capture()])
     with pytest.raises(ValueError, match="callbacks must hold one callback"):
         group_for([a], [RunRandomness.capture()]).learn(10, callbacks=[None, None])
     a.device = torch.device("cuda")  # as a model built on a GPU says it (nothing runs there)
     assert not can_group(a)
     with pytest.raises(ValueError, match="a group trains on the CPU"):
         group_for([a], [RunRandomness.capture()])
+
+
+def make_qr(variant: str, seed: int) -> saac.QRDQN:
+    extra: dict[str, object] = {"exploration_steps": 200} if variant == "QRDQN" else {}
+    return saac.QRDQN(variant, saac.MinAtarVecEnv(ENV, 1), defaults="minatar", learning_starts=START, buffer_size=2000,
+                      seed=seed, target_update_interval=100, policy_kwargs={"n_quantiles": 16}, **extra)  # fmt: skip
+
+
+@pytest.mark.parametrize("variant", ["QRDQN", "SA-QRDQN", "NN-QRDQN"])
+def test_a_qrdqn_group_of_four_trains_each_run_as_alone(variant: str) -> None:
+    torch.set_num_threads(1)
+    alone, early_alone = [], []
+    for s in range(4):
+        m, cb = make_qr(variant, s), Early()
+        m.learn(STEPS, callback=cb)
+        alone.append(m)
+        early_alone.append(cb)
+    models, rngs = [], []
+    for s in range(4):
+        models.append(make_qr(variant, s))
+        rngs.append(RunRandomness.capture())
+    early = [Early() for _ in models]
+    group_for(models, rngs).learn(STEPS, callbacks=early)
+    assert_same_runs(alone, models, list(zip(early_alone, early)))
+    assert (params(models[0]) - params(models[1])).abs().max().item() > 1e-3
+    assert all(a._n_updates == g._n_updates > 0 for a, g in zip(alone, models))

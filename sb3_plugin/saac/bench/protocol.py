@@ -50,7 +50,7 @@ class RunOptions:
     progress: bool = True
     """show a progress bar."""
     group: int = 1
-    """runs of one (env, model) trained together in one process as one batched network (saac.group; the DQN and A3C-LSTM families, the others train one run per task); 1: each run alone. A run's results do not depend on it (to float rounding), so it is not part of the folder's identity."""
+    """runs of one (env, model) trained together in one process as one batched network (saac.group; the DQN, QR-DQN and A3C-LSTM families, the others train one run per task); 1: each run alone. A run's results do not depend on it (to float rounding), so it is not part of the folder's identity."""
 
 
 class ConfigMismatch(ValueError):
@@ -447,7 +447,7 @@ def _tasks(todo: _Task, group: int) -> list[_Task]:
             chunks += [[t] for t in runs]
     alone = sorted({m for _, m in cells if not groupable(m)})
     if alone:
-        print(f"{', '.join(alone)}: cannot train in a group (saac.group groups the DQN and A3C-LSTM families' runs); "
+        print(f"{', '.join(alone)}: cannot train in a group (saac.group groups the DQN, QR-DQN and A3C-LSTM families' runs); "
               "one run per task", flush=True)  # fmt: skip
     # run-major still: the groups holding every cell's first runs come first
     return sorted(chunks, key=lambda task: task[0][2])

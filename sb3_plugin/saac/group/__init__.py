@@ -4,8 +4,9 @@ callbacks and checkpoints, so that each run trains as it would alone (to float r
 the CPU works on batches ``R`` times wider.
 
 ``group_for(models, randomness)`` gives the group of saac models that can train together
-(:class:`DQNGroup` for ``saac.DQN``'s DQN, greedy DQN, SA-DQN and NN-DQN;
-:class:`RecurrentA2CGroup` for the A3C-LSTM family of ``saac.RecurrentA2C``); ``can_group(model)``
+(:class:`DQNGroup` for ``saac.DQN``'s DQN, greedy DQN, SA-DQN and NN-DQN; :class:`QRDQNGroup`
+for ``saac.QRDQN``'s QRDQN, SA-QRDQN and NN-QRDQN; :class:`RecurrentA2CGroup` for the A3C-LSTM
+family of ``saac.RecurrentA2C``); ``can_group(model)``
 says whether a model's algorithm and policy can. ``randomness[r]`` is run ``r``'s generators,
 :meth:`RunRandomness.capture` taken right after its model was built or loaded::
 
@@ -29,19 +30,21 @@ from typing import Any
 
 from saac.group import dqn, recurrent
 from saac.group.base import RunRandomness, group_modules, on_cpu, reads_model
-from saac.group.dqn import DQNGroup
+from saac.group.dqn import DQNGroup, QRDQNGroup
 from saac.group.recurrent import RecurrentA2CGroup
 
-ALGORITHMS = ("DQN", "RecurrentA2C")
+ALGORITHMS = ("DQN", "QRDQN", "RecurrentA2C")
 """The saac algorithms whose runs can train in a group (by class name, as ``saac.bench``'s
 models name them)."""
 
 
 def _groups() -> list[tuple[type, type, Any]]:
     from saac.algos.dqn import DQN
+    from saac.algos.qrdqn import QRDQN
     from saac.algos.recurrent_a2c import RecurrentA2C
 
-    return [(DQN, DQNGroup, dqn.groupable), (RecurrentA2C, RecurrentA2CGroup, recurrent.groupable)]
+    return [(DQN, DQNGroup, dqn.groupable), (QRDQN, QRDQNGroup, dqn.groupable),
+            (RecurrentA2C, RecurrentA2CGroup, recurrent.groupable)]  # fmt: skip
 
 
 def can_group(model: Any) -> bool:
@@ -61,14 +64,15 @@ def group_for(models: Sequence[Any], randomness: Sequence[RunRandomness]) -> Any
             return group(models, randomness)
     kinds = sorted({type(m).__name__ for m in models})
     raise ValueError(
-        f"models of {kinds} cannot train in a group: groups train saac.DQN (DQN, Greedy-DQN, SA-DQN, NN-DQN) "
-        "and saac.RecurrentA2C models, all of one algorithm; train the others alone (group 1)"
+        f"models of {kinds} cannot train in a group: groups train saac.DQN (DQN, Greedy-DQN, SA-DQN, NN-DQN), "
+        "saac.QRDQN and saac.RecurrentA2C models, all of one algorithm; train the others alone (group 1)"
     )
 
 
 __all__ = [
     "ALGORITHMS",
     "DQNGroup",
+    "QRDQNGroup",
     "RecurrentA2CGroup",
     "RunRandomness",
     "can_group",

@@ -1,5 +1,6 @@
 """``DQNGroup``: ``R`` runs of ``saac.DQN`` (DQN, the greedy control, SA-DQN, NN-DQN) trained
-as one batched Q-network.
+as one batched Q-network; ``QRDQNGroup``: the same for ``saac.QRDQN`` (QRDQN, SA-QRDQN,
+NN-QRDQN), one batched quantile network.
 
 Each run's step is SB3's (``OffPolicyAlgorithm.collect_rollouts`` and ``DQN.train``), with the
 network's work batched over the runs: the acting forward pass of every run that acts greedily
@@ -7,8 +8,9 @@ this step, and each gradient step's target and online passes. What each run draw
 the warm-up's random actions (its action space's generator), the epsilon coin and the replay
 indices (its numpy generator: SB3 flips one coin per run, never one for the group), the SA
 layer's and NoisyNet's noise (its torch generator), so that a run acts as it would alone. The
-loss is each run's own Huber mean, summed over the runs (no run's gradient scaled by ``R``); its
-gradient is clipped by its own norm (``max_grad_norm``); one grouped optimizer steps them all.
+loss is each run's own (DQN: its Huber mean; QR-DQN: its quantile Huber loss, sb3-contrib's),
+summed over the runs (no run's gradient scaled by ``R``); its gradient is clipped by its own norm
+(``max_grad_norm``); one grouped optimizer steps them all.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from torch.nn import functional as F
 
 from saac.group.base import OptimizerMap, RunCallbacks, TensorMap, TrainingGroup, check_same, group_modules
 from saac.nn.grouped import GroupedNoisyLinear, GroupedStochasticActivation
-from saac.policies.dqn import QNetworkPolicy, StochasticQNetwork
+from saac.policies.dqn import QNoiseMixin, StochasticQNetwork
 
 SHARED_SETTINGS = (
     "learning_starts", "batch_size", "gamma", "tau", "target_update_interval", "gradient_steps", "max_grad_norm",
@@ -38,22 +40,21 @@ copies its target)."""
 
 
 def groupable(model: Any) -> bool:
-    """Whether ``model`` (a ``saac.DQN``) can train in a :class:`DQNGroup`: one of saac's
-    Q-network policies, one value per action (not QR-DQN's quantiles)."""
-    policy = getattr(model, "policy", None)
-    return isinstance(policy, QNetworkPolicy) and policy.online.n_quantiles is None
+    """Whether ``model`` (a ``saac.DQN`` or ``saac.QRDQN``) can train in a :class:`DQNGroup` /
+    :class:`QRDQNGroup`: one of saac's Q-network (or quantile network) policies."""
+    return isinstance(getattr(model, "policy", None), QNoiseMixin)
 
 
 class GroupedQNetwork:
     """``R`` :class:`saac.policies.dqn.StochasticQNetwork` networks as one (``module``: their
     grouped copy, under the ungrouped names), ``q_values(obs, sample, runs)`` their action values
-    ``(R, B, A)`` from observations ``(R, B, ...)``, drawing noise only for the runs ``runs``
-    (None: all), each from its own generator, in the order the ungrouped network draws it."""
+    ``(R, B, A)`` (QR-DQN's quantiles: ``(R, B, n_quantiles, A)``) from observations
+    ``(R, B, ...)``, drawing noise only for the runs ``runs`` (None: all), each from its own
+    generator, in the order the ungrouped network draws it."""
 
     def __init__(self, nets: Sequence[StochasticQNetwork], generators: Sequence[torch.Generator]) -> None:
         net = nets[0]
-        if net.n_quantiles is not None:
-            raise ValueError("QR-DQN's quantile networks have no group: train QRDQN alone (group 1)")
+        self.n_quantiles, self.n_actions = net.n_quantiles, net.n_actions
         self.module = group_modules(nets, generators)
         self.generators = list(generators)
         self.observation_space, self.normalize_images = net.observation_space, net.normalize_images
@@ -64,7 +65,17 @@ class GroupedQNetwork:
         m: Any = self.module
         return m.trunk(m.features_extractor(preprocess_obs(obs, self.observation_space, self.normalize_images)))
 
+    def _out(self, q: torch.Tensor) -> torch.Tensor:
+        return q if self.n_quantiles is None else q.view(*q.shape[:-1], self.n_quantiles, self.n_actions)
+
+    def action_values(self, q: torch.Tensor) -> torch.Tensor:
+        """The action values ``(R, B, A)`` of :meth:`q_values` (QR-DQN: the mean over quantiles)."""
+        return q if self.n_quantiles is None else q.mean(dim=-2)
+
     def q_values(self, obs: torch.Tensor, sample: bool, runs: Sequence[int] | None = None) -> torch.Tensor:
+        return self._out(self._head(obs, sample, runs))
+
+    def _head(self, obs: torch.Tensor, sample: bool, runs: Sequence[int] | None) -> torch.Tensor:
         m: Any = self.module
         h = self._features(obs)
         if self.sa is not None:
@@ -102,16 +113,22 @@ class DQNGroup(TrainingGroup):
     default_log_interval: ClassVar[int] = 4
     default_tb_log_name: ClassVar[str] = "DQN"
 
-    def _check(self, models: list[Any]) -> None:
+    @staticmethod
+    def _algorithm() -> type:
         from saac.algos.dqn import DQN
 
+        return DQN
+
+    def _check(self, models: list[Any]) -> None:
+        algo = self._algorithm()
         for r, m in enumerate(models):
-            if not isinstance(m, DQN) or not groupable(m):
+            if type(m) is not algo or not groupable(m):
                 raise ValueError(
-                    f"model {r} must be a saac.DQN with one of saac's Q-network policies (not QR-DQN's), got {type(m).__name__}"
+                    f"model {r} must be a saac.{algo.__name__} with one of saac's policies for it, got {type(m).__name__}"
                 )
         check_same(models, ("variant_name",))
         check_same([m.policy for m in models], ("noise", "inference"))
+        check_same([m.policy.online for m in models], ("n_quantiles",))
         check_same(models, SHARED_SETTINGS)
         if repr(models[0].train_freq) != repr(models[-1].train_freq) or models[0].train_freq.unit != TrainFrequencyUnit.STEP:
             raise ValueError("a group's runs must share a train_freq counted in steps")
@@ -157,7 +174,7 @@ class DQNGroup(TrainingGroup):
             obs = torch.as_tensor(np.stack([np.asarray(m._last_obs) for m in self.models]), device=self.models[0].device)
             with torch.no_grad():
                 q = self.online.q_values(obs, sample=True, runs=greedy)
-            acts = q.argmax(dim=-1).cpu().numpy()
+            acts = self.online.action_values(q).argmax(dim=-1).cpu().numpy()
             for r in greedy:
                 out[r] = acts[r].reshape(-1)
         return out  # type: ignore[return-value]
@@ -180,11 +197,7 @@ class DQNGroup(TrainingGroup):
             rewards = torch.stack([d.rewards for d in data])
             dones = torch.stack([d.dones for d in data])
             discounts: Any = torch.stack([d.discounts for d in data]) if data[0].discounts is not None else models[0].gamma
-            with torch.no_grad():
-                next_q = self.target.q_values(next_obs, self.target_sample).max(dim=-1).values.unsqueeze(-1)
-                target_q = rewards + (1 - dones) * discounts * next_q
-            current = torch.gather(self.online.q_values(obs, self.online_sample), dim=-1, index=actions)
-            per_run = F.smooth_l1_loss(current, target_q, reduction="none").flatten(1).mean(1)
+            per_run = self._losses(obs, next_obs, actions, rewards, dones, discounts)
             loss = per_run.sum()  # each run's own mean: no run's gradient scaled by R
             for r, v in enumerate(per_run.tolist()):
                 losses[r].append(v)
@@ -195,6 +208,15 @@ class DQNGroup(TrainingGroup):
             m._n_updates += gradient_steps
             m.logger.record("train/n_updates", m._n_updates, exclude="tensorboard")
             m.logger.record("train/loss", float(np.mean(losses[r])))
+
+    def _losses(self, obs: torch.Tensor, next_obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor,
+                dones: torch.Tensor, discounts: Any) -> torch.Tensor:  # fmt: skip
+        """Each run's loss ``(R,)`` on its batch (``(R, B, ...)`` each): ``DQN.train``'s Huber mean."""
+        with torch.no_grad():
+            next_q = self.target.q_values(next_obs, self.target_sample).max(dim=-1).values.unsqueeze(-1)
+            target_q = rewards + (1 - dones) * discounts * next_q
+        current = torch.gather(self.online.q_values(obs, self.online_sample), dim=-1, index=actions)
+        return F.smooth_l1_loss(current, target_q, reduction="none").flatten(1).mean(1)
 
     def _target_due(self, m: Any) -> bool:
         return m._n_calls % max(m.target_update_interval // m.n_envs, 1) == 0
@@ -248,4 +270,40 @@ class DQNGroup(TrainingGroup):
         return cbs
 
 
-__all__ = ["DQNGroup", "GroupedQNetwork", "SHARED_SETTINGS", "groupable"]
+class QRDQNGroup(DQNGroup):
+    """``R`` ``saac.QRDQN`` models (QRDQN, SA-QRDQN, NN-QRDQN) of one variant and one set of
+    settings trained together, as :class:`DQNGroup`; each run's loss is sb3-contrib's quantile
+    Huber loss of quantile regression DQN (Dabney et al. 2018),
+    ``sum_i mean_j |tau_i - 1{u_ij < 0}| Huber(u_ij)`` with ``u_ij = T theta_j - theta_i`` and
+    ``tau_i = (i + 0.5) / N``, the target ``T theta`` the target network's quantiles of the action
+    whose quantiles' mean is the largest (``QRDQN.train``)."""
+
+    default_tb_log_name: ClassVar[str] = "QRDQN"
+
+    @staticmethod
+    def _algorithm() -> type:
+        from saac.algos.qrdqn import QRDQN
+
+        return QRDQN
+
+    def _losses(self, obs: torch.Tensor, next_obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor,
+                dones: torch.Tensor, discounts: Any) -> torch.Tensor:  # fmt: skip
+        runs, batch = actions.shape[:2]
+        n = self.online.n_quantiles
+        assert n is not None
+        with torch.no_grad():
+            next_q = self.target.q_values(next_obs, self.target_sample)  # (R, B, N, A)
+            greedy = next_q.mean(dim=2, keepdim=True).argmax(dim=3, keepdim=True).expand(runs, batch, n, 1)
+            target = rewards + (1 - dones) * discounts * next_q.gather(dim=3, index=greedy).squeeze(dim=3)
+        index = actions[..., None].expand(runs, batch, n, 1)
+        current = torch.gather(self.online.q_values(obs, self.online_sample), dim=3, index=index).squeeze(dim=3)
+        # sb3_contrib.common.utils.quantile_huber_loss(current, target, sum_over_quantiles=True), per run
+        cum_prob = ((torch.arange(n, dtype=torch.float) + 0.5) / n).view(1, 1, -1, 1)
+        delta = target.unsqueeze(-2) - current.unsqueeze(-1)  # (R, B, N, N)
+        abs_delta = torch.abs(delta)
+        huber = torch.where(abs_delta > 1, abs_delta - 0.5, delta**2 * 0.5)
+        loss = torch.abs(cum_prob - (delta.detach() < 0).float()) * huber
+        return loss.sum(dim=-2).flatten(1).mean(1)
+
+
+__all__ = ["DQNGroup", "GroupedQNetwork", "QRDQNGroup", "SHARED_SETTINGS", "groupable"]
