@@ -14,6 +14,8 @@ Q-values tie within that difference)."""
 from __future__ import annotations
 
 import io
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -42,10 +44,12 @@ def params(m: saac.DQN) -> torch.Tensor:
     return torch.cat([p.detach().flatten() for p in m.policy.parameters()])
 
 
-def built(variant: str, seeds: list[int], **kw: object) -> tuple[list[saac.DQN], list[RunRandomness]]:
+def built(
+    variant: str, seeds: list[int], maker: Callable[..., Any] | None = None, **kw: object
+) -> tuple[list[Any], list[RunRandomness]]:
     models, rngs = [], []
     for s in seeds:
-        models.append(make(variant, s, **kw))
+        models.append((maker or make)(variant, s, **kw))
         rngs.append(RunRandomness.capture())  # right after building: the globals hold what the run alone starts from
     return models, rngs
 
@@ -81,10 +85,12 @@ def assert_same_runs(
             assert (x - y).abs().max().item() <= tol
 
 
-def trained_alone(variant: str, seeds: list[int], steps: int = STEPS, **kw: object) -> tuple[list[saac.DQN], list[Early]]:
+def trained_alone(
+    variant: str, seeds: list[int], steps: int = STEPS, maker: Callable[..., Any] | None = None, **kw: object
+) -> tuple[list[Any], list[Early]]:
     models, early = [], []
     for s in seeds:
-        m, cb = make(variant, s, **kw), Early()
+        m, cb = (maker or make)(variant, s, **kw), Early()
         m.learn(steps, callback=cb)
         models.append(m)
         early.append(cb)
@@ -213,16 +219,8 @@ def make_qr(variant: str, seed: int) -> saac.QRDQN:
 @pytest.mark.parametrize("variant", ["QRDQN", "SA-QRDQN", "NN-QRDQN"])
 def test_a_qrdqn_group_of_four_trains_each_run_as_alone(variant: str) -> None:
     torch.set_num_threads(1)
-    alone, early_alone = [], []
-    for s in range(4):
-        m, cb = make_qr(variant, s), Early()
-        m.learn(STEPS, callback=cb)
-        alone.append(m)
-        early_alone.append(cb)
-    models, rngs = [], []
-    for s in range(4):
-        models.append(make_qr(variant, s))
-        rngs.append(RunRandomness.capture())
+    alone, early_alone = trained_alone(variant, [0, 1, 2, 3], maker=make_qr)
+    models, rngs = built(variant, [0, 1, 2, 3], maker=make_qr)
     early = [Early() for _ in models]
     group_for(models, rngs).learn(STEPS, callbacks=early)
     assert_same_runs(alone, models, list(zip(early_alone, early)))

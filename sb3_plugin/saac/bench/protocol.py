@@ -193,7 +193,7 @@ def folder_status(results: str | Path, parallel: int = 1) -> FolderStatus:
             state = None
         if state is not None and state.get("status") == "done":
             cell["done"].append(r)
-            walls.append(float(state.get("wall_s", 0.0)) / max(len(state.get("group") or [r]), 1))
+            walls.append(float(state.get("wall_s", 0.0)) / len(state.get("group") or [r]))
         elif state is not None:
             cell["training"].append(r)
             frames_left += max(budget - int(state.get("frames", 0)), 0)

@@ -20,6 +20,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 import torch
+from sb3_contrib.common.utils import quantile_huber_loss
 from stable_baselines3.common.preprocessing import preprocess_obs
 from stable_baselines3.common.type_aliases import TrainFrequencyUnit
 from stable_baselines3.common.utils import polyak_update
@@ -297,13 +298,7 @@ class QRDQNGroup(DQNGroup):
             target = rewards + (1 - dones) * discounts * next_q.gather(dim=3, index=greedy).squeeze(dim=3)
         index = actions[..., None].expand(runs, batch, n, 1)
         current = torch.gather(self.online.q_values(obs, self.online_sample), dim=3, index=index).squeeze(dim=3)
-        # sb3_contrib.common.utils.quantile_huber_loss(current, target, sum_over_quantiles=True), per run
-        cum_prob = ((torch.arange(n, dtype=torch.float) + 0.5) / n).view(1, 1, -1, 1)
-        delta = target.unsqueeze(-2) - current.unsqueeze(-1)  # (R, B, N, N)
-        abs_delta = torch.abs(delta)
-        huber = torch.where(abs_delta > 1, abs_delta - 0.5, delta**2 * 0.5)
-        loss = torch.abs(cum_prob - (delta.detach() < 0).float()) * huber
-        return loss.sum(dim=-2).flatten(1).mean(1)
+        return torch.stack([quantile_huber_loss(current[r], target[r], sum_over_quantiles=True) for r in range(runs)])
 
 
 __all__ = ["DQNGroup", "GroupedQNetwork", "QRDQNGroup", "SHARED_SETTINGS", "groupable"]
