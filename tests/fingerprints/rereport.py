@@ -24,6 +24,8 @@ COMMANDS: dict[str, list[tuple[str, list[str]]]] = {
     "minatar_dqn": [("", ["--baseline", "DQN", "--models", _DQN]), ("vs_nn_dqn", ["--baseline", "NN-DQN", "--models", _DQN, "--no-plots"]),
                     ("controls", ["--baseline", "Greedy-DQN", "--models", _DQN_ALL]),
                     ("controls/vs_eps10k_dqn", ["--baseline", "Eps10k-DQN", "--models", _DQN_ALL, "--no-plots"])],
+    "minatar_dqn5": [("partial_breakout", ["--baseline", "DQN", "--envs", "saac/MinAtar-Breakout-v0"]),
+                     ("partial_breakout/vs_greedy", ["--baseline", "Greedy-DQN", "--no-plots", "--envs", "saac/MinAtar-Breakout-v0"])],
     "minatar_s4_2m": [("", []), ("vs_nn_a3c", ["--baseline", "NN-A3C", "--no-plots"])],
 }  # fmt: skip
 """The committed folders with runs, and how their reports were made."""
