@@ -45,6 +45,10 @@ COMPARISONS: tuple[Comparison, ...] = (
     Comparison("DQN family", "MinAtar, 150k frames, controls", "minatar_dqn", "controls", "SA-DQN", "Greedy-DQN"),
     Comparison("DQN family", "MinAtar, 150k frames, controls", "minatar_dqn", "controls", "NN-DQN", "Greedy-DQN"),
     Comparison("DQN family", "MinAtar, 150k frames, controls", "minatar_dqn", "controls/vs_eps10k_dqn", "SA-DQN", "Eps10k-DQN"),
+    Comparison("DQN family", "MinAtar, five games, 1M frames", "minatar_dqn5", "", "SA-DQN", "DQN"),
+    Comparison("DQN family", "MinAtar, five games, 1M frames", "minatar_dqn5", "", "NN-DQN", "DQN"),
+    Comparison("DQN family", "MinAtar, five games, 1M frames", "minatar_dqn5", "vs_greedy", "SA-DQN", "Greedy-DQN"),
+    Comparison("DQN family", "MinAtar, five games, 1M frames", "minatar_dqn5", "vs_greedy", "NN-DQN", "Greedy-DQN"),
 )
 """The rows of the figure, in order."""
 
