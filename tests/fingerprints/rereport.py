@@ -13,6 +13,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 _DQN, _DQN_ALL = "DQN,SA-DQN,NN-DQN", "Greedy-DQN,Eps10k-DQN,DQN,SA-DQN,NN-DQN"
+_MINATAR5_PARTIAL = "saac/MinAtar-Asterix-v0,saac/MinAtar-Breakout-v0,saac/MinAtar-Freeway-v0"
 _MINATAR_B = '{"saac/MinAtar-Breakout-v0": [0.42, 34.02], "saac/MinAtar-Asterix-v0": [0.64, 26.8]}'
 COMMANDS: dict[str, list[tuple[str, list[str]]]] = {
     # folder -> (the output folder inside it, the report's arguments), as each folder's README gives them
@@ -24,8 +25,8 @@ COMMANDS: dict[str, list[tuple[str, list[str]]]] = {
     "minatar_dqn": [("", ["--baseline", "DQN", "--models", _DQN]), ("vs_nn_dqn", ["--baseline", "NN-DQN", "--models", _DQN, "--no-plots"]),
                     ("controls", ["--baseline", "Greedy-DQN", "--models", _DQN_ALL]),
                     ("controls/vs_eps10k_dqn", ["--baseline", "Eps10k-DQN", "--models", _DQN_ALL, "--no-plots"])],
-    "minatar_dqn5": [("partial_breakout", ["--baseline", "DQN", "--envs", "saac/MinAtar-Breakout-v0"]),
-                     ("partial_breakout/vs_greedy", ["--baseline", "Greedy-DQN", "--no-plots", "--envs", "saac/MinAtar-Breakout-v0"])],
+    "minatar_dqn5": [("partial", ["--baseline", "DQN", "--envs", _MINATAR5_PARTIAL]),
+                     ("partial/vs_greedy", ["--baseline", "Greedy-DQN", "--no-plots", "--envs", _MINATAR5_PARTIAL])],
     "minatar_s4_2m": [("", []), ("vs_nn_a3c", ["--baseline", "NN-A3C", "--no-plots"])],
 }  # fmt: skip
 """The committed folders with runs, and how their reports were made."""
