@@ -13,7 +13,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 _DQN, _DQN_ALL = "DQN,SA-DQN,NN-DQN", "Greedy-DQN,Eps10k-DQN,DQN,SA-DQN,NN-DQN"
-_MINATAR5_PARTIAL = "saac/MinAtar-Asterix-v0,saac/MinAtar-Breakout-v0,saac/MinAtar-Freeway-v0"
+_MINATAR5_PARTIAL = "saac/MinAtar-Asterix-v0,saac/MinAtar-Breakout-v0,saac/MinAtar-Freeway-v0,saac/MinAtar-Seaquest-v0"
 _MINATAR_B = '{"saac/MinAtar-Breakout-v0": [0.42, 34.02], "saac/MinAtar-Asterix-v0": [0.64, 26.8]}'
 COMMANDS: dict[str, list[tuple[str, list[str]]]] = {
     # folder -> (the output folder inside it, the report's arguments), as each folder's README gives them
